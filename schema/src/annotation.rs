@@ -1,0 +1,278 @@
+//! `annotations.jsonl`: the append-only annotation journal (DESIGN §4).
+//!
+//! One JSON object a line; the last record for an (image, annotator) pair is the current state.
+//! Undo and redo append the state they return to (with `op` saying which), so the file is never
+//! rewritten and a crash can at worst tear the line being written.
+
+use crate::SCHEMA_VERSION;
+use crate::error::{Located, SchemaError};
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// What the annotator decided about an image.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Status {
+    /// Vanishing point and median line marked (points or segments).
+    Annotated,
+    /// The features can't be marked (VP outside the frame, …): the image goes to judge mode.
+    Unreliable,
+    /// Looked at, left for later.
+    Skipped,
+    /// Back to "never annotated" (what undoing the first mark of an image appends). An extension
+    /// of DESIGN §4's three statuses: without it an undo of the first mark could not be journaled.
+    Cleared,
+}
+
+/// Which user action appended the record. Lets the annotator rebuild undo/redo history on reopen.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Op {
+    #[default]
+    Set,
+    Undo,
+    Redo,
+}
+
+/// Camera intrinsics in pixels (for the `normalized` labeling profile).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Intrinsics {
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+}
+
+/// Floor–wall edges, each `[u1, v1, u2, v2]` in raw pixels. The VP is their least-squares
+/// intersection; the median line is the locus of midpoints between the left and right edge at
+/// equal rows. `ceiling` holds ceiling–wall edges, used for the VP only.
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+pub struct Segments {
+    #[serde(default)]
+    pub left: Vec<[f64; 4]>,
+    #[serde(default)]
+    pub right: Vec<[f64; 4]>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub ceiling: Vec<[f64; 4]>,
+}
+
+/// One line of the journal.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AnnotationRecord {
+    pub schema_version: u32,
+    /// Path of the image relative to the journal's folder.
+    pub image: String,
+    pub sha256: String,
+    pub width: u32,
+    pub height: u32,
+    pub annotator: String,
+    /// RFC 3339 time of the action.
+    pub time: String,
+    pub status: Status,
+    /// Vanishing point, raw sub-pixel image coordinates (may lie outside the frame).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vp: Option<[f64; 2]>,
+    /// A second point of the median line, below the VP.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub median: Option<[f64; 2]>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub segments: Option<Segments>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub intrinsics: Option<Intrinsics>,
+    #[serde(default, skip_serializing_if = "is_set")]
+    pub op: Op,
+}
+
+fn is_set(op: &Op) -> bool {
+    *op == Op::Set
+}
+
+/// The marks of an `annotated` record, in the form the labeler uses.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Marks {
+    /// VP + second median-line point (preferred when a record has both forms).
+    Points {
+        vp: [f64; 2],
+        median: [f64; 2],
+    },
+    Segments(Segments),
+}
+
+impl AnnotationRecord {
+    /// Check what serde can't: finite coordinates, positive size, marks present for `annotated`.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.width == 0 || self.height == 0 {
+            return Err(format!("image size {}x{} must be positive", self.width, self.height));
+        }
+        if self.image.is_empty() {
+            return Err("empty image path".into());
+        }
+        let mut coords: Vec<(&str, f64)> = Vec::new();
+        if let Some(p) = &self.vp {
+            coords.extend(p.iter().map(|&c| ("vp", c)));
+        }
+        if let Some(p) = &self.median {
+            coords.extend(p.iter().map(|&c| ("median", c)));
+        }
+        if let Some(s) = &self.segments {
+            for seg in s.left.iter().chain(&s.right).chain(&s.ceiling) {
+                coords.extend(seg.iter().map(|&c| ("segments", c)));
+            }
+        }
+        if let Some(k) = &self.intrinsics {
+            coords.extend([("intrinsics", k.fx), ("intrinsics", k.fy), ("intrinsics", k.cx), ("intrinsics", k.cy)]);
+        }
+        if let Some((field, c)) = coords.iter().find(|(_, c)| !c.is_finite()) {
+            return Err(format!("non-finite value {c} in `{field}`"));
+        }
+        if self.status == Status::Annotated {
+            self.marks().map(|_| ())?;
+        }
+        Ok(())
+    }
+
+    /// The marks of an annotated record; an error says which field is missing.
+    pub fn marks(&self) -> Result<Marks, String> {
+        match (&self.vp, &self.median, &self.segments) {
+            (Some(vp), Some(median), _) => Ok(Marks::Points { vp: *vp, median: *median }),
+            (_, _, Some(s)) => Ok(Marks::Segments(s.clone())),
+            (Some(_), None, None) => Err("`vp` given without `median`".into()),
+            (None, Some(_), None) => Err("`median` given without `vp`".into()),
+            (None, None, None) => Err("status `annotated` needs `vp` + `median` or `segments`".into()),
+        }
+    }
+}
+
+/// A journal read leniently: every good record with its line, every bad line as an error.
+#[derive(Debug, Default)]
+pub struct Journal {
+    pub records: Vec<(u64, AnnotationRecord)>,
+    pub errors: Vec<Located>,
+    /// True when the last line had no newline and did not parse: a write torn by a crash.
+    pub torn_tail: bool,
+}
+
+impl Journal {
+    /// The current state: the last record per (image, annotator), with its line, in image order.
+    pub fn latest(&self) -> BTreeMap<(String, String), (u64, &AnnotationRecord)> {
+        let mut out = BTreeMap::new();
+        for (line, r) in &self.records {
+            out.insert((r.image.clone(), r.annotator.clone()), (*line, r));
+        }
+        out
+    }
+}
+
+/// Parse one journal line (already known to be non-empty).
+pub fn parse_record(text: &str) -> Result<AnnotationRecord, String> {
+    let value: serde_json::Value = serde_json::from_str(text).map_err(|e| format!("malformed JSON: {e}"))?;
+    let version = value.get("schema_version").ok_or("missing `schema_version`")?;
+    match version.as_u64() {
+        Some(v) if v == u64::from(SCHEMA_VERSION) => {}
+        _ => return Err(format!("unsupported schema_version {version} (this build reads {SCHEMA_VERSION})")),
+    }
+    let record: AnnotationRecord = serde_json::from_value(value).map_err(|e| format!("bad record: {e}"))?;
+    record.validate()?;
+    Ok(record)
+}
+
+/// Read a journal. I/O failure is an error; bad lines are collected in [`Journal::errors`] so the
+/// caller can report all of them and still use the good ones.
+pub fn read_journal(path: &Path) -> Result<Journal, SchemaError> {
+    let bytes = std::fs::read(path).map_err(|e| SchemaError::io(path, e))?;
+    Ok(parse_journal(path, &bytes))
+}
+
+/// [`read_journal`] on bytes already in memory; `path` only names the source in errors.
+pub fn parse_journal(path: &Path, bytes: &[u8]) -> Journal {
+    let mut journal = Journal::default();
+    let text = String::from_utf8_lossy(bytes);
+    let ends_with_newline = text.ends_with('\n');
+    let lines: Vec<&str> = text.split('\n').collect();
+    let n = lines.len();
+    for (i, line) in lines.into_iter().enumerate() {
+        let line_no = i as u64 + 1;
+        let trimmed = line.trim();
+        if trimmed.is_empty() {
+            continue;
+        }
+        match parse_record(trimmed) {
+            Ok(r) => journal.records.push((line_no, r)),
+            Err(msg) => {
+                let last = i + 1 == n && !ends_with_newline;
+                if last {
+                    journal.torn_tail = true;
+                }
+                let msg = if last { format!("{msg} (torn last line, ignored)") } else { msg };
+                journal.errors.push(Located::new(path, Some(line_no), msg));
+            }
+        }
+    }
+    journal
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn line(extra: &str) -> String {
+        format!(
+            r#"{{"schema_version":1,"image":"a.png","sha256":"00","width":224,"height":224,"annotator":"ann","time":"2026-01-01T00:00:00Z"{extra}}}"#
+        )
+    }
+
+    #[test]
+    fn reads_points_and_segments() {
+        let text = format!(
+            "{}\n{}\n",
+            line(r#","status":"annotated","vp":[150,100],"median":[60,224]"#),
+            line(r#","status":"annotated","segments":{"left":[[0,200,50,150]],"right":[[224,200,170,150]]}"#)
+        );
+        let j = parse_journal(Path::new("j.jsonl"), text.as_bytes());
+        assert!(j.errors.is_empty(), "{:?}", j.errors);
+        assert_eq!(j.records[0].1.marks().unwrap(), Marks::Points { vp: [150.0, 100.0], median: [60.0, 224.0] });
+        assert!(matches!(j.records[1].1.marks().unwrap(), Marks::Segments(_)));
+        // Both lines are for the same (image, annotator): the last one wins.
+        let latest = j.latest();
+        assert_eq!(latest.len(), 1);
+        assert_eq!(latest.values().next().unwrap().0, 2);
+    }
+
+    #[test]
+    fn rejects_unknown_version_status_and_missing_marks_with_line_numbers() {
+        let text = format!(
+            "{}\n{}\n{}\n{}\n",
+            line(r#","status":"skipped""#).replace("\"schema_version\":1", "\"schema_version\":7"),
+            line(r#","status":"maybe""#),
+            line(r#","status":"annotated","vp":[1,2]"#),
+            "{not json"
+        );
+        let j = parse_journal(Path::new("j.jsonl"), text.as_bytes());
+        assert!(j.records.is_empty());
+        let msgs: Vec<String> = j.errors.iter().map(|e| e.to_string()).collect();
+        assert!(msgs[0].starts_with("j.jsonl:1: unsupported schema_version 7"), "{}", msgs[0]);
+        assert!(msgs[1].starts_with("j.jsonl:2: bad record: unknown variant `maybe`"), "{}", msgs[1]);
+        assert!(msgs[2].contains("j.jsonl:3: `vp` given without `median`"), "{}", msgs[2]);
+        assert!(msgs[3].starts_with("j.jsonl:4: malformed JSON"), "{}", msgs[3]);
+        assert!(!j.torn_tail);
+    }
+
+    #[test]
+    fn torn_last_line_is_reported_and_the_rest_kept() {
+        let good = line(r#","status":"unreliable""#);
+        let text = format!("{good}\n{}", &good[..good.len() / 2]);
+        let j = parse_journal(Path::new("j.jsonl"), text.as_bytes());
+        assert_eq!(j.records.len(), 1);
+        assert!(j.torn_tail);
+        assert!(j.errors[0].to_string().contains("torn last line"));
+    }
+
+    #[test]
+    fn round_trips_through_json() {
+        let r = parse_record(&line(r#","status":"annotated","vp":[1.25,2.5],"median":[3,400],"op":"undo""#)).unwrap();
+        let back = parse_record(&serde_json::to_string(&r).unwrap()).unwrap();
+        assert_eq!(r, back);
+        assert_eq!(back.op, Op::Undo);
+    }
+}

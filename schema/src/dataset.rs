@@ -1,0 +1,195 @@
+//! The exported dataset (DESIGN §4): `metadata.csv` in Hugging Face `imagefolder` layout
+//! (`file_name` first) and `dataset.json`; plus the row type of `corridor augment`'s CSV.
+
+use crate::error::SchemaError;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::fmt;
+use std::path::Path;
+
+/// Which noise produced an image (DESIGN §7). `clean` is the untouched source.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Noise {
+    Clean,
+    GaussianMild,
+    GaussianStrong,
+    Motion,
+    Jpeg,
+}
+
+impl Noise {
+    /// The four noises of the paper, in a fixed order (the order a seeded choice indexes).
+    pub const NOISY: [Noise; 4] = [Noise::GaussianMild, Noise::GaussianStrong, Noise::Motion, Noise::Jpeg];
+    pub const ALL: [Noise; 5] = [Noise::Clean, Noise::GaussianMild, Noise::GaussianStrong, Noise::Motion, Noise::Jpeg];
+
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Noise::Clean => "clean",
+            Noise::GaussianMild => "gaussian_mild",
+            Noise::GaussianStrong => "gaussian_strong",
+            Noise::Motion => "motion",
+            Noise::Jpeg => "jpeg",
+        }
+    }
+}
+
+impl fmt::Display for Noise {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Split {
+    Train,
+    Val,
+    Test,
+    /// VP outside the frame: no ω, scored against human LEFT/RIGHT judgments.
+    Unreliable,
+}
+
+impl Split {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Split::Train => "train",
+            Split::Val => "val",
+            Split::Test => "test",
+            Split::Unreliable => "unreliable",
+        }
+    }
+}
+
+impl fmt::Display for Split {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+/// One row of `metadata.csv`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MetadataRow {
+    /// Path relative to the dataset folder, e.g. `images/test/img_0001__motion.png`.
+    pub file_name: String,
+    /// Clockwise-positive ω (rad/s); empty for the `unreliable` split.
+    pub omega: Option<f64>,
+    /// The clean source image this row derives from; a source never spans two splits.
+    pub source_id: String,
+    pub noise: Noise,
+    /// The noise's parameters as a JSON object (`{}` for clean).
+    pub noise_params: String,
+    pub split: Split,
+    /// Optional K-fold index (0-based) of the source, empty when folds were not asked for.
+    pub fold: Option<u32>,
+}
+
+pub const METADATA_COLUMNS: &[&str] = &["file_name", "omega", "source_id", "noise", "noise_params", "split", "fold"];
+
+/// Read metadata.csv and check each row: ω present and finite unless the split is `unreliable`.
+pub fn read_metadata(path: &Path) -> Result<Vec<MetadataRow>, SchemaError> {
+    let rows: Vec<MetadataRow> = crate::io::read_csv(path, METADATA_COLUMNS)?;
+    for (i, r) in rows.iter().enumerate() {
+        let line = Some(i as u64 + 2);
+        match (r.split, r.omega) {
+            (Split::Unreliable, _) => {}
+            (_, None) => return Err(SchemaError::at(path, line, format!("`{}` has no omega", r.file_name))),
+            (_, Some(w)) if !w.is_finite() => {
+                return Err(SchemaError::at(path, line, format!("`{}` has non-finite omega", r.file_name)));
+            }
+            _ => {}
+        }
+        if serde_json::from_str::<serde_json::Map<String, serde_json::Value>>(&r.noise_params).is_err() {
+            return Err(SchemaError::at(path, line, format!("noise_params of `{}` is not a JSON object", r.file_name)));
+        }
+    }
+    Ok(rows)
+}
+
+/// One row of the CSV `corridor augment` writes next to its images.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AugmentRow {
+    pub file_name: String,
+    pub source_id: String,
+    pub noise: Noise,
+    pub noise_params: String,
+    pub omega: f64,
+}
+
+pub const AUGMENT_COLUMNS: &[&str] = &["file_name", "source_id", "noise", "noise_params", "omega"];
+
+/// `dataset.json`: what was built, from what, and the checksum of every file.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DatasetManifest {
+    pub schema_version: u32,
+    pub seed: u64,
+    pub profile: String,
+    pub tool_version: String,
+    /// split → noise → number of images.
+    pub counts: BTreeMap<String, BTreeMap<String, usize>>,
+    /// path relative to the dataset folder → lowercase hex sha256.
+    pub files: BTreeMap<String, String>,
+}
+
+/// Read dataset.json, rejecting other schema versions.
+pub fn read_manifest(path: &Path) -> Result<DatasetManifest, SchemaError> {
+    let bytes = std::fs::read(path).map_err(|e| SchemaError::io(path, e))?;
+    let value: serde_json::Value =
+        serde_json::from_slice(&bytes).map_err(|e| SchemaError::at(path, Some(e.line() as u64), e.to_string()))?;
+    match value.get("schema_version").and_then(|v| v.as_u64()) {
+        Some(v) if v == u64::from(crate::SCHEMA_VERSION) => {}
+        other => {
+            return Err(SchemaError::at(
+                path,
+                None,
+                format!("unsupported schema_version {other:?} (this build reads {})", crate::SCHEMA_VERSION),
+            ));
+        }
+    }
+    serde_json::from_value(value).map_err(|e| SchemaError::at(path, None, e.to_string()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn metadata_round_trip_with_empty_omega_and_fold() {
+        let rows = vec![
+            MetadataRow {
+                file_name: "images/a.png".into(),
+                omega: Some(0.5),
+                source_id: "a".into(),
+                noise: Noise::Motion,
+                noise_params: r#"{"length_px":9.5}"#.into(),
+                split: Split::Train,
+                fold: Some(2),
+            },
+            MetadataRow {
+                file_name: "images/u.png".into(),
+                omega: None,
+                source_id: "u".into(),
+                noise: Noise::Clean,
+                noise_params: "{}".into(),
+                split: Split::Unreliable,
+                fold: None,
+            },
+        ];
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("metadata.csv");
+        crate::io::write_csv_atomic(&p, &rows).unwrap();
+        let text = std::fs::read_to_string(&p).unwrap();
+        assert!(text.starts_with("file_name,omega,source_id,noise,noise_params,split,fold\n"), "{text}");
+        assert_eq!(read_metadata(&p).unwrap(), rows);
+    }
+
+    #[test]
+    fn metadata_without_omega_outside_unreliable_is_an_error() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("metadata.csv");
+        std::fs::write(&p, "file_name,omega,source_id,noise,noise_params,split,fold\nimages/a.png,,a,clean,{},test,\n")
+            .unwrap();
+        let err = read_metadata(&p).unwrap_err().to_string();
+        assert!(err.ends_with("metadata.csv:2: `images/a.png` has no omega"), "{err}");
+    }
+}

@@ -1,0 +1,120 @@
+//! Decoding user images safely: size caps before any pixel is allocated, EXIF orientation,
+//! every colour type to RGB8, and errors that name the file instead of panicking.
+
+use crate::error::SchemaError;
+use image::{ImageDecoder, ImageReader, RgbImage};
+use std::path::Path;
+
+/// Refuse images above this many pixels (a 30000×30000 PNG header would ask for 2.7 GB).
+pub const MAX_PIXELS: u64 = 64_000_000;
+/// Refuse files above this size.
+pub const MAX_FILE_BYTES: u64 = 100 * 1024 * 1024;
+
+/// Read an image file as RGB8, upright (EXIF orientation applied), within the caps above.
+pub fn load_rgb(path: &Path) -> Result<RgbImage, SchemaError> {
+    let meta = std::fs::metadata(path).map_err(|e| SchemaError::io(path, e))?;
+    if meta.len() == 0 {
+        return Err(SchemaError::at(path, None, "empty file (0 bytes)"));
+    }
+    if meta.len() > MAX_FILE_BYTES {
+        return Err(SchemaError::at(
+            path,
+            None,
+            format!("file is {} bytes, over the {MAX_FILE_BYTES}-byte limit", meta.len()),
+        ));
+    }
+    let bad = |e: image::ImageError| SchemaError::at(path, None, format!("cannot decode image: {e}"));
+    let reader = ImageReader::open(path)
+        .map_err(|e| SchemaError::io(path, e))?
+        .with_guessed_format()
+        .map_err(|e| SchemaError::io(path, e))?;
+    let mut decoder = reader.into_decoder().map_err(bad)?;
+    let (w, h) = decoder.dimensions();
+    if u64::from(w) * u64::from(h) > MAX_PIXELS {
+        return Err(SchemaError::at(path, None, format!("image is {w}x{h}, over the {MAX_PIXELS}-pixel limit")));
+    }
+    let orientation = decoder.orientation().map_err(bad)?;
+    let mut img = image::DynamicImage::from_decoder(decoder).map_err(bad)?;
+    img.apply_orientation(orientation);
+    Ok(img.into_rgb8())
+}
+
+/// Lowercase hex sha256 of a byte string.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::{Digest, Sha256};
+    let digest = Sha256::digest(bytes);
+    let mut s = String::with_capacity(64);
+    for b in digest {
+        s.push_str(&format!("{b:02x}"));
+    }
+    s
+}
+
+/// Lowercase hex sha256 of a file's contents.
+pub fn sha256_file(path: &Path) -> Result<String, SchemaError> {
+    let bytes = std::fs::read(path).map_err(|e| SchemaError::io(path, e))?;
+    Ok(sha256_hex(&bytes))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sha256_of_abc_is_the_fips_vector() {
+        assert_eq!(sha256_hex(b"abc"), "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad");
+    }
+
+    #[test]
+    fn zero_byte_corrupt_and_huge_images_are_named_errors() {
+        let dir = tempfile::tempdir().unwrap();
+        let empty = dir.path().join("empty.png");
+        std::fs::write(&empty, b"").unwrap();
+        assert!(load_rgb(&empty).unwrap_err().to_string().contains("empty.png: empty file"));
+
+        let corrupt = dir.path().join("corrupt.jpg");
+        std::fs::write(&corrupt, [0xFF, 0xD8, 0xFF, 0xE0, 0, 16, b'J', b'F', b'I', b'F', 0, 1, 2, 3]).unwrap();
+        let e = load_rgb(&corrupt).unwrap_err().to_string();
+        assert!(e.contains("corrupt.jpg: cannot decode image"), "{e}");
+
+        // A valid PNG signature + IHDR claiming 30000×30000: refused from the header alone.
+        let huge = dir.path().join("huge.png");
+        let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+        let mut ihdr = b"IHDR".to_vec();
+        ihdr.extend(30000u32.to_be_bytes());
+        ihdr.extend(30000u32.to_be_bytes());
+        ihdr.extend([8, 2, 0, 0, 0]);
+        png.extend(13u32.to_be_bytes());
+        png.extend(&ihdr);
+        png.extend(crc32(&ihdr).to_be_bytes());
+        for chunk in [&b"IDAT"[..], &b"IEND"[..]] {
+            png.extend(0u32.to_be_bytes());
+            png.extend(chunk);
+            png.extend(crc32(chunk).to_be_bytes());
+        }
+        std::fs::write(&huge, &png).unwrap();
+        let e = load_rgb(&huge).unwrap_err().to_string();
+        assert!(e.contains("30000x30000, over the 64000000-pixel limit"), "{e}");
+    }
+
+    #[test]
+    fn grey_png_becomes_rgb8() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("g.png");
+        image::GrayImage::from_pixel(3, 2, image::Luma([77])).save(&p).unwrap();
+        let img = load_rgb(&p).unwrap();
+        assert_eq!(img.dimensions(), (3, 2));
+        assert_eq!(img.get_pixel(2, 1).0, [77, 77, 77]);
+    }
+
+    fn crc32(bytes: &[u8]) -> u32 {
+        let mut crc = 0xFFFF_FFFFu32;
+        for &b in bytes {
+            crc ^= u32::from(b);
+            for _ in 0..8 {
+                crc = if crc & 1 != 0 { (crc >> 1) ^ 0xEDB8_8320 } else { crc >> 1 };
+            }
+        }
+        !crc
+    }
+}

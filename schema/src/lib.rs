@@ -1,0 +1,23 @@
+//! File formats of corridor (DESIGN §4): one serde type per file, readers that name the file and
+//! line of every problem, and atomic writers. The JSON Schemas and CSV column tables live next to
+//! this crate in `schema/*.schema.json` and `schema/README.md`.
+//!
+//! Every crate of the workspace sees the on-disk world through this crate, so `augment` and
+//! `trainer` never depend on the root package (DESIGN §5).
+
+pub mod annotation;
+pub mod dataset;
+pub mod error;
+pub mod image_io;
+pub mod io;
+pub mod judgment;
+pub mod labels;
+
+pub use annotation::{AnnotationRecord, Intrinsics, Marks, Op, Segments, Status, read_journal};
+pub use dataset::{AugmentRow, DatasetManifest, MetadataRow, Noise, Split};
+pub use error::{Located, SchemaError};
+pub use judgment::{Choice, JudgmentRow};
+pub use labels::LabelRow;
+
+/// The one schema version every file of this release writes. Readers reject any other value.
+pub const SCHEMA_VERSION: u32 = 1;

@@ -1,0 +1,116 @@
+//! Argument types shared by several commands.
+
+use crate::control::{Form, LabelProfile, Units};
+use corridor_schema::Intrinsics;
+
+/// Parse `U,V` (either may be negative or fractional: points may lie outside the frame).
+pub fn parse_point(s: &str) -> Result<[f64; 2], String> {
+    let (a, b) = s.split_once(',').ok_or_else(|| format!("expected U,V (e.g. 150,100), got `{s}`"))?;
+    let parse = |t: &str| {
+        t.trim().parse::<f64>().ok().filter(|v| v.is_finite()).ok_or_else(|| format!("`{t}` is not a finite number"))
+    };
+    Ok([parse(a)?, parse(b)?])
+}
+
+/// Parse `W,H` or `WxH` (positive integers).
+pub fn parse_size(s: &str) -> Result<[u32; 2], String> {
+    let (a, b) = s.split_once([',', 'x']).ok_or_else(|| format!("expected W,H or WxH (e.g. 640x480), got `{s}`"))?;
+    let parse = |t: &str| {
+        t.trim().parse::<u32>().ok().filter(|&v| v > 0).ok_or_else(|| format!("`{t}` is not a positive integer"))
+    };
+    Ok([parse(a)?, parse(b)?])
+}
+
+/// The labeling profile and its overrides (DESIGN §2): defaults reproduce the paper.
+#[derive(Debug, Clone, clap::Args)]
+pub struct ProfileArgs {
+    /// Feature units: `paper` (224×224, 1 m = 5675 px, λ = 100, VP must be inside the frame) or
+    /// `normalized` (from intrinsics, λ = 2.2, VP may lie outside)
+    #[arg(long, value_enum, default_value = "paper")]
+    pub profile: Units,
+    /// Inverse of J_ω: `pinv` (the law, eq. 4) or `transpose` (the paper's expanded eq. 8)
+    #[arg(long, value_enum, default_value = "pinv")]
+    pub form: Form,
+    /// Error gain λ [default: 100 for paper, 2.2 for normalized]
+    #[arg(long)]
+    pub lambda: Option<f64>,
+    /// Camera height h above the floor, m [default: 0.5]
+    #[arg(long = "h")]
+    pub h: Option<f64>,
+    /// Forward speed ν*, m/s [default: 0.2]
+    #[arg(long = "v")]
+    pub v: Option<f64>,
+    /// Camera distance l ahead of the wheel axle, m [default: 0]
+    #[arg(long = "l", allow_hyphen_values = true)]
+    pub l: Option<f64>,
+    /// Lateral camera offset w, m [default: 0]
+    #[arg(long = "w", allow_hyphen_values = true)]
+    pub w: Option<f64>,
+    /// Focal length fx in pixels (normalized profile; overrides the record's intrinsics)
+    #[arg(long)]
+    pub fx: Option<f64>,
+    /// Focal length fy in pixels
+    #[arg(long)]
+    pub fy: Option<f64>,
+    /// Principal point cx in pixels
+    #[arg(long, allow_hyphen_values = true)]
+    pub cx: Option<f64>,
+    /// Principal point cy in pixels
+    #[arg(long, allow_hyphen_values = true)]
+    pub cy: Option<f64>,
+}
+
+impl ProfileArgs {
+    pub fn profile(&self) -> Result<LabelProfile, String> {
+        let mut p = LabelProfile::for_units(self.profile);
+        p.form = self.form;
+        let g = &mut p.gains;
+        let set = |dst: &mut f64, v: Option<f64>, name: &str| -> Result<(), String> {
+            if let Some(v) = v {
+                if !v.is_finite() {
+                    return Err(format!("--{name} must be a finite number"));
+                }
+                *dst = v;
+            }
+            Ok(())
+        };
+        set(&mut g.lambda, self.lambda, "lambda")?;
+        set(&mut g.h, self.h, "h")?;
+        set(&mut g.v_star, self.v, "v")?;
+        set(&mut g.l, self.l, "l")?;
+        set(&mut g.w, self.w, "w")?;
+        if g.h <= 0.0 {
+            return Err("--h (camera height) must be positive".into());
+        }
+        Ok(p)
+    }
+
+    /// Intrinsics from the flags, if all four are given; an error if only some are.
+    pub fn intrinsics(&self) -> Result<Option<Intrinsics>, String> {
+        match (self.fx, self.fy, self.cx, self.cy) {
+            (Some(fx), Some(fy), Some(cx), Some(cy)) => {
+                if fx <= 0.0 || fy <= 0.0 {
+                    return Err("--fx and --fy must be positive".into());
+                }
+                Ok(Some(Intrinsics { fx, fy, cx, cy }))
+            }
+            (None, None, None, None) => Ok(None),
+            _ => Err("give all four of --fx --fy --cx --cy, or none".into()),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn points_and_sizes_parse_with_signs_and_reject_junk() {
+        assert_eq!(parse_point("-40,300.5").unwrap(), [-40.0, 300.5]);
+        assert!(parse_point("40").is_err());
+        assert!(parse_point("nan,1").is_err());
+        assert_eq!(parse_size("640x480").unwrap(), [640, 480]);
+        assert_eq!(parse_size("224,224").unwrap(), [224, 224]);
+        assert!(parse_size("0x5").is_err());
+    }
+}

@@ -1,0 +1,61 @@
+//! `corridor bench`: throughput of each stage on this machine, in images per second.
+//!
+//! Each stage's measurement lives with the stage (`synth::bench`, `corridor_augment::bench`, …);
+//! this file runs it in a thread pool of the asked size and prints the figures.
+
+use anyhow::{Result, bail};
+use std::process::ExitCode;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Stage {
+    Augment,
+    Tvs,
+    Synth,
+    Train,
+    Infer,
+}
+
+#[derive(Debug, clap::Args)]
+#[command(after_help = "Figures are images per second on this machine. Examples:\n  \
+corridor bench augment --threads 1\n  corridor bench synth --json")]
+pub struct Args {
+    /// Which stage to measure
+    #[arg(value_enum)]
+    pub stage: Stage,
+    /// Worker threads [default: all cores]
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Print one JSON object of img/s figures instead of a table
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// One measured figure: a key (stable, used in `--json`) and images per second.
+pub type Figure = (String, f64);
+
+fn measure(stage: Stage) -> Result<Vec<Figure>> {
+    match stage {
+        Stage::Augment => bail!("bench augment: not built yet"),
+        Stage::Tvs => bail!("bench tvs: not built yet"),
+        Stage::Synth => bail!("bench synth: not built yet"),
+        Stage::Train => bail!("bench train: not built yet"),
+        Stage::Infer => bail!("bench infer: not built yet"),
+    }
+}
+
+pub fn run(a: Args) -> Result<ExitCode> {
+    let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+    let figures = pool.install(|| measure(a.stage))?;
+    if a.json {
+        let obj: serde_json::Map<String, serde_json::Value> =
+            figures.iter().map(|(k, v)| (k.clone(), serde_json::json!(v))).collect();
+        println!("{}", serde_json::Value::Object(obj));
+    } else {
+        println!("{:<24} {:>12}   ({threads} threads)", "figure", "img/s");
+        for (k, v) in &figures {
+            println!("{k:<24} {v:>12.1}");
+        }
+    }
+    Ok(ExitCode::SUCCESS)
+}

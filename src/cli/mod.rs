@@ -1,0 +1,62 @@
+//! The `corridor` command line (DESIGN §6). One file per command; this file only routes.
+//!
+//! Exit codes: 0 success, 1 bad input (the message names file, line/record and problem),
+//! 2 usage error (clap).
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+mod args;
+mod bench;
+mod deep_feature;
+mod label;
+mod omega;
+
+pub use args::{ProfileArgs, parse_point, parse_size};
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "corridor",
+    version,
+    about = "Corridor-following: label, augment, build, train and evaluate a steering CNN",
+    long_about = "corridor turns annotated corridor photographs into a training set for a CNN that \
+steers a wheelchair (Dorbala, Hafez, Jawahar, IROS 2019), and trains and scores that CNN.\n\n\
+Angular velocity ω is reported clockwise-positive (turn right > 0), in rad/s, as in the paper.\n\
+Pixels are (u, v) with the origin top-left and v pointing down.",
+    after_help = "Examples:\n  corridor omega --vp 150,100 --median 60,224 --size 224,224\n  \
+corridor label sample_data/annotations.jsonl --out labels.csv"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// ω from a vanishing point and a median-line point (the control law, paper eq. 1–4)
+    Omega(omega::Args),
+    /// x_v from ω by inverting the deep-feature law ω = λ(x_v + x_v³) (paper eq. 9, Cardano)
+    DeepFeature(deep_feature::Args),
+    /// Turn an annotation journal into labels.csv
+    Label(label::Args),
+    /// Throughput of a stage on this machine (img/s)
+    Bench(bench::Args),
+}
+
+/// Parse the command line, run the command, map errors to exit code 1.
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Omega(a) => omega::run(a),
+        Command::DeepFeature(a) => deep_feature::run(a),
+        Command::Label(a) => label::run(a),
+        Command::Bench(a) => bench::run(a),
+    };
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
