@@ -37,7 +37,7 @@ fn measure(stage: Stage) -> Result<Vec<Figure>> {
     match stage {
         Stage::Augment => bail!("bench augment: not built yet"),
         Stage::Tvs => bail!("bench tvs: not built yet"),
-        Stage::Synth => bail!("bench synth: not built yet"),
+        Stage::Synth => crate::synth::bench::measure(),
         Stage::Train => bail!("bench train: not built yet"),
         Stage::Infer => bail!("bench infer: not built yet"),
     }

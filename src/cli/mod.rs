@@ -11,6 +11,7 @@ mod bench;
 mod deep_feature;
 mod label;
 mod omega;
+mod synth;
 
 pub use args::{ProfileArgs, parse_point, parse_size};
 
@@ -41,6 +42,8 @@ pub enum Command {
     Label(label::Args),
     /// Throughput of a stage on this machine (img/s)
     Bench(bench::Args),
+    /// Render synthetic corridors with exact VP, median line, edges and ω
+    Synth(synth::Args),
 }
 
 /// Parse the command line, run the command, map errors to exit code 1.
@@ -51,6 +54,7 @@ pub fn main() -> ExitCode {
         Command::DeepFeature(a) => deep_feature::run(a),
         Command::Label(a) => label::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Synth(a) => synth::run(a),
     };
     match result {
         Ok(code) => code,

@@ -1,0 +1,135 @@
+//! End-to-end tests of `corridor synth` through the real binary.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn corridor(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_corridor")).args(args).output().expect("run corridor")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Every file under `dir`, by relative path.
+fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
+    let mut out = BTreeMap::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                out.insert(p.strip_prefix(dir).unwrap().to_string_lossy().into_owned(), std::fs::read(&p).unwrap());
+            }
+        }
+    }
+    out
+}
+
+fn synth(out: &Path, threads: &str, extra: &[&str]) -> Output {
+    let mut args = vec!["synth", "--out", out.to_str().unwrap(), "--count", "10", "--seed", "42", "--size", "64x48"];
+    args.extend(["--threads", threads, "--unreliable-share", "0.3"]);
+    args.extend(extra);
+    corridor(&args)
+}
+
+#[test]
+fn same_seed_gives_byte_identical_outputs_at_one_and_two_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    let o = synth(&a, "1", &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = synth(&b, "2", &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let (fa, fb) = (files(&a), files(&b));
+    assert_eq!(fa.keys().collect::<Vec<_>>(), fb.keys().collect::<Vec<_>>());
+    assert_eq!(fa.len(), 10 + 4, "{:?}", fa.keys());
+    for (k, v) in &fa {
+        assert!(v == &fb[k], "{k} differs between --threads 1 and 2");
+    }
+    // Another seed gives other images.
+    let c = dir.path().join("c");
+    let o = corridor(&["synth", "--out", c.to_str().unwrap(), "--count", "2", "--seed", "43", "--size", "64x48"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_ne!(files(&c)["images/synth_000000.png"], fa["images/synth_000000.png"]);
+}
+
+#[test]
+fn outputs_agree_with_each_other_and_with_corridor_label() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s");
+    let o = synth(&out, "2", &["--format", "jpg"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+
+    let journal = corridor_schema::read_journal(&out.join("annotations.jsonl")).unwrap();
+    assert!(journal.errors.is_empty(), "{:?}", journal.errors);
+    let truth = corridor_schema::truth::read_truth(&out.join("truth.csv")).unwrap();
+    assert_eq!(journal.records.len(), 10);
+    assert_eq!(truth.len(), 10);
+    // Exactly round(0.3 · 10) unreliable images, marked consistently everywhere.
+    assert_eq!(truth.iter().filter(|r| !r.reliable).count(), 3);
+    for ((_, rec), row) in journal.records.iter().zip(&truth) {
+        assert_eq!(rec.image, row.image);
+        assert!(rec.image.ends_with(".jpg"));
+        assert_eq!(rec.annotator, "synth");
+        let file = out.join(&rec.image);
+        assert_eq!(rec.sha256, corridor_schema::image_io::sha256_file(&file).unwrap());
+        let img = corridor_schema::image_io::load_rgb(&file).unwrap();
+        assert_eq!((img.width(), img.height()), (64, 48));
+        let inside = (0.0..=64.0).contains(&row.vp_u) && (0.0..=48.0).contains(&row.vp_v);
+        assert_eq!(row.reliable, inside, "{}", row.image);
+        if row.reliable {
+            assert_eq!(rec.status, corridor_schema::Status::Annotated);
+            assert_eq!(rec.vp, Some([row.vp_u, row.vp_v]));
+            let s = rec.segments.as_ref().unwrap();
+            assert_eq!(s.left.len() + s.right.len(), 2, "{}: both floor–wall edges in view", rec.image);
+        } else {
+            assert_eq!(rec.status, corridor_schema::Status::Unreliable);
+            assert!(rec.vp.is_none() && rec.median.is_none());
+        }
+    }
+
+    // Judgments: 3 passes over the unreliable images, each choosing the sign of the true ω.
+    let judged = corridor_schema::judgment::read_judgments(&out.join("judgments.csv")).unwrap();
+    assert_eq!(judged.len(), 9);
+    for j in &judged {
+        let row = truth.iter().find(|r| r.image == j.image).unwrap();
+        assert!(!row.reliable);
+        let want = if row.omega > 0.0 { corridor_schema::Choice::Right } else { corridor_schema::Choice::Left };
+        assert_eq!(j.choice, want);
+    }
+
+    // `corridor label` on the journal reproduces the ground-truth ω of every reliable image.
+    let labels = dir.path().join("labels.csv");
+    let o = corridor(&["label", out.join("annotations.jsonl").to_str().unwrap(), "--out", labels.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows = corridor_schema::labels::read_labels(&labels).unwrap();
+    assert_eq!(rows.len(), 7);
+    for r in rows {
+        let t = truth.iter().find(|t| t.image == r.image).unwrap();
+        assert!((r.omega - t.omega).abs() < 1e-9, "{}: {} vs {}", r.image, r.omega, t.omega);
+    }
+}
+
+#[test]
+fn refuses_to_overwrite_a_run_and_rejects_bad_arguments() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("s");
+    let args = ["synth", "--out", out.to_str().unwrap(), "--count", "1", "--size", "32x24"];
+    assert!(corridor(&args).status.success());
+    let o = corridor(&args);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("already exists"), "{}", stderr(&o));
+    let mut again = args.to_vec();
+    again.push("--overwrite");
+    assert!(corridor(&again).status.success());
+
+    let o = corridor(&["synth", "--out", out.to_str().unwrap(), "--count", "1", "--unreliable-share", "1.5"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("--unreliable-share must be in [0, 1]"), "{}", stderr(&o));
+    let o = corridor(&["synth", "--out", out.to_str().unwrap(), "--count", "1", "--size", "64"]);
+    assert_eq!(o.status.code(), Some(2));
+}
