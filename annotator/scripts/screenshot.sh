@@ -1,0 +1,71 @@
+#!/usr/bin/env bash
+# A real corridor-annotator window under Xvfb (eframe glow on llvmpipe), driven with xdotool:
+# opens a drawn corridor image, clicks a VP and a median-line point, hovers near the VP (live
+# line, loupe, side panel with x_v, θ_v, ω), then saves a screenshot.
+#
+#   annotator/scripts/screenshot.sh [OUT.png]      (default docs/annotator.png)
+#
+# Needs: Xvfb, xdotool, ImageMagick (`apt-get install -y xvfb xdotool imagemagick`).
+set -euo pipefail
+cd "$(dirname "$0")/../.."
+out=${1:-docs/annotator.png}
+for tool in Xvfb xdotool convert import; do
+  command -v "$tool" >/dev/null || { echo "screenshot.sh: $tool not installed" >&2; exit 1; }
+done
+export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-$HOME/.cache/corridor-target}
+cargo build --release -q -p corridor-annotator
+bin=$CARGO_TARGET_DIR/release/corridor-annotator
+
+work=$(mktemp -d)
+cleanup() {
+  [ -n "${app_pid:-}" ] && kill "$app_pid" 2>/dev/null || true
+  [ -n "${xvfb_pid:-}" ] && kill "$xvfb_pid" 2>/dev/null || true
+  rm -rf "$work"
+}
+trap cleanup EXIT
+
+# A corridor drawn in perspective: VP at (760, 330) in a 1280x960 frame, floor, walls,
+# ceiling, doors, and a median stripe on the floor.
+mkdir -p "$work/images"
+convert -size 1280x960 xc:'#8a8f96' \
+  -fill '#5b4a3a' -draw "polygon 0,960 1280,960 860,420 660,420" \
+  -fill '#c9c3b5' -draw "polygon 0,0 660,240 660,420 0,960" \
+  -fill '#b9b3a5' -draw "polygon 1280,0 860,240 860,420 1280,960" \
+  -fill '#e8e6e0' -draw "polygon 0,0 1280,0 860,240 660,240" \
+  -fill '#3d4a5c' -draw "polygon 660,240 860,240 860,420 660,420" \
+  -fill '#6b4f35' -draw "polygon 120,300 260,345 260,770 120,840" \
+  -fill '#6b4f35' -draw "polygon 1160,300 1040,345 1040,770 1160,840" \
+  -fill '#d8c9a0' -draw "polygon 690,960 830,960 765,420 755,420" \
+  -quality 92 "$work/images/corridor_001.jpg"
+cp "$work/images/corridor_001.jpg" "$work/images/corridor_002.jpg"
+
+display=:${SCREENSHOT_DISPLAY:-97}
+Xvfb "$display" -screen 0 1280x820x24 -nolisten tcp >/dev/null 2>&1 &
+xvfb_pid=$!
+export DISPLAY=$display
+for _ in $(seq 50); do xdotool getdisplaygeometry >/dev/null 2>&1 && break; sleep 0.1; done
+
+CORRIDOR_ANNOTATOR_PRINT_CANVAS=1 "$bin" "$work" --annotator demo >"$work/app.log" 2>&1 &
+app_pid=$!
+wid=$(xdotool search --sync --onlyvisible --name corridor-annotator | head -1)
+xdotool windowmove --sync "$wid" 0 0 windowsize --sync "$wid" 1280 820 windowfocus --sync "$wid"
+sleep 2
+# The app prints its canvas rect and image size once the image is on screen:
+# "canvas x0 y0 x1 y1 image W H".
+for _ in $(seq 100); do grep -q '^canvas ' "$work/app.log" && break; sleep 0.1; done
+read -r _ x0 y0 x1 y1 _ iw ih < <(grep '^canvas ' "$work/app.log" | tail -1)
+# Image pixel → window position at zoom 1 (the fitted view).
+at() {
+  awk -v x0="$x0" -v y0="$y0" -v x1="$x1" -v y1="$y1" -v w="$iw" -v h="$ih" -v u="$1" -v v="$2" 'BEGIN {
+    sx = (x1 - x0) / w; sy = (y1 - y0) / h; s = 0.9 * (sx < sy ? sx : sy);
+    printf "%d %d", (x0 + x1) / 2 + (u - w / 2) * s, (y0 + y1) / 2 + (v - h / 2) * s }'
+}
+click() { xdotool mousemove --window "$wid" $(at "$1" "$2"); sleep 0.3; xdotool click --window "$wid" 1; sleep 0.4; }
+click 760 330
+click 760 900
+xdotool mousemove --window "$wid" $(at 790 360)
+sleep 1.5
+mkdir -p "$(dirname "$out")"
+import -window root "$out"
+echo "screenshot.sh: wrote $out; journal:"
+cat "$work/annotations.jsonl"

@@ -1,0 +1,329 @@
+//! Annotate mode on screen: toolbar with progress, the canvas, and a side panel with the live
+//! features and ω. All state changes go through [`Session`]; this file only draws and routes.
+
+use crate::canvas::{self, CanvasEvent, CanvasInput, Interaction, View};
+use crate::help::{self, Action};
+use crate::loader::{Loader, TextureCache, prefetch_order};
+use crate::session::{ImageState, MarkMode, Session, Side, features_of};
+use corridor_schema::Marks;
+use egui::{Color32, RichText};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Decoded images kept as textures: current, two ahead, one behind, and one spare.
+pub const CACHE_IMAGES: usize = 5;
+/// Worker threads decoding images.
+pub const DECODE_THREADS: usize = 2;
+
+/// Time from pressing "next" to the new image being drawn.
+#[derive(Debug, Default, Clone)]
+pub struct SwitchClock {
+    started: Option<(usize, Instant)>,
+    /// Every measured switch (ms), for the side panel and the switch-time benchmark.
+    pub samples_ms: Vec<f64>,
+}
+
+impl SwitchClock {
+    pub fn last_ms(&self) -> Option<f64> {
+        self.samples_ms.last().copied()
+    }
+}
+
+pub struct AnnotateView {
+    pub session: Session,
+    loader: Option<Loader>,
+    textures: TextureCache,
+    pub view: View,
+    inter: Interaction,
+    pub switch: SwitchClock,
+    /// Where the canvas was last drawn (tests and the screenshot script aim clicks with it).
+    pub last_canvas_rect: Option<egui::Rect>,
+    shown_index: Option<usize>,
+    hover: Option<[f64; 2]>,
+    last_hover_screen: Option<egui::Pos2>,
+}
+
+impl AnnotateView {
+    pub fn new(session: Session) -> Self {
+        AnnotateView {
+            session,
+            loader: None,
+            textures: TextureCache::new(CACHE_IMAGES),
+            view: View::default(),
+            inter: Interaction::default(),
+            switch: SwitchClock::default(),
+            last_canvas_rect: None,
+            shown_index: None,
+            hover: None,
+            last_hover_screen: None,
+        }
+    }
+
+    /// Whether the current image is decoded and on screen (its marks can be saved).
+    pub fn current_ready(&self) -> bool {
+        self.session.current_meta().is_some() && self.shown_index == Some(self.session.index)
+    }
+
+    pub fn cached_textures(&self) -> usize {
+        self.textures.len()
+    }
+
+    fn pump_loader(&mut self, ctx: &egui::Context) {
+        if self.session.is_empty() {
+            return;
+        }
+        let loader = self.loader.get_or_insert_with(|| {
+            let paths = self.session.images.iter().map(|i| i.path.clone()).collect();
+            let ctx = ctx.clone();
+            Loader::new(paths, DECODE_THREADS, Arc::new(move || ctx.request_repaint()))
+        });
+        let keep = prefetch_order(self.session.index, self.session.images.len());
+        for done in loader.poll() {
+            let index = done.0;
+            if let Some(meta) = self.textures.insert(ctx, done, &keep) {
+                self.session.meta[index] = Some(meta);
+            }
+        }
+        let max_side = ctx.input(|i| i.max_texture_side);
+        let textures = &self.textures;
+        loader.want(&keep, &|i| textures.contains(i), max_side);
+    }
+
+    fn apply(&mut self, action: Action, help_open: &mut bool) {
+        let s = &mut self.session;
+        match action {
+            Action::Next => s.next(),
+            Action::Prev => s.prev(),
+            Action::NextUnannotated => s.jump_next_unannotated(),
+            Action::Unreliable => {
+                if s.set_status(ImageState::Unreliable) || s.current().current == ImageState::Unreliable {
+                    s.next();
+                }
+            }
+            Action::Skip => {
+                if s.set_status(ImageState::Skipped) || s.current().current == ImageState::Skipped {
+                    s.next();
+                }
+            }
+            Action::Clear => {
+                s.set_status(ImageState::Cleared);
+            }
+            Action::Undo => s.undo(),
+            Action::Redo => s.redo(),
+            Action::ToggleMarkMode => s.toggle_mark_mode(),
+            Action::ToggleSide => s.toggle_side(),
+            Action::CancelDraft => {
+                if *help_open {
+                    *help_open = false;
+                } else {
+                    s.cancel_draft();
+                }
+            }
+            Action::ZoomReset => self.view.reset(),
+            Action::ZoomIn | Action::ZoomOut => {
+                if let (Some(rect), Some(meta)) = (self.last_canvas_rect, s.current_meta()) {
+                    let at = self.last_hover_screen.unwrap_or(rect.center());
+                    let f = if action == Action::ZoomIn { 2f64.sqrt() } else { 1.0 / 2f64.sqrt() };
+                    self.view.zoom_at(rect, [meta.width, meta.height], at, f);
+                }
+            }
+            Action::Help => *help_open = !*help_open,
+            Action::Left | Action::Right | Action::Unsure => {}
+        }
+    }
+
+    pub fn ui(&mut self, ui: &mut egui::Ui, help_open: &mut bool) {
+        let ctx = ui.ctx().clone();
+        self.pump_loader(&ctx);
+        for a in help::pressed(ui, help::ANNOTATE_KEYS) {
+            self.apply(a, help_open);
+        }
+        if self.shown_index != Some(self.session.index) && !self.session.is_empty() {
+            // A new image: fit it, and start the switch clock if it isn't on screen yet.
+            if self.switch.started.map(|(i, _)| i) != Some(self.session.index) {
+                self.switch.started = Some((self.session.index, Instant::now()));
+                self.view.reset();
+                self.inter = Interaction::default();
+            }
+        }
+        // Ask for the new image at once rather than next frame.
+        self.pump_loader(&ctx);
+
+        egui::Panel::top("toolbar").show(ui, |ui| self.toolbar(ui));
+        egui::Panel::right("side").default_size(280.0).resizable(true).show(ui, |ui| self.side_panel(ui));
+        egui::Panel::bottom("status").show(ui, |ui| self.status_line(ui));
+        egui::CentralPanel::no_frame().show(ui, |ui| self.canvas(ui));
+
+        if *help_open {
+            help::overlay(&ctx, "Keys — annotate", help::ANNOTATE_KEYS, help::ANNOTATE_MOUSE, help_open);
+        }
+    }
+
+    fn canvas(&mut self, ui: &mut egui::Ui) {
+        let index = self.session.index;
+        let meta = self.session.current_meta().cloned();
+        let live = self.session.live_points(self.hover);
+        let placeholder = match self.textures.errors.get(&index) {
+            Some(e) => format!("cannot show this image: {e}"),
+            None if self.session.is_empty() => "no .jpg/.png images in this folder".to_string(),
+            None => "loading…".to_string(),
+        };
+        let texture = if meta.is_some() { self.textures.get(index).cloned() } else { None };
+        let input = CanvasInput {
+            texture: texture.as_ref(),
+            size: texture.as_ref().and(meta.as_ref()).map(|m| [m.width, m.height]),
+            draft: Some(&self.session.draft),
+            mode: self.session.mode,
+            live,
+            editable: true,
+            placeholder: &placeholder,
+        };
+        let out = canvas::show(ui, &mut self.view, &mut self.inter, &input);
+        self.last_canvas_rect = Some(out.rect);
+        self.hover = out.hover_image;
+        self.last_hover_screen = ui.input(|i| i.pointer.hover_pos()).filter(|p| out.rect.contains(*p));
+        if texture.is_some() && self.shown_index != Some(index) {
+            self.shown_index = Some(index);
+            // For annotator/scripts/screenshot.sh, which aims real clicks at image pixels.
+            if std::env::var_os("CORRIDOR_ANNOTATOR_PRINT_CANVAS").is_some()
+                && let Some(m) = &meta
+            {
+                let r = out.rect;
+                eprintln!("canvas {} {} {} {} image {} {}", r.min.x, r.min.y, r.max.x, r.max.y, m.width, m.height);
+            }
+            if let Some((i, t0)) = self.switch.started.take()
+                && i == index
+            {
+                self.switch.samples_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+            }
+        }
+        for e in out.events {
+            match e {
+                CanvasEvent::Click(p) => self.session.click(p),
+                CanvasEvent::BeginDrag(_) => self.session.begin_drag(),
+                CanvasEvent::Drag(h, p) => self.session.drag_handle(h, p),
+                CanvasEvent::EndDrag => self.session.end_drag(),
+            }
+        }
+    }
+
+    fn toolbar(&mut self, ui: &mut egui::Ui) {
+        let p = self.session.progress();
+        ui.horizontal(|ui| {
+            ui.strong("corridor-annotator");
+            ui.label(format!("· {} · annotator {}", self.session.dir.display(), self.session.annotator));
+        });
+        let text = format!(
+            "done {} · unreliable {} · skipped {} · remaining {}  (of {})",
+            p.annotated,
+            p.unreliable,
+            p.skipped,
+            p.remaining,
+            p.total()
+        );
+        ui.add(egui::ProgressBar::new(p.fraction_done()).text(text));
+    }
+
+    fn side_panel(&mut self, ui: &mut egui::Ui) {
+        let s = &self.session;
+        if s.is_empty() {
+            ui.label("No images.");
+            return;
+        }
+        ui.heading(format!("Image {} / {}", s.index + 1, s.images.len()));
+        ui.label(RichText::new(&s.images[s.index].rel).monospace());
+        if let Some(m) = s.current_meta() {
+            ui.label(format!("{} × {} px", m.width, m.height));
+        }
+        ui.separator();
+        let h = s.current();
+        let status = match &h.current {
+            ImageState::Cleared => "not annotated".to_string(),
+            ImageState::Annotated(Marks::Points { .. }) => "annotated (VP + median point)".into(),
+            ImageState::Annotated(Marks::Segments(_)) => "annotated (floor–wall edges)".into(),
+            ImageState::Unreliable => "UNRELIABLE".into(),
+            ImageState::Skipped => "skipped".into(),
+        };
+        ui.label(RichText::new(format!("Saved: {status}")).strong());
+        match &s.save_error {
+            Some(e) => {
+                ui.colored_label(Color32::RED, e);
+            }
+            None if s.saved_count > 0 => {
+                ui.colored_label(Color32::LIGHT_GREEN, format!("{} change(s) saved and fsync'd", s.saved_count));
+            }
+            None => {}
+        }
+        ui.label(format!("undo {} · redo {}", h.undo_depth(), h.redo_depth()));
+        ui.separator();
+        let mode = match s.mode {
+            MarkMode::Points => "VP + median point".to_string(),
+            MarkMode::Segments => {
+                format!("floor–wall edges, now: {} (Tab)", if s.draft.side == Side::Left { "LEFT" } else { "RIGHT" })
+            }
+        };
+        ui.label(format!("Marking (M): {mode}"));
+        let next = match s.mode {
+            MarkMode::Points => match (s.draft.vp, s.draft.median) {
+                (None, _) => "click the vanishing point",
+                (Some(_), None) => "click a point on the median line below the VP",
+                _ => "drag a handle to adjust; a click starts a new pair",
+            },
+            MarkMode::Segments => match s.draft.pending {
+                None => "click the first end of an edge",
+                Some(_) => "click the second end of the edge",
+            },
+        };
+        ui.label(RichText::new(next).italics());
+        ui.separator();
+        ui.strong("Features (paper profile)");
+        match (s.live_points(self.hover), s.current_meta()) {
+            (Some((vp, med)), Some(meta)) => {
+                ui.monospace(format!("VP      ({:.2}, {:.2})", vp.u, vp.v));
+                ui.monospace(format!("median  ({:.2}, {:.2})", med.u, med.v));
+                match features_of(vp, med, meta, &s.profile) {
+                    Ok((f, w)) => {
+                        ui.monospace(format!("x_v   {:+.6}", f.x_v));
+                        ui.monospace(format!("θ_v   {:+.6} rad", f.theta_v));
+                        ui.monospace(format!("ρ     {:+.6}", f.rho));
+                        ui.monospace(RichText::new(format!("ω     {:+.6} rad/s", w.0)).strong());
+                        ui.label(if w.0 > 0.0 {
+                            "-> turn right (clockwise)"
+                        } else {
+                            "<- turn left (counter-clockwise)"
+                        });
+                    }
+                    Err(e) => {
+                        ui.colored_label(Color32::YELLOW, e.to_string());
+                    }
+                }
+            }
+            _ => {
+                ui.label("—");
+            }
+        }
+        ui.separator();
+        ui.label(format!("zoom {:.0}%", self.view.zoom * 100.0));
+        if let Some(p) = self.hover {
+            ui.monospace(format!("cursor ({:.2}, {:.2})", p[0], p[1]));
+        }
+        if let Some(ms) = self.switch.last_ms() {
+            ui.label(format!("last switch {ms:.0} ms"));
+        }
+        let r = &s.open_report;
+        if r.torn_tail {
+            ui.colored_label(Color32::YELLOW, "The journal's last line was torn by a crash; it was ignored.");
+        }
+        for p in r.problems.iter().take(5) {
+            ui.colored_label(Color32::YELLOW, p);
+        }
+    }
+
+    fn status_line(&mut self, ui: &mut egui::Ui) {
+        ui.horizontal(|ui| {
+            ui.label(format!("journal: {}", self.session.journal_path().display()));
+            ui.separator();
+            ui.label("F1 / H: keys");
+        });
+    }
+}

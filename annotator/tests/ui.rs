@@ -1,0 +1,444 @@
+//! The annotator driven as a person would: clicks at image positions, wheel, drags and key
+//! presses through egui_kittest (no GPU, no display), asserting what lands in the journal.
+//!
+//! Where a click lands is worked out here from the documented view contract — at zoom 1 the
+//! image is centred and scaled by 0.9·min(canvas_w/W, canvas_h/H); the wheel zooms by 2^(1/4)
+//! per notch keeping the point under the cursor fixed; a drag moves the picture with the pointer
+//! — not by calling the app's own mapping code.
+
+use corridor::camera::{ImageSize, Pixel};
+use corridor::control::{LabelProfile, label_pixels};
+use corridor_annotator::judge::{JUDGMENTS_FILE, order_for};
+use corridor_annotator::session::ImageState;
+use corridor_annotator::{AnnotatorApp, Mode};
+use corridor_schema::{AnnotationRecord, Choice, Op, Status, read_journal};
+use egui::{Event, Key, Modifiers, MouseWheelUnit, PointerButton, Pos2, Rect, pos2, vec2};
+use egui_kittest::Harness;
+use egui_kittest::kittest::Queryable;
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+fn make_image(dir: &Path, name: &str, w: u32, h: u32) {
+    let img = image::RgbImage::from_fn(w, h, |u, v| image::Rgb([(u * 255 / w) as u8, (v * 255 / h) as u8, 90]));
+    img.save(dir.join(name)).unwrap();
+}
+
+fn harness(app: AnnotatorApp) -> Harness<'static, AnnotatorApp> {
+    Harness::builder().with_size(vec2(1100.0, 720.0)).build_ui_state(|ui, app: &mut AnnotatorApp| app.show(ui), app)
+}
+
+fn open(dir: &Path, mode: Mode) -> Harness<'static, AnnotatorApp> {
+    let mut h = harness(AnnotatorApp::open(dir, "ann", mode, Some(7)).unwrap());
+    h.step();
+    h
+}
+
+/// Step frames until `done` holds (background decoding), failing after 20 s.
+fn wait_until(h: &mut Harness<'_, AnnotatorApp>, done: impl Fn(&AnnotatorApp) -> bool) {
+    let t0 = Instant::now();
+    while !done(h.state()) {
+        assert!(t0.elapsed() < Duration::from_secs(20), "timed out waiting for the UI");
+        std::thread::sleep(Duration::from_millis(5));
+        h.step();
+    }
+    h.step();
+}
+
+fn wait_image(h: &mut Harness<'_, AnnotatorApp>) {
+    wait_until(h, |a| a.annotate().unwrap().current_ready());
+}
+
+fn canvas(h: &Harness<'_, AnnotatorApp>) -> Rect {
+    h.state().annotate().unwrap().last_canvas_rect.unwrap()
+}
+
+/// Screen position of image pixel `p` at zoom 1 (the fitted view), by the documented contract.
+fn fitted(rect: Rect, size: [f64; 2], p: [f64; 2]) -> Pos2 {
+    let s = 0.9 * (f64::from(rect.width()) / size[0]).min(f64::from(rect.height()) / size[1]);
+    let c = rect.center();
+    pos2((f64::from(c.x) + (p[0] - size[0] / 2.0) * s) as f32, (f64::from(c.y) + (p[1] - size[1] / 2.0) * s) as f32)
+}
+
+fn button(h: &mut Harness<'_, AnnotatorApp>, pos: Pos2, button: PointerButton, pressed: bool) {
+    h.event(Event::PointerButton { pos, button, pressed, modifiers: Modifiers::NONE });
+    h.step();
+}
+
+fn click(h: &mut Harness<'_, AnnotatorApp>, pos: Pos2) {
+    h.hover_at(pos);
+    h.step();
+    button(h, pos, PointerButton::Primary, true);
+    button(h, pos, PointerButton::Primary, false);
+}
+
+fn key(h: &mut Harness<'_, AnnotatorApp>, k: Key) {
+    h.key_press(k);
+    h.step();
+}
+
+fn journal(dir: &Path) -> Vec<AnnotationRecord> {
+    if !dir.join("annotations.jsonl").exists() {
+        return Vec::new();
+    }
+    let j = read_journal(&dir.join("annotations.jsonl")).unwrap();
+    assert!(j.errors.is_empty(), "{:?}", j.errors);
+    j.records.into_iter().map(|(_, r)| r).collect()
+}
+
+fn close(a: [f64; 2], b: [f64; 2], tol: f64) -> bool {
+    (a[0] - b[0]).abs() <= tol && (a[1] - b[1]).abs() <= tol
+}
+
+#[test]
+fn vp_and_median_clicks_save_the_record_whose_omega_is_the_control_law() {
+    let dir = tempfile::tempdir().unwrap();
+    make_image(dir.path(), "a.png", 224, 224);
+    let mut h = open(dir.path(), Mode::Annotate);
+    wait_image(&mut h);
+    let r = canvas(&h);
+    // DESIGN §2's first worked example: VP (150,100), median point (60,224), 224×224.
+    click(&mut h, fitted(r, [224.0, 224.0], [150.0, 100.0]));
+    assert!(journal(dir.path()).is_empty(), "a VP alone is not a record yet");
+    click(&mut h, fitted(r, [224.0, 224.0], [60.0, 224.0]));
+    let recs = journal(dir.path());
+    assert_eq!(recs.len(), 1);
+    let rec = &recs[0];
+    assert_eq!(
+        (rec.status, rec.op, rec.image.as_str(), rec.annotator.as_str()),
+        (Status::Annotated, Op::Set, "a.png", "ann")
+    );
+    assert_eq!((rec.width, rec.height), (224, 224));
+    assert_eq!(rec.sha256, corridor_schema::image_io::sha256_file(&dir.path().join("a.png")).unwrap());
+    let (vp, med) = (rec.vp.unwrap(), rec.median.unwrap());
+    assert!(close(vp, [150.0, 100.0], 1e-3) && close(med, [60.0, 224.0], 1e-3), "{vp:?} {med:?}");
+    // ω of the saved record, as `corridor label` / `corridor omega` compute it...
+    let row = corridor::label::label_record(rec, &LabelProfile::paper(), None).unwrap();
+    let (_, w) = label_pixels(
+        Pixel::new(vp[0], vp[1]),
+        Pixel::new(med[0], med[1]),
+        ImageSize::new(224, 224),
+        None,
+        &LabelProfile::paper(),
+    )
+    .unwrap();
+    assert_eq!(row.omega, w.0);
+    // ...equals the worked example's hand-checked value (clicks are exact to ~1e-4 px).
+    assert!((row.omega - 0.823595).abs() < 2e-5, "ω = {}", row.omega);
+    assert!((row.theta_v - 0.627837).abs() < 2e-5, "θ = {}", row.theta_v);
+    // The side panel shows the same ω.
+    h.get_by_label_contains("ω     +0.8235");
+}
+
+#[test]
+fn clicks_map_to_image_pixels_at_1x_and_at_4x_zoom_after_a_pan() {
+    let dir = tempfile::tempdir().unwrap();
+    make_image(dir.path(), "a.png", 320, 240);
+    let mut h = open(dir.path(), Mode::Annotate);
+    wait_image(&mut h);
+    let r = canvas(&h);
+    let size = [320.0, 240.0];
+    click(&mut h, fitted(r, size, [100.25, 50.5]));
+    // Zoom 4× (8 notches) around P, then pan by D with the right button, then click Q.
+    let p_img = [200.0, 150.0];
+    let p = fitted(r, size, p_img);
+    h.hover_at(p);
+    h.step();
+    h.event(Event::MouseWheel {
+        unit: MouseWheelUnit::Line,
+        delta: vec2(0.0, 8.0),
+        phase: egui::TouchPhase::Move,
+        source: egui::MouseWheelSource::Wheel,
+        modifiers: Modifiers::NONE,
+    });
+    h.step();
+    assert!((h.state().annotate().unwrap().view.zoom - 4.0).abs() < 1e-9);
+    let a = pos2(p.x - 50.0, p.y - 40.0);
+    let d = vec2(-30.0, 25.0);
+    h.hover_at(a);
+    h.step();
+    button(&mut h, a, PointerButton::Secondary, true);
+    h.hover_at(a + d);
+    h.step();
+    button(&mut h, a + d, PointerButton::Secondary, false);
+    let q = pos2(p.x + 37.0, p.y + 61.0);
+    click(&mut h, q);
+    let s4 = 4.0 * 0.9 * (f64::from(r.width()) / size[0]).min(f64::from(r.height()) / size[1]);
+    let expected = [
+        p_img[0] + (f64::from(q.x - p.x) - f64::from(d.x)) / s4,
+        p_img[1] + (f64::from(q.y - p.y) - f64::from(d.y)) / s4,
+    ];
+    let recs = journal(dir.path());
+    assert_eq!(recs.len(), 1);
+    assert!(close(recs[0].vp.unwrap(), [100.25, 50.5], 1e-3), "{:?}", recs[0].vp);
+    assert!(close(recs[0].median.unwrap(), expected, 1e-3), "{:?} vs {expected:?}", recs[0].median);
+    // Zoom reset brings back the fitted view.
+    key(&mut h, Key::Num0);
+    assert_eq!(h.state().annotate().unwrap().view, corridor_annotator::canvas::View::default());
+}
+
+#[test]
+fn undo_then_redo_restores_the_record_also_after_reopening() {
+    let dir = tempfile::tempdir().unwrap();
+    make_image(dir.path(), "a.png", 224, 224);
+    let mut h = open(dir.path(), Mode::Annotate);
+    wait_image(&mut h);
+    let r = canvas(&h);
+    click(&mut h, fitted(r, [224.0, 224.0], [70.0, 110.0]));
+    click(&mut h, fitted(r, [224.0, 224.0], [70.0, 224.0]));
+    let first = journal(dir.path())[0].clone();
+    key(&mut h, Key::Z);
+    let recs = journal(dir.path());
+    assert_eq!(recs.len(), 2);
+    assert_eq!((recs[1].status, recs[1].op), (Status::Cleared, Op::Undo));
+    assert_eq!(h.state().annotate().unwrap().session.current().current, ImageState::Cleared);
+    // Close and reopen: the redo history survives.
+    drop(h);
+    let mut h = open(dir.path(), Mode::Annotate);
+    wait_image(&mut h);
+    assert!(h.state().annotate().unwrap().session.current().can_redo());
+    key(&mut h, Key::Y);
+    let recs = journal(dir.path());
+    assert_eq!(recs.len(), 3);
+    assert_eq!(recs[2].op, Op::Redo);
+    assert_eq!((recs[2].status, recs[2].vp, recs[2].median), (first.status, first.vp, first.median));
+    let s = &h.state().annotate().unwrap().session;
+    assert!(matches!(s.current().current, ImageState::Annotated(_)));
+    assert_eq!((s.current().undo_depth(), s.current().redo_depth()), (1, 0));
+    // The labeler sees the redone record as the current one.
+    let row =
+        corridor::label::label_journal(&dir.path().join("annotations.jsonl"), &LabelProfile::paper(), None).unwrap();
+    assert_eq!(row.rows.len(), 1);
+    assert!((row.rows[0].omega - -0.740048).abs() < 2e-5, "{}", row.rows[0].omega);
+}
+
+#[test]
+fn dragging_a_handle_saves_the_moved_point_and_undo_of_a_click_is_not_journaled() {
+    let dir = tempfile::tempdir().unwrap();
+    make_image(dir.path(), "a.png", 224, 224);
+    let mut h = open(dir.path(), Mode::Annotate);
+    wait_image(&mut h);
+    let r = canvas(&h);
+    let sz = [224.0, 224.0];
+    // A stray first click, undone before it was ever saved.
+    click(&mut h, fitted(r, sz, [10.0, 10.0]));
+    key(&mut h, Key::Z);
+    assert!(h.state().annotate().unwrap().session.draft.vp.is_none());
+    click(&mut h, fitted(r, sz, [150.0, 100.0]));
+    click(&mut h, fitted(r, sz, [60.0, 224.0]));
+    // Drag the VP handle to (160, 90).
+    let from = fitted(r, sz, [150.0, 100.0]);
+    let to = fitted(r, sz, [160.0, 90.0]);
+    h.hover_at(from);
+    h.step();
+    button(&mut h, from, PointerButton::Primary, true);
+    h.hover_at(to);
+    h.step();
+    button(&mut h, to, PointerButton::Primary, false);
+    let recs = journal(dir.path());
+    assert_eq!(recs.len(), 2, "{recs:?}");
+    assert!(close(recs[1].vp.unwrap(), [160.0, 90.0], 1e-3), "{:?}", recs[1].vp);
+    assert!(close(recs[1].median.unwrap(), [60.0, 224.0], 1e-3));
+}
+
+#[test]
+fn floor_wall_edges_give_the_vp_of_their_intersection_even_outside_the_image() {
+    let dir = tempfile::tempdir().unwrap();
+    make_image(dir.path(), "a.png", 320, 240);
+    let mut h = open(dir.path(), Mode::Annotate);
+    wait_image(&mut h);
+    key(&mut h, Key::M);
+    // Zoom out so the canvas reaches well beyond the frame.
+    key(&mut h, Key::Minus);
+    key(&mut h, Key::Minus);
+    let r = canvas(&h);
+    let zoom = h.state().annotate().unwrap().view.zoom;
+    assert!((zoom - 0.5).abs() < 1e-9, "{zoom}");
+    // Edges meeting at (160, -20), above the frame: left through (0, 220), right through (320, 220).
+    let s = 0.5 * 0.9 * (f64::from(r.width()) / 320.0).min(f64::from(r.height()) / 240.0);
+    let at = |p: [f64; 2]| {
+        let c = r.center();
+        pos2((f64::from(c.x) + (p[0] - 160.0) * s) as f32, (f64::from(c.y) + (p[1] - 120.0) * s) as f32)
+    };
+    let on = |t: f64, end: [f64; 2]| [160.0 + (end[0] - 160.0) * t, -20.0 + (end[1] + 20.0) * t];
+    click(&mut h, at(on(0.4, [0.0, 220.0])));
+    click(&mut h, at(on(1.0, [0.0, 220.0])));
+    assert!(journal(dir.path()).is_empty(), "one edge is not enough");
+    click(&mut h, at(on(0.5, [320.0, 220.0])));
+    click(&mut h, at(on(0.9, [320.0, 220.0])));
+    let recs = journal(dir.path());
+    assert_eq!(recs.len(), 1);
+    let seg = recs[0].segments.clone().unwrap();
+    assert_eq!((seg.left.len(), seg.right.len()), (1, 1));
+    let (vp, below) = corridor::label::marks_to_pixels(&recs[0]).unwrap();
+    assert!((vp.u - 160.0).abs() < 0.05 && (vp.v + 20.0).abs() < 0.05, "{vp:?}");
+    // Symmetric edges: the median line is vertical through the VP.
+    assert!((below.u - 160.0).abs() < 0.05, "{below:?}");
+}
+
+#[test]
+fn keys_mark_unreliable_skip_jump_and_count_progress() {
+    let dir = tempfile::tempdir().unwrap();
+    for n in ["a.png", "b.png", "c.png"] {
+        make_image(dir.path(), n, 64, 48);
+    }
+    let mut h = open(dir.path(), Mode::Annotate);
+    wait_image(&mut h);
+    key(&mut h, Key::U);
+    wait_image(&mut h);
+    assert_eq!(h.state().annotate().unwrap().session.index, 1);
+    key(&mut h, Key::S);
+    wait_image(&mut h);
+    let p = h.state().annotate().unwrap().session.progress();
+    assert_eq!((p.annotated, p.unreliable, p.skipped, p.remaining), (0, 1, 1, 1));
+    // From c, "next unannotated" wraps to b (skipped images still wait for a decision).
+    key(&mut h, Key::N);
+    assert_eq!(h.state().annotate().unwrap().session.index, 1);
+    let recs = journal(dir.path());
+    assert_eq!(
+        recs.iter().map(|r| (r.image.as_str(), r.status)).collect::<Vec<_>>(),
+        vec![("a.png", Status::Unreliable), ("b.png", Status::Skipped)]
+    );
+    h.get_by_label_contains("done 0 · unreliable 1 · skipped 1 · remaining 1");
+    key(&mut h, Key::F1);
+    h.get_by_label_contains("mark unreliable");
+}
+
+#[test]
+fn a_torn_last_line_is_reported_ignored_and_not_glued_to_the_next_record() {
+    let dir = tempfile::tempdir().unwrap();
+    make_image(dir.path(), "a.png", 64, 48);
+    make_image(dir.path(), "b.png", 64, 48);
+    let sha = corridor_schema::image_io::sha256_file(&dir.path().join("a.png")).unwrap();
+    let good = format!(
+        r#"{{"schema_version":1,"image":"a.png","sha256":"{sha}","width":64,"height":48,"annotator":"ann","time":"2026-01-01T00:00:00Z","status":"unreliable"}}"#
+    );
+    std::fs::write(dir.path().join("annotations.jsonl"), format!("{good}\n{}", &good[..40])).unwrap();
+    let mut h = open(dir.path(), Mode::Annotate);
+    {
+        let s = &h.state().annotate().unwrap().session;
+        assert!(s.open_report.torn_tail);
+        assert_eq!(s.histories[0].current, ImageState::Unreliable);
+        assert_eq!(s.index, 1, "opens at the first image without a decision");
+    }
+    wait_image(&mut h);
+    h.get_by_label_contains("torn by a crash");
+    key(&mut h, Key::U);
+    let j = read_journal(&dir.path().join("annotations.jsonl")).unwrap();
+    assert_eq!(j.records.len(), 2, "{:?}", j.errors);
+    assert_eq!(j.records[1].1.image, "b.png");
+    assert_eq!(j.errors.len(), 1, "only the old fragment is bad");
+}
+
+/// Drives `n` answers; the image must be on screen before each key counts.
+fn answer(h: &mut Harness<'_, AnnotatorApp>, n: usize) {
+    for k in 0..n {
+        wait_until(h, |a| a.judge().unwrap().ready());
+        key(h, if k % 3 == 0 { Key::ArrowLeft } else { Key::ArrowRight });
+    }
+}
+
+fn unreliable_set(dir: &Path, names: &[&str]) {
+    let mut text = String::new();
+    for n in names {
+        make_image(dir, n, 48, 32);
+        text.push_str(&format!(
+            r#"{{"schema_version":1,"image":"{n}","sha256":"00","width":48,"height":32,"annotator":"someone","time":"2026-01-01T00:00:00Z","status":"unreliable"}}"#
+        ));
+        text.push('\n');
+    }
+    make_image(dir, "reliable.png", 48, 32);
+    std::fs::write(dir.join("annotations.jsonl"), text).unwrap();
+}
+
+#[test]
+fn a_judge_session_writes_three_rows_per_image_in_distinct_orders_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let names = ["u1.png", "u2.png", "u3.png", "u4.png"];
+    unreliable_set(dir.path(), &names);
+    let mut h = open(dir.path(), Mode::Judge);
+    answer(&mut h, 6);
+    drop(h);
+    // Reopen mid-pass-2: it continues at pass 2, third image, in the same stored order.
+    let mut h = open(dir.path(), Mode::Judge);
+    let pos = h.state().judge().unwrap().session.position().unwrap();
+    assert_eq!((pos.pass, pos.place), (2, 2));
+    answer(&mut h, 6);
+    assert!(h.state().judge().unwrap().session.position().is_none());
+    h.get_by_label_contains("All passes done");
+    let rows = corridor_schema::judgment::read_judgments(&dir.path().join(JUDGMENTS_FILE)).unwrap();
+    assert_eq!(rows.len(), 12);
+    let mut orders = Vec::new();
+    for pass in 1..=3u8 {
+        let in_pass: Vec<_> = rows.iter().filter(|r| r.pass == pass).collect();
+        let mut seen: Vec<&str> = in_pass.iter().map(|r| r.image.as_str()).collect();
+        let order = seen.clone();
+        seen.sort();
+        assert_eq!(seen, names.to_vec(), "pass {pass} shows every unreliable image once");
+        // The stored seed replays the order the rows were written in.
+        let seed = in_pass[0].block_seed;
+        assert!(in_pass.iter().all(|r| r.block_seed == seed));
+        let replay: Vec<&str> = order_for(4, seed).into_iter().map(|i| names[i]).collect();
+        assert_eq!(order, replay);
+        orders.push(order);
+    }
+    assert!(orders[0] != orders[1] && orders[0] != orders[2] && orders[1] != orders[2], "{orders:?}");
+    assert!(rows.iter().all(|r| r.annotator == "ann"));
+    assert_eq!(rows[0].choice, Choice::Left);
+    assert_eq!(rows[1].choice, Choice::Right);
+}
+
+const CHILD_ENV: &str = "CORRIDOR_ANNOTATOR_CRASH_CHILD";
+
+/// The child half of the crash test: clicks a VP + median pair, says so, and waits to be killed.
+#[test]
+fn crash_child() {
+    let Ok(dir) = std::env::var(CHILD_ENV) else { return };
+    let dir = Path::new(&dir);
+    let mut h = open(dir, Mode::Annotate);
+    wait_image(&mut h);
+    let r = canvas(&h);
+    click(&mut h, fitted(r, [224.0, 224.0], [220.0, 105.0]));
+    click(&mut h, fitted(r, [224.0, 224.0], [180.0, 224.0]));
+    assert!(h.state().annotate().unwrap().session.saved_count == 1);
+    println!("CONFIRMED");
+    use std::io::Write;
+    std::io::stdout().flush().unwrap();
+    loop {
+        std::thread::sleep(Duration::from_secs(1));
+    }
+}
+
+#[test]
+fn sigkill_right_after_a_confirmed_click_loses_nothing() {
+    use std::io::BufRead;
+    let dir = tempfile::tempdir().unwrap();
+    make_image(dir.path(), "a.png", 224, 224);
+    let mut child = std::process::Command::new(std::env::current_exe().unwrap())
+        .args(["--exact", "crash_child", "--nocapture", "--test-threads=1"])
+        .env(CHILD_ENV, dir.path())
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let stdout = child.stdout.take().unwrap();
+    let mut confirmed = false;
+    for line in std::io::BufReader::new(stdout).lines() {
+        if line.unwrap().contains("CONFIRMED") {
+            confirmed = true;
+            break;
+        }
+    }
+    assert!(confirmed, "the child never confirmed its click");
+    child.kill().unwrap(); // SIGKILL on Unix: no destructor, no flush, nothing runs.
+    let status = child.wait().unwrap();
+    assert!(!status.success());
+    // Restart: the record is there and the app shows it as the saved state.
+    let h = open(dir.path(), Mode::Annotate);
+    let s = &h.state().annotate().unwrap().session;
+    let recs = journal(dir.path());
+    assert_eq!(recs.len(), 1);
+    assert!(close(recs[0].vp.unwrap(), [220.0, 105.0], 1e-3));
+    assert!(close(recs[0].median.unwrap(), [180.0, 224.0], 1e-3));
+    assert!(matches!(s.histories[0].current, ImageState::Annotated(_)));
+    let row = corridor::label::label_record(&recs[0], &LabelProfile::paper(), None).unwrap();
+    assert!((row.omega - 2.084474).abs() < 2e-5, "{}", row.omega);
+}
