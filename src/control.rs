@@ -221,8 +221,11 @@ mod tests {
     use super::*;
     use crate::camera::ImageSize;
 
-    /// DESIGN §2's worked examples: VP, median point, size, x_v, θ_v, ω(pinv), ω(transpose).
-    pub(crate) const EXAMPLES: [([f64; 2], [f64; 2], [u32; 2], f64, f64, f64, f64); 4] = [
+    /// VP, median point, size, x_v, θ_v, ω(pinv), ω(transpose).
+    type Example = ([f64; 2], [f64; 2], [u32; 2], f64, f64, f64, f64);
+
+    /// DESIGN §2's worked examples.
+    const EXAMPLES: [Example; 4] = [
         ([150.0, 100.0], [60.0, 224.0], [224, 224], 0.006696, 0.627837, 0.823595, 0.823674),
         ([70.0, 110.0], [70.0, 224.0], [224, 224], -0.007401, 0.0, -0.740048, -0.740129),
         ([220.0, 105.0], [180.0, 224.0], [224, 224], 0.019031, 0.324269, 2.084474, 2.086050),
