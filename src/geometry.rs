@@ -48,7 +48,8 @@ impl MedianLine {
         if dx == 0.0 && dy == 0.0 {
             return Err(GeometryError::CoincidentPoints);
         }
-        let theta = wrap_half_pi((-dx).atan2(dy));
+        // `+ 0.0` turns atan2's −0.0 (a vertical line) into 0.0 so files never show "-0.0".
+        let theta = wrap_half_pi((-dx).atan2(dy)) + 0.0;
         let rho = vp.x * theta.cos() + vp.y * theta.sin();
         Ok(MedianLine { theta, rho })
     }
@@ -159,7 +160,8 @@ mod tests {
     fn theta_wraps_at_half_pi() {
         let vp = FeaturePoint { x: 0.0, y: 0.0 };
         // Vertical line: θ = 0, whichever side the second point is on.
-        assert_eq!(MedianLine::through(vp, FeaturePoint { x: 0.0, y: 1.0 }).unwrap().theta, 0.0);
+        let t = MedianLine::through(vp, FeaturePoint { x: 0.0, y: 1.0 }).unwrap().theta;
+        assert!(t == 0.0 && t.is_sign_positive());
         assert_eq!(MedianLine::through(vp, FeaturePoint { x: 0.0, y: -1.0 }).unwrap().theta, 0.0);
         // Horizontal line: θ = π/2 exactly (the closed end of the interval), both directions.
         for x in [1.0, -1.0] {
