@@ -33,11 +33,11 @@ fn main() {
         .build_ui_state(|ui, app: &mut AnnotatorApp| app.show(ui), app);
     // A desktop GPU takes 4000-px textures whole; don't let the default 2048 limit downscale.
     h.input_mut().max_texture_side = Some(16384);
-    let mut max_frame = Duration::ZERO;
-    let mut step = |h: &mut Harness<'_, AnnotatorApp>| {
+    let max_frame = std::cell::Cell::new(Duration::ZERO);
+    let step = |h: &mut Harness<'_, AnnotatorApp>| {
         let t = Instant::now();
         h.step();
-        max_frame = max_frame.max(t.elapsed());
+        max_frame.set(max_frame.get().max(t.elapsed()));
     };
     let ready = |h: &Harness<'_, AnnotatorApp>| h.state().annotate().unwrap().current_ready();
     let t_first = Instant::now();
@@ -46,6 +46,8 @@ fn main() {
         std::thread::sleep(Duration::from_millis(2));
     }
     println!("first image on screen after {:.0} ms (cold, nothing prefetched)", t_first.elapsed().as_secs_f64() * 1e3);
+    // From here on every frame counts (the first frames build the font atlas).
+    max_frame.set(Duration::ZERO);
 
     let n1 = (count - 1) / 2;
     for (label, wait, n) in
@@ -70,5 +72,8 @@ fn main() {
         let max = s.iter().copied().fold(0.0, f64::max);
         println!("switch {label}: {} switches, mean {mean:.0} ms, max {max:.0} ms", s.len());
     }
-    println!("longest UI frame over the whole run: {:.1} ms", max_frame.as_secs_f64() * 1e3);
+    println!("longest UI frame after the first image: {:.1} ms", max_frame.get().as_secs_f64() * 1e3);
+    let d = &h.state().annotate().unwrap().switch.decode_ms;
+    let mean = d.iter().sum::<f64>() / d.len().max(1) as f64;
+    println!("background decode per 12 MP JPEG (worker thread): mean {mean:.0} ms over {} decodes", d.len());
 }

@@ -24,18 +24,18 @@ cleanup() {
 }
 trap cleanup EXIT
 
-# A corridor drawn in perspective: VP at (760, 330) in a 1280x960 frame, floor, walls,
-# ceiling, doors, and a median stripe on the floor.
+# A corridor drawn in exact perspective: every floor, wall and ceiling edge, the doors and the
+# median stripe converge on the VP (760, 330) of a 1280x960 frame.
 mkdir -p "$work/images"
 convert -size 1280x960 xc:'#8a8f96' \
-  -fill '#5b4a3a' -draw "polygon 0,960 1280,960 860,420 660,420" \
-  -fill '#c9c3b5' -draw "polygon 0,0 660,240 660,420 0,960" \
-  -fill '#b9b3a5' -draw "polygon 1280,0 860,240 860,420 1280,960" \
-  -fill '#e8e6e0' -draw "polygon 0,0 1280,0 860,240 660,240" \
-  -fill '#3d4a5c' -draw "polygon 660,240 860,240 860,420 660,420" \
-  -fill '#6b4f35' -draw "polygon 120,300 260,345 260,770 120,840" \
-  -fill '#6b4f35' -draw "polygon 1160,300 1040,345 1040,770 1160,840" \
-  -fill '#d8c9a0' -draw "polygon 690,960 830,960 765,420 755,420" \
+  -fill '#5b4a3a' -draw "polygon 0,960 1280,960 864,456 608,456" \
+  -fill '#c9c3b5' -draw "polygon 0,0 608,264 608,456 0,960" \
+  -fill '#b9b3a5' -draw "polygon 1280,0 864,264 864,456 1280,960" \
+  -fill '#e8e6e0' -draw "polygon 0,0 1280,0 864,264 608,264" \
+  -fill '#3d4a5c' -draw "polygon 608,264 864,264 864,456 608,456" \
+  -fill '#6b4f35' -draw "polygon 120,136 260,179 260,679 120,776" \
+  -fill '#6b4f35' -draw "polygon 1160,153 1020,215 1020,595 1160,738" \
+  -fill '#d8c9a0' -draw "polygon 700,960 820,960 772,456 748,456" \
   -quality 92 "$work/images/corridor_001.jpg"
 cp "$work/images/corridor_001.jpg" "$work/images/corridor_002.jpg"
 
@@ -60,10 +60,10 @@ at() {
     sx = (x1 - x0) / w; sy = (y1 - y0) / h; s = 0.9 * (sx < sy ? sx : sy);
     printf "%d %d", (x0 + x1) / 2 + (u - w / 2) * s, (y0 + y1) / 2 + (v - h / 2) * s }'
 }
-click() { xdotool mousemove --window "$wid" $(at "$1" "$2"); sleep 0.3; xdotool click --window "$wid" 1; sleep 0.4; }
+click() { xdotool mousemove --window "$wid" $(at "$1" "$2"); sleep 0.3; xdotool click 1; sleep 0.4; }
 click 760 330
 click 760 900
-xdotool mousemove --window "$wid" $(at 790 360)
+xdotool mousemove --window "$wid" $(at 775 342)
 sleep 1.5
 mkdir -p "$(dirname "$out")"
 import -window root "$out"

@@ -193,7 +193,7 @@ pub fn show(ui: &mut egui::Ui, view: &mut View, inter: &mut Interaction, input: 
         painter.image(tex.id(), img_rect, Rect::from_min_max(pos2(0.0, 0.0), pos2(1.0, 1.0)), Color32::WHITE);
     }
     painter.rect_stroke(img_rect, 0.0, Stroke::new(1.0, Color32::from_gray(120)), egui::StrokeKind::Outside);
-    draw_marks(&painter, &m, input, out.hover_image);
+    draw_marks(&painter, &m, input, out.hover_image, true);
     if let (Some(h), Some(tex)) = (hover, input.texture) {
         draw_loupe(&painter, rect, &m, size, tex, h, input, out.hover_image);
         // Crosshair over the whole canvas: lines up a click with distant image features.
@@ -361,8 +361,20 @@ fn offscreen_marker(painter: &egui::Painter, rect: Rect, p: Pos2, color: Color32
     painter.text(edge, Align2::CENTER_BOTTOM, format!("{label} (off-screen)"), FontId::proportional(12.0), color);
 }
 
-fn draw_marks(painter: &egui::Painter, m: &Mapping, input: &CanvasInput<'_>, hover: Option<[f64; 2]>) {
+/// Draw the marks; `edge_markers` adds the off-screen pointers (not inside the loupe).
+fn draw_marks(
+    painter: &egui::Painter,
+    m: &Mapping,
+    input: &CanvasInput<'_>,
+    hover: Option<[f64; 2]>,
+    edge_markers: bool,
+) {
     let rect = painter.clip_rect();
+    let offscreen_marker = |p: &egui::Painter, r: Rect, at: Pos2, c: Color32, l: &str| {
+        if edge_markers {
+            offscreen_marker(p, r, at, c, l);
+        }
+    };
     if let Some((vp, med)) = input.live {
         let a = m.to_screen([vp.u, vp.v]);
         let b = m.to_screen([med.u, med.v]);
@@ -452,7 +464,7 @@ fn draw_loupe(
         let uv = Rect::from_min_max(pos2((u0 / w) as f32, (v0 / h) as f32), pos2((u1 / w) as f32, (v1 / h) as f32));
         sub.image(tex.id(), screen, uv, Color32::WHITE);
     }
-    draw_marks(&sub, &lm, input, hover_image);
+    draw_marks(&sub, &lm, input, hover_image, false);
     let cs = Stroke::new(1.0, Color32::from_rgb(255, 60, 60));
     let mid = rect.center();
     sub.line_segment([pos2(rect.left(), mid.y), pos2(mid.x - 4.0, mid.y)], cs);

@@ -21,6 +21,8 @@ pub struct SwitchClock {
     started: Option<(usize, Instant)>,
     /// Every measured switch (ms), for the side panel and the switch-time benchmark.
     pub samples_ms: Vec<f64>,
+    /// Worker time of every decode (decode + hash + pixel conversion), ms.
+    pub decode_ms: Vec<f64>,
 }
 
 impl SwitchClock {
@@ -80,6 +82,9 @@ impl AnnotateView {
         let keep = prefetch_order(self.session.index, self.session.images.len());
         for done in loader.poll() {
             let index = done.0;
+            if let Ok(d) = &done.1 {
+                self.switch.decode_ms.push(d.decode_ms);
+            }
             if let Some(meta) = self.textures.insert(ctx, done, &keep) {
                 self.session.meta[index] = Some(meta);
             }
