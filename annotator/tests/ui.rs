@@ -28,7 +28,11 @@ fn harness(app: AnnotatorApp) -> Harness<'static, AnnotatorApp> {
 }
 
 fn open(dir: &Path, mode: Mode) -> Harness<'static, AnnotatorApp> {
-    let mut h = harness(AnnotatorApp::open(dir, "ann", mode, Some(7)).unwrap());
+    open_as(dir, mode, "ann")
+}
+
+fn open_as(dir: &Path, mode: Mode, who: &str) -> Harness<'static, AnnotatorApp> {
+    let mut h = harness(AnnotatorApp::open(dir, who, mode, Some(7)).unwrap());
     h.step();
     h
 }
@@ -385,6 +389,31 @@ fn a_judge_session_writes_three_rows_per_image_in_distinct_orders_and_resumes() 
     assert!(rows.iter().all(|r| r.annotator == "ann"));
     assert_eq!(rows[0].choice, Choice::Left);
     assert_eq!(rows[1].choice, Choice::Right);
+}
+
+#[test]
+fn the_end_screen_shows_consistency_and_fleiss_kappa_of_two_judges() {
+    let dir = tempfile::tempdir().unwrap();
+    let names = ["u1.png", "u2.png", "u3.png", "u4.png"];
+    unreliable_set(dir.path(), &names);
+    // Each judge answers by what the image shows (here: its name), the same in every pass.
+    let judge = |who: &str, lefts: &[&str]| {
+        let mut h = open_as(dir.path(), Mode::Judge, who);
+        while let Some(pos) = h.state().judge().unwrap().session.position() {
+            wait_until(&mut h, |a| a.judge().unwrap().ready());
+            key(&mut h, if lefts.contains(&pos.image.as_str()) { Key::ArrowLeft } else { Key::ArrowRight });
+        }
+        h
+    };
+    drop(judge("ann", &["u1.png", "u2.png"]));
+    let h = judge("bob", &["u1.png"]);
+    h.get_by_label_contains("All passes done");
+    // Majorities ann L L R R, bob L R R R → per image [L, R] counts [2,0] [1,1] [0,2] [0,2]:
+    // P̄ = (1 + 0 + 1 + 1)/4 = 0.75, p_L = 3/8, p_R = 5/8, P_e = 0.53125,
+    // κ = (0.75 − 0.53125)/(1 − 0.53125) = 0.466667.
+    h.get_by_label_contains("Fleiss' κ between 2 judges over 4 images: 0.467");
+    let s = h.state().judge().unwrap().session.summary();
+    assert!(s.judges.iter().all(|j| j.complete == 4 && j.identical == 4 && j.pairwise == 1.0), "{s:?}");
 }
 
 const CHILD_ENV: &str = "CORRIDOR_ANNOTATOR_CRASH_CHILD";
