@@ -12,9 +12,13 @@ out=${1:-docs/annotator.png}
 for tool in Xvfb xdotool convert import; do
   command -v "$tool" >/dev/null || { echo "screenshot.sh: $tool not installed" >&2; exit 1; }
 done
-export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-$HOME/.cache/corridor-target}
-cargo build --release -q -p corridor-annotator
-bin=$CARGO_TARGET_DIR/release/corridor-annotator
+# ANNOTATOR_BIN: a built binary to use (the integration test passes its own); else build one.
+bin=${ANNOTATOR_BIN:-}
+if [ -z "$bin" ]; then
+  export CARGO_TARGET_DIR=${CARGO_TARGET_DIR:-$HOME/.cache/corridor-target}
+  cargo build --release -q -p corridor-annotator
+  bin=$CARGO_TARGET_DIR/release/corridor-annotator
+fi
 
 work=$(mktemp -d)
 cleanup() {
@@ -39,17 +43,17 @@ convert -size 1280x960 xc:'#8a8f96' \
   -quality 92 "$work/images/corridor_001.jpg"
 cp "$work/images/corridor_001.jpg" "$work/images/corridor_002.jpg"
 
-display=:${SCREENSHOT_DISPLAY:-97}
-Xvfb "$display" -screen 0 1280x820x24 -nolisten tcp >/dev/null 2>&1 &
+# Xvfb picks a free display number itself and writes it to fd 3 once it accepts clients.
+Xvfb -displayfd 3 -screen 0 1280x820x24 -nolisten tcp 3>"$work/display" >/dev/null 2>&1 &
 xvfb_pid=$!
-export DISPLAY=$display
-for _ in $(seq 50); do xdotool getdisplaygeometry >/dev/null 2>&1 && break; sleep 0.1; done
+for _ in $(seq 100); do [ -s "$work/display" ] && break; sleep 0.1; done
+export DISPLAY=:$(head -1 "$work/display")
 
 CORRIDOR_ANNOTATOR_PRINT_CANVAS=1 "$bin" "$work" --annotator demo >"$work/app.log" 2>&1 &
 app_pid=$!
 wid=$(xdotool search --sync --onlyvisible --name corridor-annotator | head -1)
 xdotool windowmove --sync "$wid" 0 0 windowsize --sync "$wid" 1280 820 windowfocus --sync "$wid"
-sleep 2
+sleep 0.5
 # The app prints its canvas rect and image size once the image is on screen:
 # "canvas x0 y0 x1 y1 image W H".
 for _ in $(seq 100); do grep -q '^canvas ' "$work/app.log" && break; sleep 0.1; done
