@@ -416,6 +416,25 @@ fn the_end_screen_shows_consistency_and_fleiss_kappa_of_two_judges() {
     assert!(s.judges.iter().all(|j| j.complete == 4 && j.identical == 4 && j.pairwise == 1.0), "{s:?}");
 }
 
+#[test]
+fn a_torn_judgment_row_is_cut_off_and_the_session_resumes_after_the_saved_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    let names = ["u1.png", "u2.png", "u3.png"];
+    unreliable_set(dir.path(), &names);
+    let mut h = open(dir.path(), Mode::Judge);
+    answer(&mut h, 2);
+    drop(h);
+    let path = dir.path().join(JUDGMENTS_FILE);
+    let saved = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(&path, format!("{saved}u3.png,ann,1,le")).unwrap();
+    let h = open(dir.path(), Mode::Judge);
+    let j = h.state().judge().unwrap();
+    assert!(j.session.repaired.as_deref().unwrap().contains("torn"), "{:?}", j.session.repaired);
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), saved, "only the torn fragment is cut");
+    let pos = j.session.position().unwrap();
+    assert_eq!((pos.pass, pos.place), (1, 2));
+}
+
 const CHILD_ENV: &str = "CORRIDOR_ANNOTATOR_CRASH_CHILD";
 
 /// The child half of the crash test: clicks a VP + median pair, says so, and waits to be killed.
