@@ -67,7 +67,7 @@ at() {
 click() { xdotool mousemove --window "$wid" $(at "$1" "$2"); sleep 0.3; xdotool click 1; sleep 0.4; }
 click 760 330
 click 760 900
-xdotool mousemove --window "$wid" $(at 775 342)
+xdotool mousemove --window "$wid" $(at 612 452)
 sleep 1.5
 mkdir -p "$(dirname "$out")"
 import -window root "$out"

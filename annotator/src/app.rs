@@ -67,8 +67,23 @@ impl AnnotatorApp {
     }
 }
 
+/// With `CORRIDOR_ANNOTATOR_TRACE` set, frames slower than this are printed to stderr
+/// (`slow_frame_ms …`, eframe's CPU time of the previous frame, texture upload included), so
+/// `annotator/scripts/switch_time.sh` can show that switching never stalls a real window.
+pub const SLOW_FRAME_MS: f32 = 20.0;
+
+pub fn trace_enabled() -> bool {
+    std::env::var_os("CORRIDOR_ANNOTATOR_TRACE").is_some()
+}
+
 impl eframe::App for AnnotatorApp {
-    fn ui(&mut self, ui: &mut egui::Ui, _frame: &mut eframe::Frame) {
+    fn ui(&mut self, ui: &mut egui::Ui, frame: &mut eframe::Frame) {
+        if let Some(s) = frame.info().cpu_usage
+            && s * 1e3 >= SLOW_FRAME_MS
+            && trace_enabled()
+        {
+            eprintln!("slow_frame_ms {:.1}", s * 1e3);
+        }
         self.show(ui);
     }
 }

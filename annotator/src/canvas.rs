@@ -135,7 +135,7 @@ pub enum CanvasEvent {
 
 /// What the canvas draws this frame.
 pub struct CanvasInput<'a> {
-    pub texture: Option<&'a egui::TextureHandle>,
+    pub image: Option<&'a crate::loader::ImageTextures>,
     /// Image size in original pixels (the marks' frame); `None` while loading.
     pub size: Option<[u32; 2]>,
     pub draft: Option<&'a Draft>,
@@ -189,13 +189,13 @@ pub fn show(ui: &mut egui::Ui, view: &mut View, inter: &mut Interaction, input: 
     out.mapping = Some(m);
     out.hover_image = hover.map(|h| m.to_image(h));
     let img_rect = Rect::from_min_max(m.to_screen([0.0, 0.0]), m.to_screen([f64::from(size[0]), f64::from(size[1])]));
-    if let Some(tex) = input.texture {
-        painter.image(tex.id(), img_rect, Rect::from_min_max(pos2(0.0, 0.0), pos2(1.0, 1.0)), Color32::WHITE);
+    if let Some(img) = input.image {
+        paint_image(&painter, &m, img);
     }
     painter.rect_stroke(img_rect, 0.0, Stroke::new(1.0, Color32::from_gray(120)), egui::StrokeKind::Outside);
     draw_marks(&painter, &m, input, out.hover_image, true);
-    if let (Some(h), Some(tex)) = (hover, input.texture) {
-        draw_loupe(&painter, rect, &m, size, tex, h, input, out.hover_image);
+    if let (Some(h), Some(img)) = (hover, input.image) {
+        draw_loupe(&painter, rect, &m, img, h, input, out.hover_image);
         // Crosshair over the whole canvas: lines up a click with distant image features.
         let faint = Stroke::new(1.0, Color32::from_rgba_unmultiplied(255, 255, 255, 60));
         painter.line_segment([pos2(rect.left(), h.y), pos2(rect.right(), h.y)], faint);
@@ -325,6 +325,32 @@ fn primary_pan(ui: &egui::Ui, view: &mut View, inter: &mut Interaction, rect: Re
     }
 }
 
+/// Draw the image: the overview, and on top the full-resolution tiles already uploaded when
+/// the view magnifies beyond the overview's resolution.
+fn paint_image(painter: &egui::Painter, m: &Mapping, img: &crate::loader::ImageTextures) {
+    let uv = Rect::from_min_max(pos2(0.0, 0.0), pos2(1.0, 1.0));
+    let (w, h) = (f64::from(img.size[0]), f64::from(img.size[1]));
+    painter.image(
+        img.overview.id(),
+        Rect::from_min_max(m.to_screen([0.0, 0.0]), m.to_screen([w, h])),
+        uv,
+        Color32::WHITE,
+    );
+    let overview_scale = img.overview.size()[0] as f64 / w;
+    if m.scale <= overview_scale {
+        return;
+    }
+    let clip = painter.clip_rect();
+    for (r, tex) in &img.tiles {
+        let Some(tex) = tex else { continue };
+        let px = |a: u32, b: u32| m.to_screen([f64::from(a), f64::from(b)]);
+        let screen = Rect::from_min_max(px(r[0], r[1]), px(r[2], r[3]));
+        if screen.intersects(clip) {
+            painter.image(tex.id(), screen, uv, Color32::WHITE);
+        }
+    }
+}
+
 /// Points where the infinite line through `a` and `b` crosses far outside `rect`.
 fn extended(a: Pos2, b: Pos2, rect: Rect) -> Option<[Pos2; 2]> {
     let d = b - a;
@@ -434,8 +460,7 @@ fn draw_loupe(
     painter: &egui::Painter,
     canvas: Rect,
     m: &Mapping,
-    size: [u32; 2],
-    tex: &egui::TextureHandle,
+    img: &crate::loader::ImageTextures,
     hover: Pos2,
     input: &CanvasInput<'_>,
     hover_image: Option<[f64; 2]>,
@@ -455,15 +480,7 @@ fn draw_loupe(
     let lm = Mapping { origin: rect.center(), center: c, scale: (m.scale * LOUPE_MAGNIFICATION).max(4.0) };
     painter.rect_filled(rect, 0.0, Color32::from_gray(15));
     let sub = painter.with_clip_rect(rect);
-    let (w, h) = (f64::from(size[0]), f64::from(size[1]));
-    let half = f64::from(side) / 2.0 / lm.scale;
-    let (u0, v0) = ((c[0] - half).max(0.0), (c[1] - half).max(0.0));
-    let (u1, v1) = ((c[0] + half).min(w), (c[1] + half).min(h));
-    if u1 > u0 && v1 > v0 {
-        let screen = Rect::from_min_max(lm.to_screen([u0, v0]), lm.to_screen([u1, v1]));
-        let uv = Rect::from_min_max(pos2((u0 / w) as f32, (v0 / h) as f32), pos2((u1 / w) as f32, (v1 / h) as f32));
-        sub.image(tex.id(), screen, uv, Color32::WHITE);
-    }
+    paint_image(&sub, &lm, img);
     draw_marks(&sub, &lm, input, hover_image, false);
     let cs = Stroke::new(1.0, Color32::from_rgb(255, 60, 60));
     let mid = rect.center();

@@ -15,13 +15,24 @@ use std::sync::mpsc::{Receiver, Sender, channel};
 use std::sync::{Arc, Condvar, Mutex};
 use std::time::Instant;
 
-/// A decoded image, ready to become a texture.
+/// Side of the overview texture: the whole image at screen-like resolution, uploaded at once.
+pub const OVERVIEW_SIDE: u32 = 1024;
+/// Side of the full-resolution tiles, uploaded a few per frame so no frame stalls.
+pub const TILE_SIDE: u32 = 1024;
+
+/// A decoded image, ready to become textures.
+///
+/// Uploading a 12 MP image as one 48 MB texture stalls the frame that does it (≈ 100–250 ms
+/// with a CPU renderer), so an image arrives as a small overview (shown at once) plus
+/// full-resolution tiles that the UI uploads a few per frame and draws when zoomed in.
 pub struct Decoded {
-    /// Pixels for display; downscaled when the image exceeds the GPU's texture limit (the marks
-    /// always stay in the original pixel frame, `meta.width × meta.height`).
-    pub pixels: egui::ColorImage,
+    /// The whole image within [`OVERVIEW_SIDE`] (the image itself when it is that small).
+    pub overview: egui::ColorImage,
+    /// Full-resolution tiles `([u0, v0, u1, v1], pixels)` covering the image exactly; empty
+    /// when the overview already is full resolution.
+    pub tiles: Vec<([u32; 4], egui::ColorImage)>,
     pub meta: ImageMeta,
-    /// Wall time of decode + hash + conversion in the worker.
+    /// Wall time of decode + hash + tiling in the worker.
     pub decode_ms: f64,
 }
 
@@ -140,22 +151,41 @@ fn worker(shared: &Shared, tx: &Sender<LoadResult>, notify: &(dyn Fn() + Send + 
     }
 }
 
-/// Decode one image: pixels (downscaled to `max_side` if needed) and the journal's metadata.
+fn color_image(img: &image::RgbImage) -> egui::ColorImage {
+    egui::ColorImage::from_rgb([img.width() as usize, img.height() as usize], img.as_raw())
+}
+
+/// Decode one image: overview, tiles (each within the GPU's `max_side`) and the journal's
+/// metadata. The marks always stay in the original pixel frame, `meta.width × meta.height`.
 fn decode(job: &Job) -> Result<Decoded, String> {
     let t0 = Instant::now();
     let rgb = load_rgb(&job.path).map_err(|e| e.to_string())?;
     let sha256 = sha256_file(&job.path).map_err(|e| e.to_string())?;
     let (width, height) = rgb.dimensions();
-    let max_side = job.max_side.max(1) as u32;
-    let shown = if width > max_side || height > max_side {
-        let k = f64::from(max_side) / f64::from(width.max(height));
-        let (w, h) = ((f64::from(width) * k).floor().max(1.0) as u32, (f64::from(height) * k).floor().max(1.0) as u32);
-        image::imageops::resize(&rgb, w, h, image::imageops::FilterType::Triangle)
+    let limit = u32::try_from(job.max_side).unwrap_or(u32::MAX).max(1);
+    let (ov_side, tile) = (OVERVIEW_SIDE.min(limit), TILE_SIDE.min(limit));
+    let (overview, tiles) = if width <= ov_side && height <= ov_side {
+        (color_image(&rgb), Vec::new())
     } else {
-        rgb
+        let k = f64::from(ov_side) / f64::from(width.max(height));
+        let (w, h) = ((f64::from(width) * k).round().max(1.0) as u32, (f64::from(height) * k).round().max(1.0) as u32);
+        let small = image::imageops::resize(&rgb, w, h, image::imageops::FilterType::Triangle);
+        let mut tiles = Vec::new();
+        for v0 in (0..height).step_by(tile as usize) {
+            for u0 in (0..width).step_by(tile as usize) {
+                let (u1, v1) = ((u0 + tile).min(width), (v0 + tile).min(height));
+                let part = image::imageops::crop_imm(&rgb, u0, v0, u1 - u0, v1 - v0).to_image();
+                tiles.push(([u0, v0, u1, v1], color_image(&part)));
+            }
+        }
+        (color_image(&small), tiles)
     };
-    let pixels = egui::ColorImage::from_rgb([shown.width() as usize, shown.height() as usize], shown.as_raw());
-    Ok(Decoded { pixels, meta: ImageMeta { sha256, width, height }, decode_ms: t0.elapsed().as_secs_f64() * 1e3 })
+    Ok(Decoded {
+        overview,
+        tiles,
+        meta: ImageMeta { sha256, width, height },
+        decode_ms: t0.elapsed().as_secs_f64() * 1e3,
+    })
 }
 
 /// The order to load in around image `current` of `n`: it, the next two, then the previous one.
@@ -169,30 +199,61 @@ pub fn prefetch_order(current: usize, n: usize) -> Vec<usize> {
     out
 }
 
+/// The textures of one image: drawable handles (cheap to clone: reference-counted).
+#[derive(Clone)]
+pub struct ImageTextures {
+    pub overview: egui::TextureHandle,
+    /// Tile rectangles in original pixels and their texture once uploaded.
+    pub tiles: Vec<([u32; 4], Option<egui::TextureHandle>)>,
+    /// Original size in pixels.
+    pub size: [u32; 2],
+}
+
+impl ImageTextures {
+    /// Whether every tile is on the GPU.
+    pub fn complete(&self) -> bool {
+        self.tiles.iter().all(|(_, t)| t.is_some())
+    }
+}
+
+struct Entry {
+    index: usize,
+    textures: ImageTextures,
+    /// Tiles still to upload: (tile number, pixels).
+    pending: std::collections::VecDeque<(usize, egui::ColorImage)>,
+}
+
 /// Textures of decoded images, at most `capacity` of them, evicting the least recently used
 /// image that is not wanted now. Bounded because a 12 MP image is 48 MB of texture.
 pub struct TextureCache {
     capacity: usize,
-    /// (image index, texture, original-size metadata), most recently used last.
-    entries: Vec<(usize, egui::TextureHandle)>,
+    /// Most recently used last.
+    entries: Vec<Entry>,
     /// Images that failed to decode, with the reason (not retried until the folder is reopened).
     pub errors: std::collections::HashMap<usize, String>,
 }
+
+const TILE_OPTIONS: egui::TextureOptions = egui::TextureOptions {
+    // Crisp pixels when zoomed in: a click aims at a pixel, not a blur.
+    magnification: egui::TextureFilter::Nearest,
+    ..egui::TextureOptions::LINEAR
+};
 
 impl TextureCache {
     pub fn new(capacity: usize) -> Self {
         TextureCache { capacity: capacity.max(1), entries: Vec::new(), errors: Default::default() }
     }
 
-    pub fn get(&mut self, index: usize) -> Option<&egui::TextureHandle> {
-        let pos = self.entries.iter().position(|(i, _)| *i == index)?;
+    /// The textures of an image (marks it recently used).
+    pub fn get(&mut self, index: usize) -> Option<&ImageTextures> {
+        let pos = self.entries.iter().position(|e| e.index == index)?;
         let e = self.entries.remove(pos);
         self.entries.push(e);
-        self.entries.last().map(|(_, t)| t)
+        self.entries.last().map(|e| &e.textures)
     }
 
     pub fn contains(&self, index: usize) -> bool {
-        self.entries.iter().any(|(i, _)| *i == index) || self.errors.contains_key(&index)
+        self.entries.iter().any(|e| e.index == index) || self.errors.contains_key(&index)
     }
 
     pub fn len(&self) -> usize {
@@ -203,20 +264,20 @@ impl TextureCache {
         self.entries.is_empty()
     }
 
-    /// Turn a finished job into a texture (or a remembered error), keeping `keep` cached.
+    /// Turn a finished job into textures (or a remembered error), keeping `keep` cached. Only
+    /// the overview is uploaded now; tiles wait for [`TextureCache::upload`].
     pub fn insert(&mut self, ctx: &egui::Context, (index, result): LoadResult, keep: &[usize]) -> Option<ImageMeta> {
         match result {
             Ok(d) => {
-                let options = egui::TextureOptions {
-                    // Crisp pixels when zoomed in: a click aims at a pixel, not a blur.
-                    magnification: egui::TextureFilter::Nearest,
-                    ..egui::TextureOptions::LINEAR
-                };
-                let tex = ctx.load_texture(format!("image-{index}"), d.pixels, options);
-                self.entries.retain(|(i, _)| *i != index);
-                self.entries.push((index, tex));
+                let options = if d.tiles.is_empty() { TILE_OPTIONS } else { egui::TextureOptions::LINEAR };
+                let overview = ctx.load_texture(format!("image-{index}"), d.overview, options);
+                let tiles = d.tiles.iter().map(|(r, _)| (*r, None)).collect();
+                let pending = d.tiles.into_iter().enumerate().map(|(k, (_, px))| (k, px)).collect();
+                let textures = ImageTextures { overview, tiles, size: [d.meta.width, d.meta.height] };
+                self.entries.retain(|e| e.index != index);
+                self.entries.push(Entry { index, textures, pending });
                 while self.entries.len() > self.capacity {
-                    let victim = self.entries.iter().position(|(i, _)| !keep.contains(i)).unwrap_or(0);
+                    let victim = self.entries.iter().position(|e| !keep.contains(&e.index)).unwrap_or(0);
                     drop(self.entries.remove(victim));
                 }
                 Some(d.meta)
@@ -226,6 +287,22 @@ impl TextureCache {
                 None
             }
         }
+    }
+
+    /// Upload up to `budget` pending tiles, images in `order` first (the current one, then the
+    /// prefetched). Returns whether tiles remain, so the caller asks for another frame.
+    pub fn upload(&mut self, ctx: &egui::Context, order: &[usize], budget: usize) -> bool {
+        let mut left = budget;
+        for &index in order {
+            let Some(e) = self.entries.iter_mut().find(|e| e.index == index) else { continue };
+            while left > 0 {
+                let Some((k, px)) = e.pending.pop_front() else { break };
+                let tex = ctx.load_texture(format!("image-{index}-tile-{k}"), px, TILE_OPTIONS);
+                e.textures.tiles[k].1 = Some(tex);
+                left -= 1;
+            }
+        }
+        self.entries.iter().any(|e| !e.pending.is_empty() && order.contains(&e.index))
     }
 }
 
@@ -242,13 +319,14 @@ mod tests {
     }
 
     #[test]
-    fn decodes_in_the_background_and_downscales_to_the_texture_limit() {
+    fn decodes_in_the_background_into_an_overview_and_exact_tiles() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("a.png");
-        image::RgbImage::from_pixel(40, 20, image::Rgb([10, 20, 30])).save(&p).unwrap();
+        image::RgbImage::from_fn(40, 20, |u, v| image::Rgb([u as u8, v as u8, 30])).save(&p).unwrap();
         let bad = dir.path().join("b.png");
         std::fs::write(&bad, b"not a png").unwrap();
         let mut l = Loader::new(vec![p, bad], 1, Arc::new(|| {}));
+        // A 16-texel GPU limit: overview 16x8, tiles of at most 16x16.
         l.want(&[0, 1], &|_| false, 16);
         let mut got = Vec::new();
         let t0 = Instant::now();
@@ -259,11 +337,29 @@ mod tests {
         got.sort_by_key(|(i, _)| *i);
         let d = got[0].1.as_ref().unwrap();
         assert_eq!((d.meta.width, d.meta.height), (40, 20));
-        assert_eq!(d.pixels.size, [16, 8]);
-        assert_eq!(d.pixels.pixels[0], egui::Color32::from_rgb(10, 20, 30));
+        assert_eq!(d.overview.size, [16, 8]);
         assert_eq!(d.meta.sha256.len(), 64);
+        // 3 x 2 tiles cover the 40x20 image exactly, each holding its own original pixels.
+        let rects: Vec<[u32; 4]> = d.tiles.iter().map(|(r, _)| *r).collect();
+        assert_eq!(
+            rects,
+            vec![[0, 0, 16, 16], [16, 0, 32, 16], [32, 0, 40, 16], [0, 16, 16, 20], [16, 16, 32, 20], [32, 16, 40, 20]]
+        );
+        let (r, px) = &d.tiles[5];
+        assert_eq!(px.size, [8, 4]);
+        assert_eq!(px.pixels[0], egui::Color32::from_rgb(r[0] as u8, r[1] as u8, 30));
         let err = got[1].1.as_ref().err().unwrap();
         assert!(err.contains("b.png"), "{err}");
         assert!(!l.is_pending(0) && !l.is_pending(1));
+    }
+
+    #[test]
+    fn small_images_are_their_own_overview() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("a.png");
+        image::RgbImage::from_pixel(30, 10, image::Rgb([1, 2, 3])).save(&p).unwrap();
+        let d = decode(&Job { index: 0, path: p, max_side: 4096 }).unwrap();
+        assert_eq!(d.overview.size, [30, 10]);
+        assert!(d.tiles.is_empty());
     }
 }

@@ -12,6 +12,8 @@ use std::time::Instant;
 
 /// Decoded images kept as textures: current, two ahead, one behind, and one spare.
 pub const CACHE_IMAGES: usize = 5;
+/// Full-resolution tiles (1024², 4 MB) uploaded per frame: keeps every frame short.
+pub const TILES_PER_FRAME: usize = 1;
 /// Worker threads decoding images.
 pub const DECODE_THREADS: usize = 2;
 
@@ -84,6 +86,9 @@ impl AnnotateView {
             let index = done.0;
             if let Ok(d) = &done.1 {
                 self.switch.decode_ms.push(d.decode_ms);
+                if crate::app::trace_enabled() {
+                    eprintln!("decode_ms {:.1} image {index}", d.decode_ms);
+                }
             }
             if let Some(meta) = self.textures.insert(ctx, done, &keep) {
                 self.session.meta[index] = Some(meta);
@@ -92,6 +97,9 @@ impl AnnotateView {
         let max_side = ctx.input(|i| i.max_texture_side);
         let textures = &self.textures;
         loader.want(&keep, &|i| textures.contains(i), max_side);
+        if self.textures.upload(ctx, &keep, TILES_PER_FRAME) {
+            ctx.request_repaint();
+        }
     }
 
     fn apply(&mut self, action: Action, help_open: &mut bool) {
@@ -175,8 +183,8 @@ impl AnnotateView {
         };
         let texture = if meta.is_some() { self.textures.get(index).cloned() } else { None };
         let input = CanvasInput {
-            texture: texture.as_ref(),
-            size: texture.as_ref().and(meta.as_ref()).map(|m| [m.width, m.height]),
+            image: texture.as_ref(),
+            size: texture.as_ref().map(|t| t.size),
             draft: Some(&self.session.draft),
             mode: self.session.mode,
             live,
@@ -199,7 +207,11 @@ impl AnnotateView {
             if let Some((i, t0)) = self.switch.started.take()
                 && i == index
             {
-                self.switch.samples_ms.push(t0.elapsed().as_secs_f64() * 1e3);
+                let ms = t0.elapsed().as_secs_f64() * 1e3;
+                self.switch.samples_ms.push(ms);
+                if crate::app::trace_enabled() {
+                    eprintln!("switch_ms {ms:.1} image {index}");
+                }
             }
         }
         for e in out.events {

@@ -75,6 +75,9 @@ impl JudgeView {
         let max_side = ctx.input(|i| i.max_texture_side);
         let textures = &self.textures;
         loader.want(&want, &|i| textures.contains(i), max_side);
+        if self.textures.upload(ctx, &want, crate::view_annotate::TILES_PER_FRAME) {
+            ctx.request_repaint();
+        }
     }
 
     fn answer(&mut self, choice: Choice) {
@@ -156,8 +159,8 @@ impl JudgeView {
         };
         egui::CentralPanel::no_frame().show(ui, |ui| {
             let input = CanvasInput {
-                texture: texture.as_ref(),
-                size: texture.as_ref().and(size),
+                image: texture.as_ref(),
+                size: texture.as_ref().map(|t| t.size),
                 draft: None,
                 mode: crate::session::MarkMode::Points,
                 live: None,
