@@ -179,6 +179,11 @@ impl JudgeView {
     }
 
     fn summary(&self, ui: &mut egui::Ui) {
+        if self.session.images.is_empty() {
+            ui.heading("No unreliable images to judge");
+            ui.label("Mark images unreliable in annotate mode (key U) first; judge mode shows only those.");
+            return;
+        }
         ui.heading("All passes done — thank you");
         let s = self.session.summary();
         ui.label(format!("{} unreliable images, {PASSES} passes each.", self.session.images.len()));
