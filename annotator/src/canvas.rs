@@ -194,7 +194,7 @@ pub fn show(ui: &mut egui::Ui, view: &mut View, inter: &mut Interaction, input: 
     }
     painter.rect_stroke(img_rect, 0.0, Stroke::new(1.0, Color32::from_gray(120)), egui::StrokeKind::Outside);
     draw_marks(&painter, &m, input, out.hover_image, true);
-    if let (Some(h), Some(img)) = (hover, input.image) {
+    if let (Some(h), Some(img), true) = (hover, input.image, input.editable) {
         draw_loupe(&painter, rect, &m, img, h, input, out.hover_image);
         // Crosshair over the whole canvas: lines up a click with distant image features.
         let faint = Stroke::new(1.0, Color32::from_rgba_unmultiplied(255, 255, 255, 60));
