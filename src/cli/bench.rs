@@ -38,8 +38,18 @@ fn measure(stage: Stage) -> Result<Vec<Figure>> {
         Stage::Augment => bail!("bench augment: not built yet"),
         Stage::Tvs => bail!("bench tvs: not built yet"),
         Stage::Synth => bail!("bench synth: not built yet"),
-        Stage::Train => bail!("bench train: not built yet"),
-        Stage::Infer => bail!("bench infer: not built yet"),
+        // ResNet-18 at 224×224, random weights and inputs (corridor_trainer::bench).
+        Stage::Train => {
+            use corridor_trainer::{ModelKind, bench};
+            Ok(vec![("train_b8".into(), bench::train_throughput(ModelKind::Resnet18, 224, 8, 3))])
+        }
+        Stage::Infer => {
+            use corridor_trainer::{ModelKind, bench};
+            Ok(vec![
+                ("infer_b1".into(), bench::infer_throughput(ModelKind::Resnet18, 224, 1, 12)),
+                ("infer_b8".into(), bench::infer_throughput(ModelKind::Resnet18, 224, 8, 3)),
+            ])
+        }
     }
 }
 

@@ -11,6 +11,8 @@ mod bench;
 mod deep_feature;
 mod label;
 mod omega;
+mod predict;
+mod train;
 
 pub use args::{ProfileArgs, parse_point, parse_size};
 
@@ -41,6 +43,10 @@ pub enum Command {
     Label(label::Args),
     /// Throughput of a stage on this machine (img/s)
     Bench(bench::Args),
+    /// Train the steering CNN (ResNet-18 or small) on a dataset/ folder
+    Train(train::Args),
+    /// ω for images from a trained run
+    Predict(predict::Args),
 }
 
 /// Parse the command line, run the command, map errors to exit code 1.
@@ -51,6 +57,8 @@ pub fn main() -> ExitCode {
         Command::DeepFeature(a) => deep_feature::run(a),
         Command::Label(a) => label::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Train(a) => train::run(a),
+        Command::Predict(a) => predict::run(a),
     };
     match result {
         Ok(code) => code,

@@ -1,0 +1,127 @@
+//! `corridor train`: fit the steering CNN on a dataset/ folder (paper §IV).
+
+use anyhow::{Context, Result};
+use corridor_trainer::{Augment, DeviceChoice, ModelKind, TrainConfig};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum ModelArg {
+    /// The paper's ResNet-18 (torchvision layout, last layer → 1 output)
+    Resnet18,
+    /// A compact 3-stage CNN for quick runs
+    Small,
+}
+
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum DeviceArg {
+    /// burn's pure-Rust flex CPU backend
+    Cpu,
+    /// CUDA GPU 0 (build with `--features cuda`)
+    Cuda,
+    /// Any GPU through wgpu (build with `--features wgpu`)
+    Wgpu,
+}
+
+#[derive(Debug, clap::Args)]
+#[command(after_help = "Defaults are the paper's: ResNet-18 at 224×224, MSE, SGD lr 0.005, momentum 0.9 \
+(dampening 0), weight decay 0.005, batch 8, 40 epochs. Reads metadata.csv's train and val rows; writes \
+RUN/config.json, RUN/log.csv, RUN/loss.png, a checkpoint per epoch and RUN/best.bpk (lowest val loss).\n\n\
+Examples:\n  corridor train dataset --out runs/small --model small --epochs 5 --input-size 64\n  \
+corridor train dataset --out runs/paper --weights resnet18_imagenet.safetensors\n  \
+corridor train dataset --out runs/paper --resume          # continue after an interruption\n  \
+cargo run --release --features cuda -- train dataset --out runs/gpu --device cuda")]
+pub struct Args {
+    /// The dataset folder (metadata.csv, dataset.json, images/), as `corridor build` writes it
+    pub dataset: PathBuf,
+    /// The run folder to create (or to continue with --resume)
+    #[arg(long)]
+    pub out: PathBuf,
+    #[arg(long, value_enum, default_value = "resnet18")]
+    pub model: ModelArg,
+    #[arg(long, default_value_t = 40)]
+    pub epochs: usize,
+    #[arg(long, default_value_t = 8)]
+    pub batch: usize,
+    /// SGD learning rate (constant)
+    #[arg(long, default_value_t = 0.005)]
+    pub lr: f64,
+    #[arg(long, default_value_t = 0.9)]
+    pub momentum: f64,
+    #[arg(long, default_value_t = 0.005)]
+    pub weight_decay: f64,
+    /// Images are resized to SIZE×SIZE
+    #[arg(long, default_value_t = 224)]
+    pub input_size: u32,
+    /// Seeds the initial weights, the batch order and the augmentation
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// ImageNet ResNet-18 weights in torchvision names (safetensors; see
+    /// trainer/scripts/export_resnet18_safetensors.py). Without it the model starts from scratch.
+    #[arg(long)]
+    pub weights: Option<PathBuf>,
+    #[arg(long, value_enum, default_value = "cpu")]
+    pub device: DeviceArg,
+    /// Continue RUN from its last checkpoint (same settings; --epochs may grow)
+    #[arg(long)]
+    pub resume: bool,
+    /// Train-time augmentation: mirror half the images and negate their ω
+    #[arg(long)]
+    pub hflip: bool,
+    /// Train-time augmentation: brightness/contrast factors from U(1−J, 1+J)
+    #[arg(long, default_value_t = 0.0)]
+    pub jitter: f32,
+    /// No progress bar
+    #[arg(long)]
+    pub quiet: bool,
+    /// Print the summary as JSON
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn run(a: Args) -> Result<ExitCode> {
+    let cfg = TrainConfig {
+        model: match a.model {
+            ModelArg::Resnet18 => ModelKind::Resnet18,
+            ModelArg::Small => ModelKind::Small,
+        },
+        epochs: a.epochs,
+        batch: a.batch,
+        lr: a.lr,
+        momentum: a.momentum,
+        weight_decay: a.weight_decay,
+        input_size: a.input_size,
+        seed: a.seed,
+        weights: a.weights,
+        resume: a.resume,
+        progress: !a.quiet,
+        device: match a.device {
+            DeviceArg::Cpu => DeviceChoice::Cpu,
+            DeviceArg::Cuda => DeviceChoice::Cuda,
+            DeviceArg::Wgpu => DeviceChoice::Wgpu,
+        },
+        augment: Augment { hflip: a.hflip, jitter: a.jitter },
+        ..TrainConfig::default()
+    };
+    if cfg.weights.is_none() && !cfg.resume {
+        eprintln!("no --weights: {} starts from random initialisation", cfg.model.as_str());
+    }
+    let s = corridor_trainer::train(&a.dataset, &a.out, &cfg)
+        .with_context(|| format!("training on {} into {}", a.dataset.display(), a.out.display()))?;
+    if a.json {
+        println!("{}", serde_json::to_string(&s)?);
+    } else {
+        println!(
+            "best epoch {} of {}: val loss {:.5}, val R² {:.4}; {} epochs in {:.1} s ({:.2} img/s) → {}",
+            s.best_epoch,
+            s.epochs_total,
+            s.best_val_loss,
+            s.best_val_r2,
+            s.epochs_run,
+            s.seconds,
+            s.train_img_per_s,
+            a.out.join("best.bpk").display()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}

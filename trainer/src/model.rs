@@ -1,0 +1,356 @@
+//! The regressors: the paper's ResNet-18 (torchvision layout, last layer → one output) and a small
+//! CNN for quick runs and tests. Both map a normalised `[B, 3, S, S]` batch to `[B, 1]` ω.
+//!
+//! Weights are initialised from a ChaCha8 stream seeded by (seed, parameter name) rather than
+//! the backend's global RNG, so the same seed gives the same start at any thread count and no
+//! matter which other tensors were drawn before (the trainer's "same seed ⇒ same weights").
+
+use burn::module::{Module, Param, RunningState};
+use burn::nn::conv::{Conv2d, Conv2dConfig};
+use burn::nn::pool::{AdaptiveAvgPool2d, AdaptiveAvgPool2dConfig, MaxPool2d, MaxPool2dConfig};
+use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig, PaddingConfig2d};
+use burn::tensor::activation::relu;
+use burn::tensor::{Device, Tensor, TensorData};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+/// Which network to train.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ModelKind {
+    /// The paper's ResNet-18 (BasicBlocks [2, 2, 2, 2], BatchNorm, fc → 1).
+    Resnet18,
+    /// Three conv–BN–ReLU stages and a 4×4 pooled head: fast, for tests and smoke runs.
+    Small,
+}
+
+impl ModelKind {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ModelKind::Resnet18 => "resnet18",
+            ModelKind::Small => "small",
+        }
+    }
+}
+
+/// A deterministic RNG for one named parameter: the seed picks the key, the name the stream.
+pub(crate) fn param_rng(seed: u64, name: &str) -> ChaCha8Rng {
+    // FNV-1a: stable across platforms and Rust versions (unlike `DefaultHasher`).
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for b in name.bytes() {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0100_0000_01b3);
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(h);
+    rng
+}
+
+/// Standard normal by Box–Muller (rand 0.9 has no normal distribution without rand_distr).
+fn normal(rng: &mut ChaCha8Rng) -> f32 {
+    let u1: f64 = rng.random::<f64>().max(f64::MIN_POSITIVE);
+    let u2: f64 = rng.random::<f64>();
+    ((-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()) as f32
+}
+
+/// A bias-free convolution initialised like torchvision's ResNet: Kaiming normal, fan-out, ReLU
+/// gain (std = √(2 / (c_out·k·k))).
+fn conv(
+    seed: u64,
+    name: &str,
+    c_in: usize,
+    c_out: usize,
+    k: usize,
+    stride: usize,
+    pad: usize,
+    device: &Device,
+) -> Conv2d {
+    let mut c = Conv2dConfig::new([c_in, c_out], [k, k])
+        .with_stride([stride, stride])
+        .with_padding(PaddingConfig2d::Explicit(pad, pad, pad, pad))
+        .with_bias(false)
+        .init(device);
+    let std = (2.0 / (c_out * k * k) as f64).sqrt() as f32;
+    let mut rng = param_rng(seed, name);
+    let values: Vec<f32> = (0..c_out * c_in * k * k).map(|_| normal(&mut rng) * std).collect();
+    c.weight = Param::from_tensor(Tensor::from_data(TensorData::new(values, [c_out, c_in, k, k]), device));
+    c
+}
+
+/// BatchNorm with γ = 1, β = 0, running mean 0 and variance 1 (PyTorch's defaults: ε = 1e-5,
+/// momentum 0.1).
+fn bn(channels: usize, device: &Device) -> BatchNorm {
+    BatchNormConfig::new(channels).init(device)
+}
+
+/// A linear layer initialised like PyTorch's `nn.Linear`: U(−1/√fan_in, 1/√fan_in) for both.
+/// burn stores the weight as `[d_in, d_out]` (the transpose of PyTorch's).
+fn linear(seed: u64, name: &str, d_in: usize, d_out: usize, device: &Device) -> Linear {
+    let mut l = LinearConfig::new(d_in, d_out).init(device);
+    let bound = 1.0 / (d_in as f32).sqrt();
+    let mut rng = param_rng(seed, name);
+    let w: Vec<f32> = (0..d_in * d_out).map(|_| rng.random_range(-bound..bound)).collect();
+    let b: Vec<f32> = (0..d_out).map(|_| rng.random_range(-bound..bound)).collect();
+    l.weight = Param::from_tensor(Tensor::from_data(TensorData::new(w, [d_in, d_out]), device));
+    l.bias = Some(Param::from_tensor(Tensor::from_data(TensorData::new(b, [d_out]), device)));
+    l
+}
+
+/// The 1×1 stride-2 projection of a block whose shape changes (torchvision's `downsample`).
+#[derive(Module, Debug)]
+pub struct Downsample {
+    pub conv: Conv2d,
+    pub bn: BatchNorm,
+}
+
+/// torchvision's `BasicBlock`: two 3×3 convolutions with BatchNorm and an identity (or
+/// projected) shortcut.
+#[derive(Module, Debug)]
+pub struct BasicBlock {
+    pub conv1: Conv2d,
+    pub bn1: BatchNorm,
+    pub conv2: Conv2d,
+    pub bn2: BatchNorm,
+    pub downsample: Option<Downsample>,
+}
+
+impl BasicBlock {
+    fn new(seed: u64, name: &str, c_in: usize, c_out: usize, stride: usize, device: &Device) -> Self {
+        let downsample = (stride != 1 || c_in != c_out).then(|| Downsample {
+            conv: conv(seed, &format!("{name}.downsample.0.weight"), c_in, c_out, 1, stride, 0, device),
+            bn: bn(c_out, device),
+        });
+        BasicBlock {
+            conv1: conv(seed, &format!("{name}.conv1.weight"), c_in, c_out, 3, stride, 1, device),
+            bn1: bn(c_out, device),
+            conv2: conv(seed, &format!("{name}.conv2.weight"), c_out, c_out, 3, 1, 1, device),
+            bn2: bn(c_out, device),
+            downsample,
+        }
+    }
+
+    fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        let identity = match &self.downsample {
+            Some(d) => d.bn.forward(d.conv.forward(x.clone())),
+            None => x.clone(),
+        };
+        let y = relu(self.bn1.forward(self.conv1.forward(x)));
+        let y = self.bn2.forward(self.conv2.forward(y));
+        relu(y + identity)
+    }
+}
+
+/// Channels of ResNet-18's four stages.
+pub const RESNET18_WIDTHS: [usize; 4] = [64, 128, 256, 512];
+
+/// ResNet-18 (He et al. 2016) in torchvision's layout, so ImageNet weights map name for name.
+#[derive(Module, Debug)]
+pub struct Resnet18 {
+    pub conv1: Conv2d,
+    pub bn1: BatchNorm,
+    pub maxpool: MaxPool2d,
+    pub layer1: Vec<BasicBlock>,
+    pub layer2: Vec<BasicBlock>,
+    pub layer3: Vec<BasicBlock>,
+    pub layer4: Vec<BasicBlock>,
+    pub avgpool: AdaptiveAvgPool2d,
+    /// The replaced last layer: 512 → 1 (ω).
+    pub fc: Linear,
+}
+
+impl Resnet18 {
+    pub fn new(seed: u64, device: &Device) -> Self {
+        let mut c_in = 64;
+        let mut layers: Vec<Vec<BasicBlock>> = Vec::new();
+        for (i, &w) in RESNET18_WIDTHS.iter().enumerate() {
+            let stride = if i == 0 { 1 } else { 2 };
+            let name = format!("layer{}", i + 1);
+            layers.push(vec![
+                BasicBlock::new(seed, &format!("{name}.0"), c_in, w, stride, device),
+                BasicBlock::new(seed, &format!("{name}.1"), w, w, 1, device),
+            ]);
+            c_in = w;
+        }
+        let mut layers = layers.into_iter();
+        let mut next = || layers.next().unwrap_or_default();
+        Resnet18 {
+            conv1: conv(seed, "conv1.weight", 3, 64, 7, 2, 3, device),
+            bn1: bn(64, device),
+            maxpool: MaxPool2dConfig::new([3, 3])
+                .with_strides([2, 2])
+                .with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1))
+                .init(),
+            layer1: next(),
+            layer2: next(),
+            layer3: next(),
+            layer4: next(),
+            avgpool: AdaptiveAvgPool2dConfig::new([1, 1]).init(),
+            fc: linear(seed, "fc", 512, 1, device),
+        }
+    }
+
+    pub fn forward(&self, x: Tensor<4>) -> Tensor<2> {
+        let mut x = self.maxpool.forward(relu(self.bn1.forward(self.conv1.forward(x))));
+        for block in self.layer1.iter().chain(&self.layer2).chain(&self.layer3).chain(&self.layer4) {
+            x = block.forward(x);
+        }
+        let x: Tensor<2> = self.avgpool.forward(x).flatten(1, 3);
+        self.fc.forward(x)
+    }
+
+    /// The four stages in order, for code that walks the network (weight import, folding).
+    pub fn layers(&self) -> [&Vec<BasicBlock>; 4] {
+        [&self.layer1, &self.layer2, &self.layer3, &self.layer4]
+    }
+}
+
+/// Channels of the small CNN's three stride-2 stages.
+pub const SMALL_WIDTHS: [usize; 3] = [16, 32, 64];
+/// The small CNN pools to this grid before its linear head. Not 1×1: global pooling would throw
+/// away *where* things are, and ω is about where the corridor goes.
+pub const SMALL_GRID: usize = 4;
+
+/// One conv–BN–ReLU stage of the small CNN.
+#[derive(Module, Debug)]
+pub struct ConvBn {
+    pub conv: Conv2d,
+    pub bn: BatchNorm,
+}
+
+/// A compact CNN: three 3×3 stride-2 conv–BN–ReLU stages, 4×4 average pooling, linear → 1.
+#[derive(Module, Debug)]
+pub struct SmallCnn {
+    pub stages: Vec<ConvBn>,
+    pub pool: AdaptiveAvgPool2d,
+    pub fc: Linear,
+}
+
+impl SmallCnn {
+    pub fn new(seed: u64, device: &Device) -> Self {
+        let mut c_in = 3;
+        let mut stages = Vec::new();
+        for (i, &w) in SMALL_WIDTHS.iter().enumerate() {
+            stages.push(ConvBn {
+                conv: conv(seed, &format!("stages.{i}.conv"), c_in, w, 3, 2, 1, device),
+                bn: bn(w, device),
+            });
+            c_in = w;
+        }
+        SmallCnn {
+            stages,
+            pool: AdaptiveAvgPool2dConfig::new([SMALL_GRID, SMALL_GRID]).init(),
+            fc: linear(seed, "fc", c_in * SMALL_GRID * SMALL_GRID, 1, device),
+        }
+    }
+
+    pub fn forward(&self, mut x: Tensor<4>) -> Tensor<2> {
+        for s in &self.stages {
+            x = relu(s.bn.forward(s.conv.forward(x)));
+        }
+        let x: Tensor<2> = self.pool.forward(x).flatten(1, 3);
+        self.fc.forward(x)
+    }
+}
+
+/// Either network, behind one forward.
+#[derive(Module, Debug)]
+pub enum Regressor {
+    Resnet18(Resnet18),
+    Small(SmallCnn),
+}
+
+impl Regressor {
+    pub fn new(kind: ModelKind, seed: u64, device: &Device) -> Self {
+        match kind {
+            ModelKind::Resnet18 => Regressor::Resnet18(Resnet18::new(seed, device)),
+            ModelKind::Small => Regressor::Small(SmallCnn::new(seed, device)),
+        }
+    }
+
+    pub fn kind(&self) -> ModelKind {
+        match self {
+            Regressor::Resnet18(_) => ModelKind::Resnet18,
+            Regressor::Small(_) => ModelKind::Small,
+        }
+    }
+
+    /// `[B, 3, S, S]` normalised images → `[B, 1]` ω (clockwise-positive).
+    pub fn forward(&self, x: Tensor<4>) -> Tensor<2> {
+        match self {
+            Regressor::Resnet18(m) => m.forward(x),
+            Regressor::Small(m) => m.forward(x),
+        }
+    }
+}
+
+/// The host copy of one tensor, as f32.
+pub(crate) fn host<const D: usize>(t: &Tensor<D>) -> Vec<f32> {
+    t.to_data().convert::<f32>().try_to_vec::<f32>().unwrap_or_default()
+}
+
+/// The host copy of a BatchNorm's four vectors and its ε, for folding and tests.
+pub struct BnHost {
+    pub gamma: Vec<f32>,
+    pub beta: Vec<f32>,
+    pub mean: Vec<f32>,
+    pub var: Vec<f32>,
+    pub eps: f64,
+}
+
+pub(crate) fn bn_host(b: &BatchNorm) -> BnHost {
+    BnHost {
+        gamma: host(&b.gamma.val()),
+        beta: host(&b.beta.val()),
+        mean: host(&b.running_mean.value()),
+        var: host(&b.running_var.value()),
+        eps: b.epsilon,
+    }
+}
+
+/// Replace a BatchNorm's running statistics (pretrained-weight import).
+pub(crate) fn set_running(b: &mut BatchNorm, mean: Tensor<1>, var: Tensor<1>) {
+    b.running_mean = RunningState::new(mean);
+    b.running_var = RunningState::new(var);
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn resnet18_has_torchvisions_parameter_count() {
+        // torchvision's resnet18 has 11 689 512 parameters with a 1000-way fc (513 000 of them);
+        // ours has fc 512 → 1 (513). burn may also count the BN running statistics: 2 per BN
+        // channel, 4 800 channels (bn1, four BNs per stage, one downsample BN in stages 2–4).
+        let m = Resnet18::new(0, &Device::flex());
+        let bn_channels: usize = 64 + 4 * 64 + 5 * 128 + 5 * 256 + 5 * 512;
+        let trainable = 11_689_512 - 513_000 + 513;
+        let counted = m.num_params();
+        assert!(
+            counted == trainable || counted == trainable + 2 * bn_channels,
+            "counted {counted}, trainable {trainable}, BN channels {bn_channels}"
+        );
+    }
+
+    #[test]
+    fn output_is_one_value_per_image_and_init_is_seeded() {
+        let d = Device::flex();
+        let a = SmallCnn::new(7, &d);
+        let b = SmallCnn::new(7, &d);
+        let c = SmallCnn::new(8, &d);
+        assert_eq!(host(&a.stages[0].conv.weight.val()), host(&b.stages[0].conv.weight.val()));
+        assert_ne!(host(&a.stages[0].conv.weight.val()), host(&c.stages[0].conv.weight.val()));
+        let x = Tensor::<4>::zeros([2, 3, 32, 32], &d);
+        assert_eq!(a.forward(x).dims(), [2, 1]);
+    }
+
+    #[test]
+    fn conv_init_has_kaiming_fan_out_spread() {
+        let m = Resnet18::new(3, &Device::flex());
+        let w = host(&m.layer4[1].conv2.weight.val());
+        let var = w.iter().map(|v| f64::from(*v).powi(2)).sum::<f64>() / w.len() as f64;
+        let expected = 2.0 / (512.0 * 9.0);
+        assert!((var / expected - 1.0).abs() < 0.02, "var {var}, expected {expected}");
+    }
+}

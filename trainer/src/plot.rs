@@ -1,0 +1,64 @@
+//! The loss curve PNG of a run (train and validation MSE per epoch), drawn with plotters into a
+//! memory buffer and written atomically. Text uses the bundled DejaVu Sans (no system fonts).
+
+use crate::error::TrainerError;
+use crate::training::EpochLog;
+use plotters::prelude::*;
+use std::path::Path;
+
+const FONT: &[u8] = include_bytes!("../assets/DejaVuSans.ttf");
+const W: u32 = 800;
+const H: u32 = 500;
+
+fn register_font() {
+    static ONCE: std::sync::Once = std::sync::Once::new();
+    ONCE.call_once(|| {
+        // The font is bundled and known to parse; a failure would only lose the labels.
+        let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, FONT);
+    });
+}
+
+/// Draw train and val loss against epoch into `path` (PNG).
+pub fn write_loss_curve(path: &Path, rows: &[EpochLog]) -> Result<(), TrainerError> {
+    register_font();
+    let mut buf = vec![0u8; (W * H * 3) as usize];
+    draw(&mut buf, rows).map_err(|e| TrainerError::file(path, format!("drawing the loss curve: {e}")))?;
+    let img = image::RgbImage::from_raw(W, H, buf)
+        .ok_or_else(|| TrainerError::file(path, "loss-curve buffer has the wrong size"))?;
+    let mut png = Vec::new();
+    img.write_to(&mut std::io::Cursor::new(&mut png), image::ImageFormat::Png)
+        .map_err(|e| TrainerError::file(path, format!("encoding PNG: {e}")))?;
+    corridor_schema::io::write_atomic(path, &png)?;
+    Ok(())
+}
+
+fn draw<'a>(buf: &'a mut [u8], rows: &[EpochLog]) -> Result<(), Box<dyn std::error::Error + 'a>> {
+    let root = BitMapBackend::with_buffer(buf, (W, H)).into_drawing_area();
+    root.fill(&WHITE)?;
+    let max_epoch = rows.iter().map(|r| r.epoch).max().unwrap_or(1).max(2) as f64;
+    let finite = |v: f64| v.is_finite().then_some(v);
+    let values: Vec<f64> = rows.iter().flat_map(|r| [finite(r.train_loss), finite(r.val_loss)]).flatten().collect();
+    let y_max = values.iter().cloned().fold(0.0f64, f64::max).max(1e-6) * 1.05;
+    let mut chart = ChartBuilder::on(&root)
+        .caption("Loss (MSE) per epoch", ("sans-serif", 22))
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d(1f64..max_epoch, 0f64..y_max)?;
+    chart.configure_mesh().x_desc("epoch").y_desc("MSE (rad²/s²)").draw()?;
+    let train: Vec<(f64, f64)> = rows.iter().map(|r| (r.epoch as f64, r.train_loss)).collect();
+    let val: Vec<(f64, f64)> = rows.iter().map(|r| (r.epoch as f64, r.val_loss)).collect();
+    chart
+        .draw_series(LineSeries::new(train.clone(), BLUE.stroke_width(2)))?
+        .label("train")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE.stroke_width(2)));
+    chart.draw_series(train.iter().map(|&p| Circle::new(p, 3, BLUE.filled())))?;
+    chart
+        .draw_series(LineSeries::new(val.clone(), RED.stroke_width(2)))?
+        .label("validation")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
+    chart.draw_series(val.iter().map(|&p| Circle::new(p, 3, RED.filled())))?;
+    chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+    root.present()?;
+    Ok(())
+}
