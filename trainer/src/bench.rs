@@ -35,16 +35,15 @@ pub fn train_throughput(kind: ModelKind, size: usize, batch: usize, steps: usize
     (steps * batch) as f64 / t0.elapsed().as_secs_f64()
 }
 
-/// Inference img/s at batch `batch` through [`Predictor`] (BN folded, no autodiff).
+/// Inference img/s at batch `batch` through [`Predictor`] (BN folded, NHWC engine, no autodiff).
 pub fn infer_throughput(kind: ModelKind, size: usize, batch: usize, iters: usize) -> f64 {
-    let device = Device::flex();
-    let model = Regressor::new(kind, 0, &device);
-    let p = Predictor::from_model(&model, size as u32, device.clone());
-    let x = Tensor::<4>::random([batch, 3, size, size], Distribution::Normal(0.0, 1.0), &device);
-    let _ = p.forward_normalised(x.clone());
+    let model = Regressor::new(kind, 0, &Device::flex());
+    let p = Predictor::from_model(&model, size as u32);
+    let x = crate::engine::Act { data: vec![0.1; batch * size * size * 3], n: batch, h: size, w: size, c: 3 };
+    let _ = p.forward_nhwc(x.clone());
     let t0 = Instant::now();
     for _ in 0..iters {
-        let _ = p.forward_normalised(x.clone());
+        let _ = p.forward_nhwc(x.clone());
     }
     (iters * batch) as f64 / t0.elapsed().as_secs_f64()
 }

@@ -2,7 +2,8 @@
 //! (w' = w·γ/√(σ²+ε), b' = β − μ·γ/√(σ²+ε)), so a forward is convolutions, ReLUs and pools
 //! only; tensors live on the plain (non-autodiff) device, so no graph is recorded.
 
-use crate::data::{normalise_into, resize_rgb};
+use crate::data::{IMAGENET_MEAN, IMAGENET_STD, resize_rgb};
+use crate::engine::{self, Act};
 use crate::error::TrainerError;
 use crate::model::{BnHost, ModelKind, Regressor, Resnet18, SmallCnn, bn_host, host};
 use crate::training::{BEST_FILE, CONFIG_FILE, RunConfig, load_model, read_json};
@@ -12,6 +13,7 @@ use burn::tensor::activation::relu;
 use burn::tensor::module::{adaptive_avg_pool2d, conv2d, max_pool2d};
 use burn::tensor::ops::{ConvOptions, MaxPoolOptions};
 use burn::tensor::{Device, Tensor, TensorData};
+use rayon::prelude::*;
 use std::path::Path;
 
 /// A convolution with its BatchNorm folded in (bias always present).
@@ -39,36 +41,48 @@ pub fn fold_host(w: &[f32], c_out: usize, b: &BnHost) -> (Vec<f32>, Vec<f32>) {
     (wf, bias)
 }
 
+/// A conv + BN pair folded on the host: weights `[c_out, c_in, k, k]`, bias, geometry.
+struct Folded {
+    w: Vec<f32>,
+    b: Vec<f32>,
+    dims: [usize; 4],
+    stride: usize,
+    padding: usize,
+}
+
+fn fold(conv: &Conv2d, bn: &BatchNorm) -> Folded {
+    let dims = conv.weight.dims();
+    let w = host(&conv.weight.val());
+    let mut bh = bn_host(bn);
+    if let Some(b) = &conv.bias {
+        // A conv with its own bias b: BN(conv + b) is BN with its mean shifted to μ − b.
+        for (m, b) in bh.mean.iter_mut().zip(host(&b.val())) {
+            *m -= b;
+        }
+    }
+    let (w, b) = fold_host(&w, dims[0], &bh);
+    let padding = match conv.padding {
+        burn::nn::PaddingConfig2d::Explicit(p, ..) => p,
+        _ => 0,
+    };
+    Folded { w, b, dims, stride: conv.stride[0], padding }
+}
+
+impl Folded {
+    fn engine(self) -> engine::Conv {
+        let [o, i, k, _] = self.dims;
+        engine::Conv::new(&self.w, self.b, o, i, k, self.stride, self.padding)
+    }
+}
+
 impl FoldedConv {
     pub fn new(conv: &Conv2d, bn: &BatchNorm, device: &Device) -> Self {
-        let dims = conv.weight.dims();
-        let mut w = host(&conv.weight.val());
-        if let Some(b) = &conv.bias {
-            // A conv with its own bias: fold it into β first (β' = β + b·s is done below by
-            // shifting the mean: μ' = μ − b).
-            let bias = host(&b.val());
-            let mut bh = bn_host(bn);
-            for (m, b) in bh.mean.iter_mut().zip(bias) {
-                *m -= b;
-            }
-            let (wf, bf) = fold_host(&w, dims[0], &bh);
-            return Self::from_host(wf, bf, dims, conv, device);
-        }
-        let (wf, bf) = fold_host(&w, dims[0], &bn_host(bn));
-        w.clear();
-        Self::from_host(wf, bf, dims, conv, device)
-    }
-
-    fn from_host(w: Vec<f32>, b: Vec<f32>, dims: [usize; 4], conv: &Conv2d, device: &Device) -> Self {
-        let padding = match conv.padding {
-            burn::nn::PaddingConfig2d::Explicit(p, ..) => p,
-            _ => 0,
-        };
+        let f = fold(conv, bn);
         FoldedConv {
-            weight: Tensor::from_data(TensorData::new(w, dims), device),
-            bias: Tensor::from_data(TensorData::new(b, [dims[0]]), device),
-            stride: conv.stride[0],
-            padding,
+            weight: Tensor::from_data(TensorData::new(f.w, f.dims), device),
+            bias: Tensor::from_data(TensorData::new(f.b, [f.dims[0]]), device),
+            stride: f.stride,
+            padding: f.padding,
         }
     }
 
@@ -180,13 +194,94 @@ impl FoldedNet {
     }
 }
 
-/// A trained run, loaded for inference (what `corridor predict`, eval and drive use).
+/// The folded network on the CPU engine (NHWC, im2col + GEMM).
 #[derive(Debug, Clone)]
+enum CpuNet {
+    Resnet18 { stem: engine::Conv, blocks: Vec<[Option<engine::Conv>; 3]>, fc_w: Vec<f32>, fc_b: Vec<f32> },
+    Small { stages: Vec<engine::Conv>, grid: usize, fc_w: Vec<f32>, fc_b: Vec<f32> },
+}
+
+fn head_host(l: &burn::nn::Linear) -> (Vec<f32>, Vec<f32>) {
+    let w = host(&l.weight.val());
+    let b = match &l.bias {
+        Some(b) => host(&b.val()),
+        None => vec![0.0; l.weight.dims()[1]],
+    };
+    (w, b)
+}
+
+impl CpuNet {
+    fn new(model: &Regressor) -> Self {
+        match model {
+            Regressor::Resnet18(m) => {
+                let blocks = m
+                    .layers()
+                    .into_iter()
+                    .flatten()
+                    .map(|b| {
+                        [
+                            Some(fold(&b.conv1, &b.bn1).engine()),
+                            Some(fold(&b.conv2, &b.bn2).engine()),
+                            b.downsample.as_ref().map(|d| fold(&d.conv, &d.bn).engine()),
+                        ]
+                    })
+                    .collect();
+                let (fc_w, fc_b) = head_host(&m.fc);
+                CpuNet::Resnet18 { stem: fold(&m.conv1, &m.bn1).engine(), blocks, fc_w, fc_b }
+            }
+            Regressor::Small(m) => {
+                let (fc_w, fc_b) = head_host(&m.fc);
+                CpuNet::Small {
+                    stages: m.stages.iter().map(|s| fold(&s.conv, &s.bn).engine()).collect(),
+                    grid: crate::model::SMALL_GRID,
+                    fc_w,
+                    fc_b,
+                }
+            }
+        }
+    }
+
+    fn forward(&self, x: Act, col: &mut Vec<f32>) -> Vec<f32> {
+        let n = x.n;
+        match self {
+            CpuNet::Resnet18 { stem, blocks, fc_w, fc_b } => {
+                let mut x = engine::max_pool_3x3_s2(&stem.forward(&x, None, true, col));
+                for [c1, c2, ds] in blocks {
+                    let (Some(c1), Some(c2)) = (c1, c2) else { continue };
+                    let shortcut = ds.as_ref().map(|d| d.forward(&x, None, false, col));
+                    let y = c1.forward(&x, None, true, col);
+                    x = c2.forward(&y, Some(shortcut.as_ref().unwrap_or(&x)), true, col);
+                }
+                engine::linear(&engine::adaptive_avg_pool_flat(&x, 1), n, fc_w, fc_b)
+            }
+            CpuNet::Small { stages, grid, fc_w, fc_b } => {
+                let mut x = x;
+                for s in stages {
+                    x = s.forward(&x, None, true, col);
+                }
+                engine::linear(&engine::adaptive_avg_pool_flat(&x, *grid), n, fc_w, fc_b)
+            }
+        }
+    }
+}
+
+/// Normalise one RGB8 image into NHWC floats (ImageNet mean/std, the engine's layout).
+fn normalise_nhwc(pixels: &[u8], out: &mut [f32]) {
+    for (px, dst) in pixels.chunks_exact(3).zip(out.chunks_exact_mut(3)) {
+        for c in 0..3 {
+            dst[c] = (f32::from(px[c]) / 255.0 - IMAGENET_MEAN[c]) / IMAGENET_STD[c];
+        }
+    }
+}
+
+/// A trained run, loaded for inference (what `corridor predict`, eval and drive use).
+#[derive(Debug)]
 pub struct Predictor {
-    net: FoldedNet,
-    device: Device,
+    net: CpuNet,
     input_size: u32,
     kind: ModelKind,
+    /// The im2col scratch buffer, reused across layers and calls.
+    col: std::sync::Mutex<Vec<f32>>,
     /// Images per forward pass (memory stays bounded whatever the caller passes).
     pub batch: usize,
 }
@@ -195,18 +290,23 @@ impl Predictor {
     /// Load `RUN/best.bpk` with the settings of `RUN/config.json`, on the CPU.
     pub fn load(run_dir: &Path) -> Result<Predictor, TrainerError> {
         let cfg: RunConfig = read_json(&run_dir.join(CONFIG_FILE))?;
-        let device = Device::flex();
         let best = run_dir.join(BEST_FILE);
         if !best.is_file() {
             return Err(TrainerError::file(&best, "missing: the run has not finished an epoch"));
         }
-        let model = load_model(&best, cfg.train.model, &device)?;
-        Ok(Self::from_model(&model, cfg.train.input_size, device))
+        let model = load_model(&best, cfg.train.model, &Device::flex())?;
+        Ok(Self::from_model(&model, cfg.train.input_size))
     }
 
     /// Wrap an in-memory model (random weights for benchmarks, or a just-trained one).
-    pub fn from_model(model: &Regressor, input_size: u32, device: Device) -> Predictor {
-        Predictor { net: FoldedNet::fold(model, &device), device, input_size, kind: model.kind(), batch: 8 }
+    pub fn from_model(model: &Regressor, input_size: u32) -> Predictor {
+        Predictor {
+            net: CpuNet::new(model),
+            input_size,
+            kind: model.kind(),
+            col: std::sync::Mutex::new(Vec::new()),
+            batch: 8,
+        }
     }
 
     pub fn input_size(&self) -> u32 {
@@ -221,29 +321,24 @@ impl Predictor {
         let size = self.input_size as usize;
         let per = 3 * size * size;
         let mut out = Vec::with_capacity(images.len());
-        let mut buf = Vec::new();
         for chunk in images.chunks(self.batch.max(1)) {
-            buf.clear();
-            buf.resize(chunk.len() * per, 0f32);
-            for (img, dst) in chunk.iter().zip(buf.chunks_exact_mut(per)) {
-                if img.width() == 0 || img.height() == 0 {
-                    return Err(TrainerError::Config("cannot predict on an empty (0-pixel) image".into()));
-                }
-                normalise_into(&resize_rgb(img, self.input_size), size, dst);
+            if chunk.iter().any(|img| img.width() == 0 || img.height() == 0) {
+                return Err(TrainerError::Config("cannot predict on an empty (0-pixel) image".into()));
             }
-            let x = Tensor::<4>::from_data(TensorData::new(buf.clone(), [chunk.len(), 3, size, size]), &self.device);
-            out.extend(host(&self.net.forward(x)).into_iter().map(f64::from));
+            let mut data = vec![0f32; chunk.len() * per];
+            data.par_chunks_mut(per)
+                .zip(chunk.par_iter())
+                .for_each(|(dst, img)| normalise_nhwc(&resize_rgb(img, self.input_size), dst));
+            let x = Act { data, n: chunk.len(), h: size, w: size, c: 3 };
+            out.extend(self.forward_nhwc(x).into_iter().map(f64::from));
         }
         Ok(out)
     }
 
-    /// ω for already-normalised `[B, 3, S, S]` data (benchmarks; skips resizing).
-    pub fn forward_normalised(&self, x: Tensor<4>) -> Vec<f32> {
-        host(&self.net.forward(x))
-    }
-
-    pub fn device(&self) -> &Device {
-        &self.device
+    /// ω for already-normalised NHWC data (benchmarks; skips resizing).
+    pub fn forward_nhwc(&self, x: Act) -> Vec<f32> {
+        let mut col = self.col.lock().unwrap_or_else(|e| e.into_inner());
+        self.net.forward(x, &mut col)
     }
 }
 
@@ -268,6 +363,31 @@ mod tests {
         let b = host(&FoldedNet::fold(&m, &d).forward(x));
         for (p, q) in a.iter().zip(&b) {
             assert!((p - q).abs() < 1e-4 * (1.0 + p.abs()), "{a:?} vs {b:?}");
+        }
+    }
+
+    /// Random BN statistics so folding has something to fold.
+    fn trained_like(kind: ModelKind, size: usize) -> Regressor {
+        let ad = Device::flex().autodiff();
+        let m = Regressor::new(kind, 5, &ad);
+        let x = Tensor::<4>::random([2, 3, size, size], burn::tensor::Distribution::Normal(0.3, 1.5), &ad);
+        let _ = m.forward(x);
+        m.valid()
+    }
+
+    #[test]
+    fn engine_matches_the_unfolded_burn_model() {
+        for (kind, size) in [(ModelKind::Small, 40), (ModelKind::Resnet18, 64)] {
+            let m = trained_like(kind, size);
+            let d = Device::flex();
+            let x = Tensor::<4>::random([2, 3, size, size], burn::tensor::Distribution::Normal(0.0, 1.0), &d);
+            let reference = host(&m.forward(x.clone()));
+            let nhwc = host(&x.permute([0, 2, 3, 1]));
+            let p = Predictor::from_model(&m, size as u32);
+            let ours = p.forward_nhwc(Act { data: nhwc, n: 2, h: size, w: size, c: 3 });
+            for (a, b) in reference.iter().zip(&ours) {
+                assert!((a - b).abs() < 1e-3 * (1.0 + a.abs()), "{kind:?}: {reference:?} vs {ours:?}");
+            }
         }
     }
 

@@ -5,6 +5,7 @@
 
 pub mod bench;
 pub mod data;
+pub mod engine;
 pub mod error;
 pub mod infer;
 pub mod model;
