@@ -120,6 +120,8 @@ impl Head {
     }
 }
 
+// One value per loaded network: the variants' size difference costs nothing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 enum Net {
     Resnet18 { stem: FoldedConv, blocks: Vec<FoldedBlock>, fc: Head },
@@ -194,10 +196,18 @@ impl FoldedNet {
     }
 }
 
+/// A BasicBlock on the engine: conv1 (+ReLU), conv2 + shortcut (+ReLU), optional projection.
+#[derive(Debug, Clone)]
+struct EngineBlock {
+    conv1: engine::Conv,
+    conv2: engine::Conv,
+    downsample: Option<engine::Conv>,
+}
+
 /// The folded network on the CPU engine (NHWC, im2col + GEMM).
 #[derive(Debug, Clone)]
 enum CpuNet {
-    Resnet18 { stem: engine::Conv, blocks: Vec<[Option<engine::Conv>; 3]>, fc_w: Vec<f32>, fc_b: Vec<f32> },
+    Resnet18 { stem: engine::Conv, blocks: Vec<EngineBlock>, fc_w: Vec<f32>, fc_b: Vec<f32> },
     Small { stages: Vec<engine::Conv>, grid: usize, fc_w: Vec<f32>, fc_b: Vec<f32> },
 }
 
@@ -218,12 +228,10 @@ impl CpuNet {
                     .layers()
                     .into_iter()
                     .flatten()
-                    .map(|b| {
-                        [
-                            Some(fold(&b.conv1, &b.bn1).engine()),
-                            Some(fold(&b.conv2, &b.bn2).engine()),
-                            b.downsample.as_ref().map(|d| fold(&d.conv, &d.bn).engine()),
-                        ]
+                    .map(|b| EngineBlock {
+                        conv1: fold(&b.conv1, &b.bn1).engine(),
+                        conv2: fold(&b.conv2, &b.bn2).engine(),
+                        downsample: b.downsample.as_ref().map(|d| fold(&d.conv, &d.bn).engine()),
                     })
                     .collect();
                 let (fc_w, fc_b) = head_host(&m.fc);
@@ -246,11 +254,10 @@ impl CpuNet {
         match self {
             CpuNet::Resnet18 { stem, blocks, fc_w, fc_b } => {
                 let mut x = engine::max_pool_3x3_s2(&stem.forward(&x, None, true, col));
-                for [c1, c2, ds] in blocks {
-                    let (Some(c1), Some(c2)) = (c1, c2) else { continue };
-                    let shortcut = ds.as_ref().map(|d| d.forward(&x, None, false, col));
-                    let y = c1.forward(&x, None, true, col);
-                    x = c2.forward(&y, Some(shortcut.as_ref().unwrap_or(&x)), true, col);
+                for b in blocks {
+                    let shortcut = b.downsample.as_ref().map(|d| d.forward(&x, None, false, col));
+                    let y = b.conv1.forward(&x, None, true, col);
+                    x = b.conv2.forward(&y, Some(shortcut.as_ref().unwrap_or(&x)), true, col);
                 }
                 engine::linear(&engine::adaptive_avg_pool_flat(&x, 1), n, fc_w, fc_b)
             }

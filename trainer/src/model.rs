@@ -54,6 +54,7 @@ fn normal(rng: &mut ChaCha8Rng) -> f32 {
     ((-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()) as f32
 }
 
+#[allow(clippy::too_many_arguments)] // the conv's seven hyper-parameters, named at each call
 /// A bias-free convolution initialised like torchvision's ResNet: Kaiming normal, fan-out, ReLU
 /// gain (std = √(2 / (c_out·k·k))).
 fn conv(
@@ -253,7 +254,8 @@ impl SmallCnn {
     }
 }
 
-/// Either network, behind one forward.
+/// Either network, behind one forward. (One value per run: the variants' size gap is moot.)
+#[allow(clippy::large_enum_variant)]
 #[derive(Module, Debug)]
 pub enum Regressor {
     Resnet18(Resnet18),

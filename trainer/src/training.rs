@@ -370,7 +370,7 @@ pub fn train(dataset_dir: &Path, run_dir: &Path, cfg: &TrainConfig) -> Result<Tr
     // Model and optimizer: fresh, pretrained, or from the last checkpoint.
     let sgd = SgdConfig::new()
         .with_momentum(Some(MomentumConfig { momentum: cfg.momentum, dampening: cfg.dampening, nesterov: false }))
-        .with_weight_decay((cfg.weight_decay > 0.0).then(|| WeightDecayConfig { penalty: cfg.weight_decay as f32 }));
+        .with_weight_decay((cfg.weight_decay > 0.0).then_some(WeightDecayConfig { penalty: cfg.weight_decay as f32 }));
     let mut optim: ModuleOptimizer = sgd.init();
     let (mut model, mut state) = match resumed {
         Some(state) => {
