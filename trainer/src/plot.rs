@@ -38,16 +38,19 @@ fn draw<'a>(buf: &'a mut [u8], rows: &[EpochLog]) -> Result<(), Box<dyn std::err
     let max_epoch = rows.iter().map(|r| r.epoch).max().unwrap_or(1).max(2) as f64;
     let finite = |v: f64| v.is_finite().then_some(v);
     let values: Vec<f64> = rows.iter().flat_map(|r| [finite(r.train_loss), finite(r.val_loss)]).flatten().collect();
-    let y_max = values.iter().cloned().fold(0.0f64, f64::max).max(1e-6) * 1.05;
+    // Log scale: a loss that falls by decades (or spikes) stays readable.
+    let y_max = values.iter().cloned().fold(f64::MIN_POSITIVE, f64::max).max(1e-6) * 1.5;
+    let y_min = values.iter().cloned().filter(|v| *v > 0.0).fold(f64::INFINITY, f64::min).min(y_max / 10.0) / 1.5;
     let mut chart = ChartBuilder::on(&root)
-        .caption("Loss (MSE) per epoch", ("sans-serif", 22))
+        .caption("Loss (MSE, log scale) per epoch", ("sans-serif", 22))
         .margin(15)
         .x_label_area_size(40)
         .y_label_area_size(70)
-        .build_cartesian_2d(1f64..max_epoch, 0f64..y_max)?;
+        .build_cartesian_2d(1f64..max_epoch, (y_min..y_max).log_scale())?;
     chart.configure_mesh().x_desc("epoch").y_desc("MSE (rad²/s²)").draw()?;
-    let train: Vec<(f64, f64)> = rows.iter().map(|r| (r.epoch as f64, r.train_loss)).collect();
-    let val: Vec<(f64, f64)> = rows.iter().map(|r| (r.epoch as f64, r.val_loss)).collect();
+    let clamp = |v: f64| if v.is_finite() { v.max(y_min) } else { y_max };
+    let train: Vec<(f64, f64)> = rows.iter().map(|r| (r.epoch as f64, clamp(r.train_loss))).collect();
+    let val: Vec<(f64, f64)> = rows.iter().map(|r| (r.epoch as f64, clamp(r.val_loss))).collect();
     chart
         .draw_series(LineSeries::new(train.clone(), BLUE.stroke_width(2)))?
         .label("train")

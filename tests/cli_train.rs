@@ -1,0 +1,73 @@
+//! `corridor train` and `corridor predict` end to end, on a tiny synthetic dataset: a bright
+//! column whose position encodes ω.
+
+use std::path::Path;
+use std::process::Command;
+
+fn corridor() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_corridor"))
+}
+
+fn make_dataset(dir: &Path) {
+    std::fs::create_dir_all(dir.join("images")).unwrap();
+    let mut csv = String::from("file_name,omega,source_id,noise,noise_params,split,fold\n");
+    for i in 0..24u32 {
+        let u = 2 + (i * 7) % 28;
+        let img = image::RgbImage::from_fn(32, 32, |x, _| {
+            let v = if x + 1 >= u && x <= u + 1 { 230 } else { 40 };
+            image::Rgb([v, v, v])
+        });
+        img.save(dir.join(format!("images/i{i}.png"))).unwrap();
+        let split = if i < 18 { "train" } else { "val" };
+        csv.push_str(&format!("images/i{i}.png,{},i{i},clean,{{}},{split},\n", (f64::from(u) - 15.5) / 10.0));
+    }
+    std::fs::write(dir.join("metadata.csv"), csv).unwrap();
+    std::fs::write(dir.join("dataset.json"), "{\"schema_version\":1}\n").unwrap();
+}
+
+#[test]
+fn train_then_predict_and_refuse_bad_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    make_dataset(&data);
+    let run = dir.path().join("run");
+    let out = corridor()
+        .args(["train"])
+        .arg(&data)
+        .arg("--out")
+        .arg(&run)
+        .args(["--model", "small", "--epochs", "2", "--input-size", "32", "--quiet", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let summary: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(summary["epochs_run"], 2);
+    assert_eq!(summary["train_images"], 18);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("starts from random initialisation"));
+    for f in ["config.json", "log.csv", "loss.png", "best.bpk"] {
+        assert!(run.join(f).is_file(), "{f} missing");
+    }
+
+    let out = corridor()
+        .arg("predict")
+        .arg(&run)
+        .arg(data.join("images/i0.png"))
+        .arg(data.join("images/i1.png"))
+        .args(["--batch", "1", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v.as_array().unwrap().len(), 2);
+    assert!(v[0]["omega"].as_f64().unwrap().is_finite());
+
+    // Bad input: exit 1 with the file named.
+    let out = corridor().arg("predict").arg(&run).arg(dir.path().join("nope.png")).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("nope.png"));
+    let out = corridor().arg("train").arg(&data).arg("--out").arg(&run).args(["--model", "small"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("already holds a run"));
+    let out = corridor().arg("train").arg(&data).arg("--out").arg(&run).args(["--model", "big"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+}
