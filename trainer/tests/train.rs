@@ -136,3 +136,20 @@ fn bad_dataset_errors_name_the_file() {
     let err = train(&dir.path().join("nowhere"), &dir.path().join("run2"), &small_cfg(1)).unwrap_err().to_string();
     assert!(err.contains("metadata.csv"), "{err}");
 }
+
+#[test]
+fn same_seed_gives_the_same_weights_at_any_thread_count() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    common::make_dataset(&data, 24, 8, 6);
+    let cfg = TrainConfig { augment: corridor_trainer::Augment { hflip: true, jitter: 0.1 }, lr: 0.003, ..small_cfg(2) };
+    let mut weights = Vec::new();
+    for threads in [1, 2, 3] {
+        let run = dir.path().join(format!("t{threads}"));
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        pool.install(|| train(&data, &run, &cfg)).unwrap();
+        weights.push(weights_of(&corridor_trainer::training::last_checkpoint(&run).unwrap()));
+    }
+    assert_eq!(weights[0], weights[1], "1 vs 2 threads");
+    assert_eq!(weights[0], weights[2], "1 vs 3 threads");
+}
