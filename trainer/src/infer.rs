@@ -325,21 +325,30 @@ impl Predictor {
 
     /// ω (clockwise-positive, rad/s) for each image, in order; any sizes, any count.
     pub fn predict(&self, images: &[image::RgbImage]) -> Result<Vec<f64>, TrainerError> {
-        let size = self.input_size as usize;
-        let per = 3 * size * size;
+        if images.iter().any(|img| img.width() == 0 || img.height() == 0) {
+            return Err(TrainerError::Config("cannot predict on an empty (0-pixel) image".into()));
+        }
         let mut out = Vec::with_capacity(images.len());
         for chunk in images.chunks(self.batch.max(1)) {
-            if chunk.iter().any(|img| img.width() == 0 || img.height() == 0) {
-                return Err(TrainerError::Config("cannot predict on an empty (0-pixel) image".into()));
-            }
+            let resized: Vec<Vec<u8>> = chunk.par_iter().map(|img| resize_rgb(img, self.input_size)).collect();
+            let refs: Vec<&[u8]> = resized.iter().map(|v| v.as_slice()).collect();
+            out.extend(self.predict_resized(&refs));
+        }
+        Ok(out)
+    }
+
+    /// ω for images already resized to `input_size²` RGB8 (the trainer's cached samples).
+    pub fn predict_resized(&self, pixels: &[&[u8]]) -> Vec<f64> {
+        let size = self.input_size as usize;
+        let per = 3 * size * size;
+        let mut out = Vec::with_capacity(pixels.len());
+        for chunk in pixels.chunks(self.batch.max(1)) {
             let mut data = vec![0f32; chunk.len() * per];
-            data.par_chunks_mut(per)
-                .zip(chunk.par_iter())
-                .for_each(|(dst, img)| normalise_nhwc(&resize_rgb(img, self.input_size), dst));
+            data.par_chunks_mut(per).zip(chunk.par_iter()).for_each(|(dst, px)| normalise_nhwc(px, dst));
             let x = Act { data, n: chunk.len(), h: size, w: size, c: 3 };
             out.extend(self.forward_nhwc(x).into_iter().map(f64::from));
         }
-        Ok(out)
+        out
     }
 
     /// ω for already-normalised NHWC data (benchmarks; skips resizing).

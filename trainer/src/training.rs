@@ -425,7 +425,15 @@ pub fn train(dataset_dir: &Path, run_dir: &Path, cfg: &TrainConfig) -> Result<Tr
         let train_loss = loss_sum / n_train as f64;
 
         let eval = model.valid();
-        let pred = predict_samples(&eval, &val_set, size, cfg.batch.max(8), &device);
+        // On the CPU, validate through the inference engine (BN folded, NHWC) — the same
+        // numbers `predict` will give, at inference speed; elsewhere through burn.
+        let pred = if cfg.device == DeviceChoice::Cpu {
+            let p = crate::infer::Predictor::from_model(&eval, cfg.input_size);
+            let refs: Vec<&[u8]> = val_set.iter().map(|s| s.pixels.as_slice()).collect();
+            p.predict_resized(&refs)
+        } else {
+            predict_samples(&eval, &val_set, size, cfg.batch.max(8), &device)
+        };
         let truth: Vec<f64> = val_set.iter().map(|s| f64::from(s.omega)).collect();
         let val_loss = pred.iter().zip(&truth).map(|(p, t)| (p - t).powi(2)).sum::<f64>() / truth.len() as f64;
         let val_r2 = r_squared(&pred, &truth);

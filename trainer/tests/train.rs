@@ -142,7 +142,8 @@ fn same_seed_gives_the_same_weights_at_any_thread_count() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
     common::make_dataset(&data, 24, 8, 6);
-    let cfg = TrainConfig { augment: corridor_trainer::Augment { hflip: true, jitter: 0.1 }, lr: 0.003, ..small_cfg(2) };
+    let cfg =
+        TrainConfig { augment: corridor_trainer::Augment { hflip: true, jitter: 0.1 }, lr: 0.003, ..small_cfg(2) };
     let mut weights = Vec::new();
     for threads in [1, 2, 3] {
         let run = dir.path().join(format!("t{threads}"));
