@@ -12,6 +12,8 @@ mod deep_feature;
 mod label;
 mod omega;
 mod synth;
+mod predict;
+mod train;
 
 pub use args::{ProfileArgs, parse_point, parse_size};
 
@@ -44,6 +46,10 @@ pub enum Command {
     Bench(bench::Args),
     /// Render synthetic corridors with exact VP, median line, edges and ω
     Synth(synth::Args),
+    /// Train the steering CNN (ResNet-18 or small) on a dataset/ folder
+    Train(train::Args),
+    /// ω for images from a trained run
+    Predict(predict::Args),
 }
 
 /// Parse the command line, run the command, map errors to exit code 1.
@@ -55,6 +61,8 @@ pub fn main() -> ExitCode {
         Command::Label(a) => label::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Synth(a) => synth::run(a),
+        Command::Train(a) => train::run(a),
+        Command::Predict(a) => predict::run(a),
     };
     match result {
         Ok(code) => code,

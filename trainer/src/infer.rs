@@ -1,0 +1,418 @@
+//! Inference: a trained run → ω per image. BatchNorm is folded into the convolution before it
+//! (w' = w·γ/√(σ²+ε), b' = β − μ·γ/√(σ²+ε)), so a forward is convolutions, ReLUs and pools
+//! only; tensors live on the plain (non-autodiff) device, so no graph is recorded.
+
+use crate::data::{IMAGENET_MEAN, IMAGENET_STD, resize_rgb};
+use crate::engine::{self, Act};
+use crate::error::TrainerError;
+use crate::model::{BnHost, ModelKind, Regressor, Resnet18, SmallCnn, bn_host, host};
+use crate::training::{BEST_FILE, CONFIG_FILE, RunConfig, load_model, read_json};
+use burn::nn::BatchNorm;
+use burn::nn::conv::Conv2d;
+use burn::tensor::activation::relu;
+use burn::tensor::module::{adaptive_avg_pool2d, conv2d, max_pool2d};
+use burn::tensor::ops::{ConvOptions, MaxPoolOptions};
+use burn::tensor::{Device, Tensor, TensorData};
+use rayon::prelude::*;
+use std::path::Path;
+
+/// A convolution with its BatchNorm folded in (bias always present).
+#[derive(Debug, Clone)]
+pub struct FoldedConv {
+    pub weight: Tensor<4>,
+    pub bias: Tensor<1>,
+    pub stride: usize,
+    pub padding: usize,
+}
+
+/// Fold BN (γ, β, μ, σ², ε) into a bias-free conv `w`: per output channel o,
+/// w'[o] = w[o]·s_o and b'[o] = β_o − μ_o·s_o with s_o = γ_o/√(σ²_o + ε).
+pub fn fold_host(w: &[f32], c_out: usize, b: &BnHost) -> (Vec<f32>, Vec<f32>) {
+    let per = w.len() / c_out;
+    let mut wf = w.to_vec();
+    let mut bias = vec![0f32; c_out];
+    for o in 0..c_out {
+        let s = f64::from(b.gamma[o]) / (f64::from(b.var[o]) + b.eps).sqrt();
+        for v in &mut wf[o * per..(o + 1) * per] {
+            *v = (f64::from(*v) * s) as f32;
+        }
+        bias[o] = (f64::from(b.beta[o]) - f64::from(b.mean[o]) * s) as f32;
+    }
+    (wf, bias)
+}
+
+/// A conv + BN pair folded on the host: weights `[c_out, c_in, k, k]`, bias, geometry.
+struct Folded {
+    w: Vec<f32>,
+    b: Vec<f32>,
+    dims: [usize; 4],
+    stride: usize,
+    padding: usize,
+}
+
+fn fold(conv: &Conv2d, bn: &BatchNorm) -> Folded {
+    let dims = conv.weight.dims();
+    let w = host(&conv.weight.val());
+    let mut bh = bn_host(bn);
+    if let Some(b) = &conv.bias {
+        // A conv with its own bias b: BN(conv + b) is BN with its mean shifted to μ − b.
+        for (m, b) in bh.mean.iter_mut().zip(host(&b.val())) {
+            *m -= b;
+        }
+    }
+    let (w, b) = fold_host(&w, dims[0], &bh);
+    let padding = match conv.padding {
+        burn::nn::PaddingConfig2d::Explicit(p, ..) => p,
+        _ => 0,
+    };
+    Folded { w, b, dims, stride: conv.stride[0], padding }
+}
+
+impl Folded {
+    fn engine(self) -> engine::Conv {
+        let [o, i, k, _] = self.dims;
+        engine::Conv::new(&self.w, self.b, o, i, k, self.stride, self.padding)
+    }
+}
+
+impl FoldedConv {
+    pub fn new(conv: &Conv2d, bn: &BatchNorm, device: &Device) -> Self {
+        let f = fold(conv, bn);
+        FoldedConv {
+            weight: Tensor::from_data(TensorData::new(f.w, f.dims), device),
+            bias: Tensor::from_data(TensorData::new(f.b, [f.dims[0]]), device),
+            stride: f.stride,
+            padding: f.padding,
+        }
+    }
+
+    pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        let o = ConvOptions::new([self.stride; 2], [self.padding; 2], [1, 1], 1);
+        conv2d(x, self.weight.clone(), Some(self.bias.clone()), o)
+    }
+}
+
+#[derive(Debug, Clone)]
+struct FoldedBlock {
+    conv1: FoldedConv,
+    conv2: FoldedConv,
+    downsample: Option<FoldedConv>,
+}
+
+/// The linear head (weight `[d_in, d_out]`, burn's layout).
+#[derive(Debug, Clone)]
+struct Head {
+    weight: Tensor<2>,
+    bias: Tensor<1>,
+}
+
+impl Head {
+    fn new(l: &burn::nn::Linear, device: &Device) -> Self {
+        let w = l.weight.val().to_device(device);
+        let b = match &l.bias {
+            Some(b) => b.val().to_device(device),
+            None => Tensor::zeros([w.dims()[1]], device),
+        };
+        Head { weight: w, bias: b }
+    }
+    fn forward(&self, x: Tensor<2>) -> Tensor<2> {
+        x.matmul(self.weight.clone()) + self.bias.clone().unsqueeze::<2>()
+    }
+}
+
+// One value per loaded network: the variants' size difference costs nothing.
+#[allow(clippy::large_enum_variant)]
+#[derive(Debug, Clone)]
+enum Net {
+    Resnet18 { stem: FoldedConv, blocks: Vec<FoldedBlock>, fc: Head },
+    Small { stages: Vec<FoldedConv>, grid: usize, fc: Head },
+}
+
+/// A network ready for inference: BN folded, no autodiff.
+#[derive(Debug, Clone)]
+pub struct FoldedNet(Net);
+
+impl FoldedNet {
+    /// Fold a trained model (any device) onto `device`.
+    pub fn fold(model: &Regressor, device: &Device) -> Self {
+        match model {
+            Regressor::Resnet18(m) => Self::fold_resnet(m, device),
+            Regressor::Small(m) => Self::fold_small(m, device),
+        }
+    }
+
+    fn fold_resnet(m: &Resnet18, device: &Device) -> Self {
+        let blocks = m
+            .layers()
+            .into_iter()
+            .flatten()
+            .map(|b| FoldedBlock {
+                conv1: FoldedConv::new(&b.conv1, &b.bn1, device),
+                conv2: FoldedConv::new(&b.conv2, &b.bn2, device),
+                downsample: b.downsample.as_ref().map(|d| FoldedConv::new(&d.conv, &d.bn, device)),
+            })
+            .collect();
+        FoldedNet(Net::Resnet18 {
+            stem: FoldedConv::new(&m.conv1, &m.bn1, device),
+            blocks,
+            fc: Head::new(&m.fc, device),
+        })
+    }
+
+    fn fold_small(m: &SmallCnn, device: &Device) -> Self {
+        FoldedNet(Net::Small {
+            stages: m.stages.iter().map(|s| FoldedConv::new(&s.conv, &s.bn, device)).collect(),
+            grid: crate::model::SMALL_GRID,
+            fc: Head::new(&m.fc, device),
+        })
+    }
+
+    /// `[B, 3, S, S]` normalised images → `[B, 1]` ω.
+    pub fn forward(&self, x: Tensor<4>) -> Tensor<2> {
+        match &self.0 {
+            Net::Resnet18 { stem, blocks, fc } => {
+                let x = relu(stem.forward(x));
+                let mut x = max_pool2d(x, MaxPoolOptions::new([3, 3]).with_stride([2, 2]).with_padding([1, 1]));
+                for b in blocks {
+                    let identity = match &b.downsample {
+                        Some(d) => d.forward(x.clone()),
+                        None => x.clone(),
+                    };
+                    let y = relu(b.conv1.forward(x));
+                    x = relu(b.conv2.forward(y) + identity);
+                }
+                let x: Tensor<2> = adaptive_avg_pool2d(x, [1, 1]).flatten(1, 3);
+                fc.forward(x)
+            }
+            Net::Small { stages, grid, fc } => {
+                let mut x = x;
+                for s in stages {
+                    x = relu(s.forward(x));
+                }
+                let x: Tensor<2> = adaptive_avg_pool2d(x, [*grid, *grid]).flatten(1, 3);
+                fc.forward(x)
+            }
+        }
+    }
+}
+
+/// A BasicBlock on the engine: conv1 (+ReLU), conv2 + shortcut (+ReLU), optional projection.
+#[derive(Debug, Clone)]
+struct EngineBlock {
+    conv1: engine::Conv,
+    conv2: engine::Conv,
+    downsample: Option<engine::Conv>,
+}
+
+/// The folded network on the CPU engine (NHWC, im2col + GEMM).
+#[derive(Debug, Clone)]
+enum CpuNet {
+    Resnet18 { stem: engine::Conv, blocks: Vec<EngineBlock>, fc_w: Vec<f32>, fc_b: Vec<f32> },
+    Small { stages: Vec<engine::Conv>, grid: usize, fc_w: Vec<f32>, fc_b: Vec<f32> },
+}
+
+fn head_host(l: &burn::nn::Linear) -> (Vec<f32>, Vec<f32>) {
+    let w = host(&l.weight.val());
+    let b = match &l.bias {
+        Some(b) => host(&b.val()),
+        None => vec![0.0; l.weight.dims()[1]],
+    };
+    (w, b)
+}
+
+impl CpuNet {
+    fn new(model: &Regressor) -> Self {
+        match model {
+            Regressor::Resnet18(m) => {
+                let blocks = m
+                    .layers()
+                    .into_iter()
+                    .flatten()
+                    .map(|b| EngineBlock {
+                        conv1: fold(&b.conv1, &b.bn1).engine(),
+                        conv2: fold(&b.conv2, &b.bn2).engine(),
+                        downsample: b.downsample.as_ref().map(|d| fold(&d.conv, &d.bn).engine()),
+                    })
+                    .collect();
+                let (fc_w, fc_b) = head_host(&m.fc);
+                CpuNet::Resnet18 { stem: fold(&m.conv1, &m.bn1).engine(), blocks, fc_w, fc_b }
+            }
+            Regressor::Small(m) => {
+                let (fc_w, fc_b) = head_host(&m.fc);
+                CpuNet::Small {
+                    stages: m.stages.iter().map(|s| fold(&s.conv, &s.bn).engine()).collect(),
+                    grid: crate::model::SMALL_GRID,
+                    fc_w,
+                    fc_b,
+                }
+            }
+        }
+    }
+
+    fn forward(&self, x: Act, col: &mut Vec<f32>) -> Vec<f32> {
+        let n = x.n;
+        match self {
+            CpuNet::Resnet18 { stem, blocks, fc_w, fc_b } => {
+                let mut x = engine::max_pool_3x3_s2(&stem.forward(&x, None, true, col));
+                for b in blocks {
+                    let shortcut = b.downsample.as_ref().map(|d| d.forward(&x, None, false, col));
+                    let y = b.conv1.forward(&x, None, true, col);
+                    x = b.conv2.forward(&y, Some(shortcut.as_ref().unwrap_or(&x)), true, col);
+                }
+                engine::linear(&engine::adaptive_avg_pool_flat(&x, 1), n, fc_w, fc_b)
+            }
+            CpuNet::Small { stages, grid, fc_w, fc_b } => {
+                let mut x = x;
+                for s in stages {
+                    x = s.forward(&x, None, true, col);
+                }
+                engine::linear(&engine::adaptive_avg_pool_flat(&x, *grid), n, fc_w, fc_b)
+            }
+        }
+    }
+}
+
+/// Normalise one RGB8 image into NHWC floats (ImageNet mean/std, the engine's layout).
+fn normalise_nhwc(pixels: &[u8], out: &mut [f32]) {
+    for (px, dst) in pixels.chunks_exact(3).zip(out.chunks_exact_mut(3)) {
+        for c in 0..3 {
+            dst[c] = (f32::from(px[c]) / 255.0 - IMAGENET_MEAN[c]) / IMAGENET_STD[c];
+        }
+    }
+}
+
+/// A trained run, loaded for inference (what `corridor predict`, eval and drive use).
+#[derive(Debug)]
+pub struct Predictor {
+    net: CpuNet,
+    input_size: u32,
+    kind: ModelKind,
+    /// The im2col scratch buffer, reused across layers and calls.
+    col: std::sync::Mutex<Vec<f32>>,
+    /// Images per forward pass (memory stays bounded whatever the caller passes).
+    pub batch: usize,
+}
+
+impl Predictor {
+    /// Load `RUN/best.bpk` with the settings of `RUN/config.json`, on the CPU.
+    pub fn load(run_dir: &Path) -> Result<Predictor, TrainerError> {
+        let cfg: RunConfig = read_json(&run_dir.join(CONFIG_FILE))?;
+        let best = run_dir.join(BEST_FILE);
+        if !best.is_file() {
+            return Err(TrainerError::file(&best, "missing: the run has not finished an epoch"));
+        }
+        let model = load_model(&best, cfg.train.model, &Device::flex())?;
+        Ok(Self::from_model(&model, cfg.train.input_size))
+    }
+
+    /// Wrap an in-memory model (random weights for benchmarks, or a just-trained one).
+    pub fn from_model(model: &Regressor, input_size: u32) -> Predictor {
+        Predictor {
+            net: CpuNet::new(model),
+            input_size,
+            kind: model.kind(),
+            col: std::sync::Mutex::new(Vec::new()),
+            batch: 8,
+        }
+    }
+
+    pub fn input_size(&self) -> u32 {
+        self.input_size
+    }
+    pub fn kind(&self) -> ModelKind {
+        self.kind
+    }
+
+    /// ω (clockwise-positive, rad/s) for each image, in order; any sizes, any count.
+    pub fn predict(&self, images: &[image::RgbImage]) -> Result<Vec<f64>, TrainerError> {
+        if images.iter().any(|img| img.width() == 0 || img.height() == 0) {
+            return Err(TrainerError::Config("cannot predict on an empty (0-pixel) image".into()));
+        }
+        let mut out = Vec::with_capacity(images.len());
+        for chunk in images.chunks(self.batch.max(1)) {
+            let resized: Vec<Vec<u8>> = chunk.par_iter().map(|img| resize_rgb(img, self.input_size)).collect();
+            let refs: Vec<&[u8]> = resized.iter().map(|v| v.as_slice()).collect();
+            out.extend(self.predict_resized(&refs));
+        }
+        Ok(out)
+    }
+
+    /// ω for images already resized to `input_size²` RGB8 (the trainer's cached samples).
+    pub fn predict_resized(&self, pixels: &[&[u8]]) -> Vec<f64> {
+        let size = self.input_size as usize;
+        let per = 3 * size * size;
+        let mut out = Vec::with_capacity(pixels.len());
+        for chunk in pixels.chunks(self.batch.max(1)) {
+            let mut data = vec![0f32; chunk.len() * per];
+            data.par_chunks_mut(per).zip(chunk.par_iter()).for_each(|(dst, px)| normalise_nhwc(px, dst));
+            let x = Act { data, n: chunk.len(), h: size, w: size, c: 3 };
+            out.extend(self.forward_nhwc(x).into_iter().map(f64::from));
+        }
+        out
+    }
+
+    /// ω for already-normalised NHWC data (benchmarks; skips resizing).
+    pub fn forward_nhwc(&self, x: Act) -> Vec<f32> {
+        let mut col = self.col.lock().unwrap_or_else(|e| e.into_inner());
+        self.net.forward(x, &mut col)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::SmallCnn;
+    use burn::module::Module;
+
+    #[test]
+    fn folding_matches_conv_then_batchnorm() {
+        // Give the BNs non-trivial statistics by one training-mode forward, then compare the
+        // unfolded model in inference mode against the folded network.
+        let d = Device::flex();
+        let ad = d.clone().autodiff();
+        let m = SmallCnn::new(11, &ad);
+        let x = Tensor::<4>::random([4, 3, 32, 32], burn::tensor::Distribution::Normal(0.5, 2.0), &ad);
+        let _ = m.forward(x);
+        let m = Regressor::Small(m).valid();
+        let x = Tensor::<4>::random([3, 3, 32, 32], burn::tensor::Distribution::Normal(0.0, 1.0), &d);
+        let a = host(&m.forward(x.clone()));
+        let b = host(&FoldedNet::fold(&m, &d).forward(x));
+        for (p, q) in a.iter().zip(&b) {
+            assert!((p - q).abs() < 1e-4 * (1.0 + p.abs()), "{a:?} vs {b:?}");
+        }
+    }
+
+    /// Random BN statistics so folding has something to fold.
+    fn trained_like(kind: ModelKind, size: usize) -> Regressor {
+        let ad = Device::flex().autodiff();
+        let m = Regressor::new(kind, 5, &ad);
+        let x = Tensor::<4>::random([2, 3, size, size], burn::tensor::Distribution::Normal(0.3, 1.5), &ad);
+        let _ = m.forward(x);
+        m.valid()
+    }
+
+    #[test]
+    fn engine_matches_the_unfolded_burn_model() {
+        for (kind, size) in [(ModelKind::Small, 40), (ModelKind::Resnet18, 64)] {
+            let m = trained_like(kind, size);
+            let d = Device::flex();
+            let x = Tensor::<4>::random([2, 3, size, size], burn::tensor::Distribution::Normal(0.0, 1.0), &d);
+            let reference = host(&m.forward(x.clone()));
+            let nhwc = host(&x.permute([0, 2, 3, 1]));
+            let p = Predictor::from_model(&m, size as u32);
+            let ours = p.forward_nhwc(Act { data: nhwc, n: 2, h: size, w: size, c: 3 });
+            for (a, b) in reference.iter().zip(&ours) {
+                assert!((a - b).abs() < 1e-3 * (1.0 + a.abs()), "{kind:?}: {reference:?} vs {ours:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn fold_by_hand() {
+        // One channel: w = [2], γ = 3, β = 1, μ = 0.5, σ² = 3.99, ε = 0.01 → s = 3/2 = 1.5,
+        // w' = 3, b' = 1 − 0.75 = 0.25.
+        let b = BnHost { gamma: vec![3.0], beta: vec![1.0], mean: vec![0.5], var: vec![3.99], eps: 0.01 };
+        let (w, bias) = fold_host(&[2.0], 1, &b);
+        assert!((w[0] - 3.0).abs() < 1e-6 && (bias[0] - 0.25).abs() < 1e-6);
+    }
+}
