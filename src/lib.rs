@@ -8,6 +8,7 @@ pub mod control;
 pub mod geometry;
 pub mod label;
 pub mod metrics;
+pub mod tvs;
 
 pub use camera::{Camera, ImageSize, Pixel};
 pub use control::{Features, Form, Gains, LabelProfile, OmegaCw, Units};

@@ -36,7 +36,7 @@ pub type Figure = (String, f64);
 fn measure(stage: Stage) -> Result<Vec<Figure>> {
     match stage {
         Stage::Augment => bail!("bench augment: not built yet"),
-        Stage::Tvs => bail!("bench tvs: not built yet"),
+        Stage::Tvs => crate::tvs::bench::measure(),
         Stage::Synth => bail!("bench synth: not built yet"),
         Stage::Train => bail!("bench train: not built yet"),
         Stage::Infer => bail!("bench infer: not built yet"),

@@ -11,6 +11,7 @@ mod bench;
 mod deep_feature;
 mod label;
 mod omega;
+mod tvs;
 
 pub use args::{ProfileArgs, parse_point, parse_size};
 
@@ -41,6 +42,8 @@ pub enum Command {
     Label(label::Args),
     /// Throughput of a stage on this machine (img/s)
     Bench(bench::Args),
+    /// The traditional baseline: line segments → vanishing point → median line → ω, or NIL
+    Tvs(tvs::Args),
 }
 
 /// Parse the command line, run the command, map errors to exit code 1.
@@ -51,6 +54,7 @@ pub fn main() -> ExitCode {
         Command::DeepFeature(a) => deep_feature::run(a),
         Command::Label(a) => label::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Tvs(a) => tvs::run(a),
     };
     match result {
         Ok(code) => code,
