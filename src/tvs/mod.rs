@@ -38,6 +38,8 @@ pub struct TvsConfig {
     /// LSD runs on the image scaled to at most this width (and never above the article's 0.8
     /// scale): speed at any resolution, and a guard against sensor noise and JPEG blocks.
     pub detect_width: u32,
+    /// Coarser retries (half, quarter `detect_width`) when a pass finds no corridor.
+    pub coarse_levels: usize,
     /// Segments shorter than this fraction of the image diagonal are dropped.
     pub min_length_frac: f64,
     /// Segments within this many degrees of vertical are dropped (door frames, people, corners).
@@ -68,7 +70,8 @@ impl Default for TvsConfig {
     fn default() -> Self {
         TvsConfig {
             detect_width: 320,
-            min_length_frac: 0.03,
+            coarse_levels: 2,
+            min_length_frac: 0.02,
             vertical_reject_deg: 10.0,
             horizontal_reject_deg: 4.0,
             max_segments: 200,
@@ -182,7 +185,38 @@ pub struct Analysis {
 }
 
 /// Run TVS with all intermediate results kept.
+///
+/// If the working scale finds no corridor (too few segments, no consistent VP, no floor–wall
+/// pair), it retries at half and then a quarter of `detect_width` (at most `coarse_levels`
+/// retries): strong blur, motion blur and JPEG blocking break an oblique edge into pieces LSD
+/// rejects at fine scale but follows whole at a coarser one. A VP found outside the frame is a
+/// definite answer and is not retried (a coarser pass could only add clutter VPs inside).
 pub fn analyse(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
+    let mut first = analyse_at(img, cfg);
+    let mut level_cfg = cfg.clone();
+    for _ in 0..cfg.coarse_levels {
+        match &first.result {
+            Ok(_) => break,
+            Err(nil) if nil.reason == NilReason::VpOutsideFrame => break,
+            Err(_) => {}
+        }
+        level_cfg.detect_width /= 2;
+        if level_cfg.detect_width < 64 {
+            break;
+        }
+        let next = analyse_at(img, &level_cfg);
+        match &next.result {
+            Ok(_) => return next,
+            // A coarse pass that sees the VP outside the frame says so.
+            Err(nil) if nil.reason == NilReason::VpOutsideFrame => first = next,
+            Err(_) => {}
+        }
+    }
+    first
+}
+
+/// One pass of TVS at `cfg.detect_width`.
+fn analyse_at(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
     let (w, h) = img.dimensions();
     let detected = segments::detect(img, cfg);
     let kept = segments::filter(&detected, w, h, cfg);
@@ -272,11 +306,11 @@ mod tests {
         let (mut errs, mut answered, mut nil_out, mut reasons) = (Vec::new(), 0, 0, Vec::new());
         for i in 0..200 {
             let reliable = i % 5 != 0;
-            // Reliable: VP at least 15 % of the width from the sides. Nearer, the end wall's
-            // corner on that side leaves the frame and with it that side's floor–wall edge, so
-            // there is no median line to find (TVS answers NIL: no floor–wall pair).
+            // Reliable: VP at least 4 % of the width from the sides (as `synth` draws them).
+            // Nearest the sides, the end wall's corner on that side can leave the frame and
+            // with it that side's floor–wall edge: no median line to find, NIL (no pair).
             let vp = if reliable {
-                Pixel::new(rng.random_range(48.0..272.0), rng.random_range(60.0..180.0))
+                Pixel::new(rng.random_range(13.0..307.0), rng.random_range(60.0..180.0))
             } else {
                 let off = rng.random_range(30.0..300.0);
                 Pixel::new(if rng.random_bool(0.5) { -off } else { 320.0 + off }, rng.random_range(60.0..180.0))
@@ -298,6 +332,77 @@ mod tests {
         assert!(median <= 2.0, "median VP error {median}");
         assert!(answered >= 144, "answered {answered}/160");
         assert!(nil_out >= 38, "NIL {nil_out}/40");
+    }
+
+    /// Stand-ins for the four noises of DESIGN §7 at their strongest settings (the augment
+    /// crate's operators replace them once on main): Gaussian σ = 0.003·W and 0.009·W, motion
+    /// blur over 0.035·W px, JPEG quality 8.
+    fn noisy(img: &RgbImage, kind: usize, angle: f64) -> RgbImage {
+        let w = f64::from(img.width());
+        match kind {
+            0 => imageproc::filter::gaussian_blur_f32(img, (0.003 * w) as f32),
+            1 => imageproc::filter::gaussian_blur_f32(img, (0.009 * w) as f32),
+            2 => {
+                let len = 0.035 * w;
+                let n = len.ceil() as i32;
+                let (du, dv) = (angle.cos(), angle.sin());
+                RgbImage::from_fn(img.width(), img.height(), |x, y| {
+                    let mut acc = [0u32; 3];
+                    for k in 0..=n {
+                        let t = (f64::from(k) / f64::from(n) - 0.5) * len;
+                        let u = (f64::from(x) + t * du).round().clamp(0.0, w - 1.0) as u32;
+                        let v = (f64::from(y) + t * dv).round().clamp(0.0, f64::from(img.height()) - 1.0) as u32;
+                        let p = img.get_pixel(u, v);
+                        for c in 0..3 {
+                            acc[c] += u32::from(p[c]);
+                        }
+                    }
+                    let m = (n + 1) as u32;
+                    image::Rgb([(acc[0] / m) as u8, (acc[1] / m) as u8, (acc[2] / m) as u8])
+                })
+            }
+            _ => {
+                let mut bytes = Vec::new();
+                image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, 8).encode_image(img).unwrap();
+                image::load_from_memory(&bytes).unwrap().into_rgb8()
+            }
+        }
+    }
+
+    #[test]
+    fn noisy_corridors_are_still_answered() {
+        let names = ["mild gaussian", "strong gaussian", "motion blur", "jpeg q8"];
+        let mut report = Vec::new();
+        for (kind, name) in names.iter().enumerate() {
+            let mut rng = ChaCha8Rng::seed_from_u64(77);
+            let (mut errs, mut answered, mut nil_out, mut misses) = (Vec::new(), 0, 0, Vec::new());
+            for i in 0..50 {
+                let reliable = i % 5 != 0;
+                let vp = if reliable {
+                    Pixel::new(rng.random_range(13.0..307.0), rng.random_range(60.0..180.0))
+                } else {
+                    let off = rng.random_range(30.0..300.0);
+                    Pixel::new(if rng.random_bool(0.5) { -off } else { 320.0 + off }, rng.random_range(60.0..180.0))
+                };
+                let s = Scene::random(320, 240, vp, 6, &mut rng);
+                let img = noisy(&s.render(), kind, rng.random_range(0.0..std::f64::consts::PI));
+                match (reliable, tvs(&img, &TvsConfig::default())) {
+                    (true, Ok(f)) => {
+                        answered += 1;
+                        errs.push((f.vp.u - vp.u).hypot(f.vp.v - vp.v));
+                    }
+                    (false, Err(_)) => nil_out += 1,
+                    (true, Err(e)) => misses.push((vp.u.round(), e.reason.key())),
+                    _ => {}
+                }
+            }
+            eprintln!("{name}: missed (VP u, reason) {misses:?}");
+            errs.sort_by(f64::total_cmp);
+            let median = errs.get(errs.len() / 2).copied().unwrap_or(f64::INFINITY);
+            report.push(format!("{name}: median {median:.2} px, answered {answered}/40, NIL {nil_out}/10"));
+            assert!(median <= 2.0 && answered >= 32 && nil_out >= 9, "{report:?}");
+        }
+        eprintln!("{report:#?}");
     }
 
     #[test]

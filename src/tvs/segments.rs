@@ -105,7 +105,7 @@ mod tests {
     #[test]
     fn filter_drops_short_vertical_and_horizontal_segments() {
         let cfg = TvsConfig::default();
-        // 320×240: diagonal 400, so the default minimum length is 0.03·400 = 12 px.
+        // 320×240: diagonal 400, so the default minimum length is 0.02·400 = 8 px.
         let raw = [
             [0.0, 0.0, 100.0, 60.0],    // oblique, 31°: kept
             [0.0, 0.0, 6.0, 4.0],       // oblique but 7.2 px: dropped
