@@ -52,10 +52,31 @@ impl Seg {
     }
 }
 
-/// Rec. 601 luma of every pixel, row-major, as the f64 samples LSD works on (lsdetect takes an
-/// f64 slice without another copy).
-fn grey_f64(img: &RgbImage) -> Vec<f64> {
-    img.pixels().map(|p| 0.299 * f64::from(p[0]) + 0.587 * f64::from(p[1]) + 0.114 * f64::from(p[2])).collect()
+/// Rec. 601 luma, averaged over k×k blocks (k = 1: every pixel), row-major, as the f64
+/// samples LSD works on (lsdetect takes an f64 slice without another copy). Pixels past the
+/// last whole block are dropped.
+fn grey_f64(img: &RgbImage, k: u32) -> (Vec<f64>, usize, usize) {
+    let luma = |p: &image::Rgb<u8>| 0.299 * f64::from(p[0]) + 0.587 * f64::from(p[1]) + 0.114 * f64::from(p[2]);
+    if k <= 1 {
+        let (w, h) = img.dimensions();
+        return (img.pixels().map(luma).collect(), w as usize, h as usize);
+    }
+    let (w, h) = ((img.width() / k) as usize, (img.height() / k) as usize);
+    let mut out = vec![0.0; w * h];
+    let norm = 1.0 / f64::from(k * k);
+    for (y, row) in img.rows().enumerate() {
+        let oy = y / k as usize;
+        if oy >= h {
+            break;
+        }
+        for (x, p) in row.enumerate() {
+            let ox = x / k as usize;
+            if ox < w {
+                out[oy * w + ox] += luma(p) * norm;
+            }
+        }
+    }
+    (out, w, h)
 }
 
 /// The working scale LSD runs at: the article's 0.8 (its anti-aliasing and noise guard) for
@@ -67,12 +88,17 @@ pub fn detect_scale(width: u32, cfg: &TvsConfig) -> f64 {
 }
 
 /// Every LSD segment of the image, longest first, in input-image pixels.
+///
+/// A photograph many times wider than `detect_width` is first box-averaged by an integer
+/// factor (to at least twice `detect_width`): LSD's own Gaussian pre-filter then works on a
+/// small image, so a 12-megapixel photo costs little more than a VGA one.
 pub fn detect(img: &RgbImage, cfg: &TvsConfig) -> Vec<[f64; 4]> {
-    let (w, h) = img.dimensions();
-    let grey = grey_f64(img);
+    let k = (img.width() / (2 * cfg.detect_width.max(16))).max(1);
+    let (grey, w, h) = grey_f64(img, k);
+    let kf = f64::from(k);
     // The buffer length always matches w·h here, so the size error cannot happen.
-    match lsdetect::detect(&grey, w as usize, h as usize, detect_scale(w, cfg)) {
-        Ok(segs) => segs.iter().map(|s| [s.x1, s.y1, s.x2, s.y2]).collect(),
+    match lsdetect::detect(&grey, w, h, detect_scale(w as u32, cfg)) {
+        Ok(segs) => segs.iter().map(|s| [s.x1 * kf, s.y1 * kf, s.x2 * kf, s.y2 * kf]).collect(),
         Err(_) => Vec::new(),
     }
 }
@@ -149,5 +175,19 @@ mod tests {
         assert!((s.tilt_deg() - 0.5_f64.atan().to_degrees()).abs() < 1.0, "{s:?}");
         // Its midpoint lies on the drawn edge (within a pixel).
         assert!((s.mid[1] - (40.0 + 0.5 * s.mid[0])).abs() < 1.0, "{s:?}");
+
+        // The same edge on a 1600×1200 image (box-averaged by 2 before LSD): still in input
+        // pixels, within a few input pixels of the drawn line.
+        let big = RgbImage::from_fn(1600, 1200, |u, v| {
+            if f64::from(v) + 0.5 > 320.0 + 0.5 * (f64::from(u) + 0.5) {
+                Rgb([200, 200, 200])
+            } else {
+                Rgb([40, 40, 40])
+            }
+        });
+        let segs = filter(&detect(&big, &TvsConfig::default()), 1600, 1200, &TvsConfig::default());
+        let s = segs.first().expect("the edge is found");
+        assert!(s.len > 1200.0, "{s:?}");
+        assert!((s.mid[1] - (320.0 + 0.5 * s.mid[0])).abs() < 3.0, "{s:?}");
     }
 }
