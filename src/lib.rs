@@ -9,6 +9,7 @@ pub mod geometry;
 pub mod label;
 pub mod metrics;
 pub mod synth;
+pub mod tvs;
 
 pub use camera::{Camera, ImageSize, Pixel};
 pub use control::{Features, Form, Gains, LabelProfile, OmegaCw, Units};

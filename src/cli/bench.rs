@@ -36,7 +36,6 @@ pub type Figure = (String, f64);
 fn measure(stage: Stage) -> Result<Vec<Figure>> {
     match stage {
         Stage::Augment => bail!("bench augment: not built yet"),
-        Stage::Tvs => bail!("bench tvs: not built yet"),
         Stage::Synth => crate::synth::bench::measure(),
         // ResNet-18 at 224×224, random weights and inputs (corridor_trainer::bench).
         Stage::Train => {
@@ -50,6 +49,7 @@ fn measure(stage: Stage) -> Result<Vec<Figure>> {
                 ("infer_b8".into(), bench::infer_throughput(ModelKind::Resnet18, 224, 8, 3)),
             ])
         }
+        Stage::Tvs => crate::tvs::bench::measure(),
     }
 }
 

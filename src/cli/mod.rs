@@ -14,6 +14,7 @@ mod omega;
 mod synth;
 mod predict;
 mod train;
+mod tvs;
 
 pub use args::{ProfileArgs, parse_point, parse_size};
 
@@ -50,6 +51,8 @@ pub enum Command {
     Train(train::Args),
     /// ω for images from a trained run
     Predict(predict::Args),
+    /// The traditional baseline: line segments → vanishing point → median line → ω, or NIL
+    Tvs(tvs::Args),
 }
 
 /// Parse the command line, run the command, map errors to exit code 1.
@@ -63,6 +66,7 @@ pub fn main() -> ExitCode {
         Command::Synth(a) => synth::run(a),
         Command::Train(a) => train::run(a),
         Command::Predict(a) => predict::run(a),
+        Command::Tvs(a) => tvs::run(a),
     };
     match result {
         Ok(code) => code,
