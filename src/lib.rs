@@ -2,12 +2,15 @@
 //! IROS 2019). The core library: camera units, median-line geometry, the control law, the
 //! labeler, and the command line on top. See `DESIGN.md` in the shared folder for the math.
 
+pub mod build;
 pub mod camera;
+pub mod check;
 pub mod cli;
 pub mod control;
 pub mod geometry;
 pub mod label;
 pub mod metrics;
+pub mod split;
 
 pub use camera::{Camera, ImageSize, Pixel};
 pub use control::{Features, Form, Gains, LabelProfile, OmegaCw, Units};

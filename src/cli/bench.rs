@@ -35,7 +35,7 @@ pub type Figure = (String, f64);
 
 fn measure(stage: Stage) -> Result<Vec<Figure>> {
     match stage {
-        Stage::Augment => bail!("bench augment: not built yet"),
+        Stage::Augment => Ok(corridor_augment::bench()),
         Stage::Tvs => bail!("bench tvs: not built yet"),
         Stage::Synth => bail!("bench synth: not built yet"),
         Stage::Train => bail!("bench train: not built yet"),

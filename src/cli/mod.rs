@@ -7,7 +7,10 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 mod args;
+mod augment;
 mod bench;
+mod build;
+mod check;
 mod deep_feature;
 mod label;
 mod omega;
@@ -39,6 +42,12 @@ pub enum Command {
     DeepFeature(deep_feature::Args),
     /// Turn an annotation journal into labels.csv
     Label(label::Args),
+    /// Noisy copies of labeled images (the paper's four noises), same ω
+    Augment(augment::Args),
+    /// Label + split + augment + export a source folder into a dataset
+    Build(build::Args),
+    /// Verify a dataset's checksums, schema and split integrity
+    Check(check::Args),
     /// Throughput of a stage on this machine (img/s)
     Bench(bench::Args),
 }
@@ -50,6 +59,9 @@ pub fn main() -> ExitCode {
         Command::Omega(a) => omega::run(a),
         Command::DeepFeature(a) => deep_feature::run(a),
         Command::Label(a) => label::run(a),
+        Command::Augment(a) => augment::run(a),
+        Command::Build(a) => build::run(a),
+        Command::Check(a) => check::run(a),
         Command::Bench(a) => bench::run(a),
     };
     match result {

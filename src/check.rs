@@ -1,0 +1,135 @@
+//! `check`: is a dataset folder exactly what its `dataset.json` says, and leak-free?
+//!
+//! Re-hashes every file, validates `metadata.csv` against the schema, and checks the split
+//! invariants `build` guarantees: no source in two splits, every clean test image with all four
+//! noises, unreliable rows clean and without ω, counts equal to the manifest's.
+
+use corridor_schema::dataset::{read_manifest, read_metadata};
+use corridor_schema::image_io::sha256_file;
+use corridor_schema::{Noise, Split};
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::Path;
+
+/// What `check` found. An empty `problems` means the dataset is intact.
+#[derive(Debug, Default)]
+pub struct CheckReport {
+    pub problems: Vec<String>,
+    pub files_hashed: usize,
+    pub rows: usize,
+}
+
+impl CheckReport {
+    pub fn ok(&self) -> bool {
+        self.problems.is_empty()
+    }
+}
+
+/// Check the dataset at `dir`. Runs on the current rayon pool (hashing is parallel).
+pub fn check(dir: &Path) -> CheckReport {
+    use rayon::prelude::*;
+    let mut report = CheckReport::default();
+    let manifest_path = dir.join("dataset.json");
+    let manifest = match read_manifest(&manifest_path) {
+        Ok(m) => m,
+        Err(e) => {
+            report.problems.push(e.to_string());
+            return report;
+        }
+    };
+    // Files: every listed file present with its hash, nothing unlisted.
+    let listed: Vec<(&String, &String)> = manifest.files.iter().collect();
+    let hashed: Vec<Option<String>> = listed
+        .par_iter()
+        .map(|(rel, want)| match sha256_file(&dir.join(rel)) {
+            Ok(got) if &got == *want => None,
+            Ok(got) => Some(format!("{rel}: sha256 {got} does not match dataset.json ({want})")),
+            Err(e) => Some(format!("{rel}: listed in dataset.json but unreadable: {e}")),
+        })
+        .collect();
+    report.files_hashed = listed.len();
+    report.problems.extend(hashed.into_iter().flatten());
+    let mut on_disk = Vec::new();
+    walk(dir, dir, &mut on_disk);
+    for rel in on_disk {
+        if rel != "dataset.json" && !manifest.files.contains_key(&rel) {
+            report.problems.push(format!("{rel}: not listed in dataset.json"));
+        }
+    }
+    if !manifest.files.contains_key("metadata.csv") {
+        report.problems.push("dataset.json: metadata.csv is not listed".into());
+    }
+    // Metadata: schema, one row per image file, split invariants.
+    let meta_path = dir.join("metadata.csv");
+    let rows = match read_metadata(&meta_path) {
+        Ok(r) => r,
+        Err(e) => {
+            report.problems.push(e.to_string());
+            return report;
+        }
+    };
+    report.rows = rows.len();
+    let at = |i: usize| format!("{}:{}", meta_path.display(), i + 2);
+    let mut names = BTreeSet::new();
+    let mut split_of: BTreeMap<&str, (Split, usize)> = BTreeMap::new();
+    let mut noises: BTreeMap<&str, BTreeSet<Noise>> = BTreeMap::new();
+    let mut counts: BTreeMap<String, BTreeMap<String, usize>> = BTreeMap::new();
+    for (i, r) in rows.iter().enumerate() {
+        if !names.insert(r.file_name.as_str()) {
+            report.problems.push(format!("{}: `{}` appears twice", at(i), r.file_name));
+        }
+        if !manifest.files.contains_key(&r.file_name) {
+            report.problems.push(format!("{}: `{}` is not listed in dataset.json", at(i), r.file_name));
+        }
+        match split_of.get(r.source_id.as_str()) {
+            Some(&(s, first)) if s != r.split => report.problems.push(format!(
+                "{}: source `{}` is in split {} here and in split {s} at line {} (a leak)",
+                at(i),
+                r.source_id,
+                r.split,
+                first + 2
+            )),
+            Some(_) => {}
+            None => {
+                split_of.insert(&r.source_id, (r.split, i));
+            }
+        }
+        if (r.noise == Noise::Clean) != (r.noise_params == "{}") {
+            report.problems.push(format!("{}: noise {} with noise_params {}", at(i), r.noise, r.noise_params));
+        }
+        if r.split == Split::Unreliable && (r.omega.is_some() || r.noise != Noise::Clean) {
+            report.problems.push(format!("{}: unreliable rows are clean and have no omega", at(i)));
+        }
+        noises.entry(&r.source_id).or_default().insert(r.noise);
+        *counts.entry(r.split.to_string()).or_default().entry(r.noise.to_string()).or_default() += 1;
+    }
+    for (id, (split, first)) in &split_of {
+        let have = &noises[id];
+        if *split == Split::Test && have.contains(&Noise::Clean) {
+            for n in Noise::NOISY.iter().filter(|n| !have.contains(n)) {
+                report.problems.push(format!("{}: test source `{id}` has no {n} copy", at(*first)));
+            }
+        }
+    }
+    if counts != manifest.counts {
+        report.problems.push(format!(
+            "{}: counts {:?} differ from metadata.csv's {:?}",
+            manifest_path.display(),
+            manifest.counts,
+            counts
+        ));
+    }
+    report
+}
+
+/// Every file under `dir`, as `/`-separated paths relative to `root`.
+fn walk(root: &Path, dir: &Path, out: &mut Vec<String>) {
+    let Ok(entries) = std::fs::read_dir(dir) else { return };
+    for e in entries.flatten() {
+        let p = e.path();
+        if p.is_dir() {
+            walk(root, &p, out);
+        } else if let Ok(rel) = p.strip_prefix(root) {
+            out.push(rel.components().map(|c| c.as_os_str().to_string_lossy()).collect::<Vec<_>>().join("/"));
+        }
+    }
+}

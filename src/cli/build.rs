@@ -1,0 +1,77 @@
+//! `corridor build`: label + split + augment + export in one go.
+
+use super::args::ProfileArgs;
+use super::augment::{noise_config, pool};
+use crate::build::{BuildOptions, build};
+use crate::split::SplitConfig;
+use anyhow::Result;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Debug, clap::Args)]
+#[command(after_help = "SOURCE_DIR holds images/, annotations.jsonl and optionally judgments.csv. \
+The dataset gets images/<source>__<noise>.png, metadata.csv (file_name first: Hugging Face \
+imagefolder) and dataset.json (counts and the sha256 of every file).\n\n\
+Splits are by source image (a noisy copy always sits with its clean source) and stratified by ω; \
+the default is the paper's 90/10 then 10 % of train for validation. Test images get all four \
+noises, train/val images one seeded noise; unreliable images go to split `unreliable` with no ω. \
+Unreadable images are named in the summary and skipped; the rest is built.\n\n\
+The dataset is written to OUT.tmp-<pid> and renamed at the end; an existing OUT is only replaced \
+with --force.\n\nExample:\n  corridor build sample_data --out runs/dataset --seed 1\n  \
+corridor check runs/dataset")]
+pub struct Args {
+    /// Source folder: images/, annotations.jsonl [, judgments.csv]
+    pub source_dir: PathBuf,
+    /// Dataset folder to create
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Seed of the split and of every noise
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Worker threads [default: all cores]
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Share of sources held out for test
+    #[arg(long, default_value_t = 0.1)]
+    pub test_share: f64,
+    /// Share of the remaining sources held out for validation
+    #[arg(long, default_value_t = 0.1)]
+    pub val_share: f64,
+    /// Also assign K cross-validation folds over train + val (the `fold` column)
+    #[arg(long)]
+    pub folds: Option<u32>,
+    /// Replace OUT if it exists
+    #[arg(long)]
+    pub force: bool,
+    #[command(flatten)]
+    pub profile: ProfileArgs,
+    /// Mild Gaussian σ range as a fraction of the width, LOW,HIGH
+    #[arg(long, value_parser = super::parse_point, default_value = "0.0015,0.003")]
+    pub mild_sigma: [f64; 2],
+    /// Strong Gaussian σ range as a fraction of the width, LOW,HIGH
+    #[arg(long, value_parser = super::parse_point, default_value = "0.005,0.009")]
+    pub strong_sigma: [f64; 2],
+    /// Motion-blur length range as a fraction of the width, LOW,HIGH
+    #[arg(long, value_parser = super::parse_point, default_value = "0.015,0.035")]
+    pub motion_length: [f64; 2],
+    /// JPEG quality range, LOW,HIGH (integers, both included)
+    #[arg(long, value_parser = super::parse_point, default_value = "8,25")]
+    pub jpeg_quality: [f64; 2],
+}
+
+pub fn run(a: Args) -> Result<ExitCode> {
+    let opts = BuildOptions {
+        profile: a.profile.profile().map_err(anyhow::Error::msg)?,
+        intrinsics: a.profile.intrinsics().map_err(anyhow::Error::msg)?,
+        split: SplitConfig { seed: a.seed, test_share: a.test_share, val_share: a.val_share, folds: a.folds },
+        noise: noise_config(a.mild_sigma, a.strong_sigma, a.motion_length, a.jpeg_quality)?,
+        force: a.force,
+        progress: true,
+    };
+    let t = Instant::now();
+    let summary = pool(a.threads)?.install(|| build(&a.source_dir, &a.out, &opts))?;
+    eprint!("{}", summary.render());
+    eprintln!("built in {:.1} s", t.elapsed().as_secs_f64());
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,39 @@
+//! `corridor check`: verify a dataset's checksums, schema and split integrity.
+
+use super::augment::pool;
+use crate::check::check;
+use anyhow::Result;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Debug, clap::Args)]
+#[command(after_help = "Re-hashes every file against dataset.json, reads metadata.csv with the \
+schema, and checks that no source id spans two splits, that every clean test image has all four \
+noises and that the counts match. Exit 0 when intact, 1 with the offending files and rows \
+otherwise.\n\nExample:\n  corridor check runs/dataset")]
+pub struct Args {
+    /// The dataset folder (as written by `corridor build`)
+    pub dataset: PathBuf,
+    /// Worker threads for hashing [default: all cores]
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+pub fn run(a: Args) -> Result<ExitCode> {
+    let report = pool(a.threads)?.install(|| check(&a.dataset));
+    if report.ok() {
+        println!(
+            "ok: {} files hashed, {} metadata rows checked in {}",
+            report.files_hashed,
+            report.rows,
+            a.dataset.display()
+        );
+        Ok(ExitCode::SUCCESS)
+    } else {
+        for p in &report.problems {
+            eprintln!("{p}");
+        }
+        eprintln!("error: {} problems in {}", report.problems.len(), a.dataset.display());
+        Ok(ExitCode::from(1))
+    }
+}
