@@ -35,7 +35,6 @@ pub type Figure = (String, f64);
 
 fn measure(stage: Stage) -> Result<Vec<Figure>> {
     match stage {
-        Stage::Augment => bail!("bench augment: not built yet"),
         Stage::Synth => crate::synth::bench::measure(),
         // ResNet-18 at 224×224, random weights and inputs (corridor_trainer::bench).
         Stage::Train => {
@@ -50,6 +49,7 @@ fn measure(stage: Stage) -> Result<Vec<Figure>> {
             ])
         }
         Stage::Tvs => crate::tvs::bench::measure(),
+        Stage::Augment => Ok(corridor_augment::bench()),
     }
 }
 
