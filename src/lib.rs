@@ -5,9 +5,11 @@
 pub mod camera;
 pub mod cli;
 pub mod control;
+pub mod eval;
 pub mod geometry;
 pub mod label;
 pub mod metrics;
+pub mod report;
 
 pub use camera::{Camera, ImageSize, Pixel};
 pub use control::{Features, Form, Gains, LabelProfile, OmegaCw, Units};

@@ -12,12 +12,14 @@ pub mod image_io;
 pub mod io;
 pub mod judgment;
 pub mod labels;
+pub mod metrics;
 
 pub use annotation::{AnnotationRecord, Intrinsics, Marks, Op, Segments, Status, read_journal};
 pub use dataset::{AugmentRow, DatasetManifest, MetadataRow, Noise, Split};
 pub use error::{Located, SchemaError};
 pub use judgment::{Choice, JudgmentRow};
 pub use labels::LabelRow;
+pub use metrics::MetricsFile;
 
 /// The one schema version every file of this release writes. Readers reject any other value.
 pub const SCHEMA_VERSION: u32 = 1;

@@ -1,0 +1,166 @@
+//! The evaluation report: PNG plots (plotters), a strip of test images with steering arrows
+//! (imageproc), and a self-contained report.html, all written next to metrics.json.
+
+pub mod arrows;
+pub mod html;
+pub mod plots;
+
+use crate::eval::score::ImageResult;
+use anyhow::{Context, Result};
+use corridor_schema::io::write_atomic;
+use corridor_schema::metrics::MetricsFile;
+use corridor_schema::{Noise, Split};
+use image::RgbImage;
+use std::path::{Path, PathBuf};
+
+/// A test image chosen for the arrow strip, with its results.
+pub struct StripImage<'a> {
+    pub image: RgbImage,
+    pub result: &'a ImageResult,
+}
+
+fn write_png(out: &Path, name: &str, png: &[u8]) -> Result<()> {
+    write_atomic(&out.join(name), png).with_context(|| format!("writing {name}"))
+}
+
+/// Write metrics.json, every PNG and report.html into `out` (created if missing); returns the
+/// path of report.html. Each file is written atomically.
+pub fn write(out: &Path, m: &MetricsFile, results: &[ImageResult], strip: &[StripImage<'_>]) -> Result<PathBuf> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let json = serde_json::to_vec_pretty(m)?;
+    write_atomic(&out.join("metrics.json"), &json).context("writing metrics.json")?;
+
+    let mut figures = Vec::new();
+    let groups: Vec<plots::BarGroup> = m
+        .test_sets
+        .iter()
+        .map(|t| plots::BarGroup {
+            name: t.noise.to_string(),
+            values: vec![
+                t.cnn.r2.map(|r| (r, t.cnn.r2_ci)),
+                t.tvs.answered.and_then(|a| Some((a.r2?, a.r2_ci))),
+                t.tvs.r2_nil_as_straight.map(|r| (r, None)),
+            ],
+        })
+        .collect();
+    let r2_lo = m
+        .test_sets
+        .iter()
+        .flat_map(|t| [t.cnn.r2, t.tvs.answered.and_then(|a| a.r2), t.tvs.r2_nil_as_straight])
+        .flatten()
+        .fold(0.0_f64, f64::min)
+        .max(-1.0);
+    let png = plots::grouped_bars_png(
+        "R² of ω per test set (95 % bootstrap intervals)",
+        "R²",
+        &groups,
+        &[
+            ("CNN", plots::CNN_COLOUR),
+            ("TVS (answered)", plots::TVS_COLOUR),
+            ("TVS (NIL = straight)", plotters::style::RGBColor(150, 120, 40)),
+        ],
+        (r2_lo, 1.0),
+        Some(("paper CNN ≈ 0.88", m.paper.r2)),
+    )?;
+    write_png(out, "r2_by_test_set.png", &png)?;
+    figures.push(html::Figure {
+        title: "R² per test set.".into(),
+        caption: "CNN and the TVS baseline on the clean test set and each single-noise test set; the dashed line \
+                  is the paper's ≈ 0.88. Values below −1 are cut at −1."
+            .into(),
+        png,
+    });
+
+    for t in &m.test_sets {
+        let of_set = |r: &&ImageResult| r.split == Split::Test && r.noise == t.noise && r.truth.is_some();
+        let cnn: Vec<(f64, f64)> = results.iter().filter(of_set).map(|r| (r.truth.unwrap_or(0.0), r.cnn)).collect();
+        let tvs: Vec<(f64, f64)> =
+            results.iter().filter(of_set).filter_map(|r| Some((r.truth?, r.tvs.omega()?))).collect();
+        let r2 = t.cnn.r2.map(|r| format!("{r:.3}")).unwrap_or_else(|| "—".into());
+        let png = plots::scatter_png(&format!("{}: predicted vs true ω (CNN R² {r2})", t.noise), &cnn, &tvs)?;
+        write_png(out, &format!("scatter_{}.png", t.noise), &png)?;
+        figures.push(html::Figure {
+            title: format!("Predicted vs true ω, {} test set.", t.noise),
+            caption: "A perfect predictor lies on the diagonal.".into(),
+            png,
+        });
+    }
+
+    let clean = |r: &&ImageResult| r.split == Split::Test && r.noise == Noise::Clean && r.truth.is_some();
+    let res_cnn: Vec<f64> = results.iter().filter(clean).map(|r| r.cnn - r.truth.unwrap_or(0.0)).collect();
+    let res_tvs: Vec<f64> = results.iter().filter(clean).filter_map(|r| Some(r.tvs.omega()? - r.truth?)).collect();
+    if !res_cnn.is_empty() {
+        let png = plots::residual_histogram_png("Residuals on the clean test set", &res_cnn, &res_tvs)?;
+        write_png(out, "residuals_clean.png", &png)?;
+        figures.push(html::Figure {
+            title: "Residuals, clean test set.".into(),
+            caption: "Predicted − true ω, as a share of each method's images.".into(),
+            png,
+        });
+    }
+
+    if let Some(u) = &m.unreliable {
+        let groups = vec![
+            plots::BarGroup {
+                name: "accuracy (eq. 11)".into(),
+                values: vec![
+                    u.accuracy_mean.map(|a| (a, None)),
+                    u.tvs_accuracy_mean.map(|a| (a, None)),
+                    Some((m.paper.accuracy, None)),
+                ],
+            },
+            plots::BarGroup {
+                name: "FP score (eq. 12), rad/s".into(),
+                values: vec![
+                    u.fp_score_mean.map(|a| (a, None)),
+                    u.tvs_fp_score_mean.map(|a| (a, None)),
+                    Some((m.paper.fp_score, None)),
+                ],
+            },
+        ];
+        let top = groups.iter().flat_map(|g| g.values.iter().flatten().map(|v| v.0)).fold(1.0_f64, f64::max);
+        let png = plots::grouped_bars_png(
+            "Unreliable images: agreement with human LEFT/RIGHT",
+            "",
+            &groups,
+            &[("CNN", plots::CNN_COLOUR), ("TVS (answered)", plots::TVS_COLOUR), ("paper CNN", plots::PAPER_COLOUR)],
+            (0.0, top * 1.15),
+            None,
+        )?;
+        write_png(out, "unreliable.png", &png)?;
+        figures.push(html::Figure {
+            title: "Unreliable images.".into(),
+            caption: "Accuracy: share of images turned the judges' way (higher is better). FP score: mean |ω| of the \
+                      wrongly-signed turns (lower is better). Means over judges and passes."
+                .into(),
+            png,
+        });
+    }
+
+    let tiles: Vec<arrows::Tile<'_>> = strip
+        .iter()
+        .map(|s| arrows::Tile {
+            image: &s.image,
+            truth: s.result.truth.unwrap_or(0.0),
+            cnn: s.result.cnn,
+            tvs: s.result.tvs.omega(),
+        })
+        .collect();
+    let strip_png = if tiles.is_empty() { None } else { Some(plots::encode_png(&arrows::strip(&tiles, 180))?) };
+    if let Some(png) = &strip_png {
+        write_png(out, "arrows.png", png)?;
+    }
+    let entries: Vec<html::StripEntry> = strip
+        .iter()
+        .map(|s| html::StripEntry {
+            file_name: s.result.file_name.clone(),
+            truth: s.result.truth.unwrap_or(0.0),
+            cnn: s.result.cnn,
+            tvs: s.result.tvs.omega(),
+        })
+        .collect();
+    let page = html::render(m, &figures, strip_png.as_deref().map(|p| (p, entries.as_slice())));
+    let path = out.join("report.html");
+    write_atomic(&path, page.as_bytes()).context("writing report.html")?;
+    Ok(path)
+}
