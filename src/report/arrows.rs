@@ -6,7 +6,7 @@
 //! that no arrow ever points sideways or down however large ω is.
 
 use image::{Rgb, RgbImage, imageops};
-use imageproc::drawing::{draw_cross_mut, draw_hollow_polygon_mut, draw_polygon_mut};
+use imageproc::drawing::{draw_hollow_polygon_mut, draw_line_segment_mut, draw_polygon_mut};
 use imageproc::point::Point;
 
 pub const GT_RGB: Rgb<u8> = Rgb([0, 0, 0]);
@@ -65,6 +65,15 @@ pub fn draw_arrow(img: &mut RgbImage, origin: (f64, f64), omega: f64, length: f6
     }
 }
 
+/// A thick × centred at `c` with arms of half-length `r`: where TVS returned NIL.
+fn draw_nil_cross(img: &mut RgbImage, c: (f64, f64), r: f64, colour: Rgb<u8>) {
+    let (x, y, r) = (c.0 as f32, c.1 as f32, r as f32);
+    for d in [-1.0f32, 0.0, 1.0] {
+        draw_line_segment_mut(img, (x - r + d, y - r), (x + r + d, y + r), colour);
+        draw_line_segment_mut(img, (x - r + d, y + r), (x + r + d, y - r), colour);
+    }
+}
+
 /// Resize each image to `height` px (keeping its aspect), draw its arrows, and lay the tiles out
 /// left to right with a 6 px white gap.
 pub fn strip(tiles: &[Tile<'_>], height: u32) -> RgbImage {
@@ -83,13 +92,7 @@ pub fn strip(tiles: &[Tile<'_>], height: u32) -> RgbImage {
             draw_arrow(&mut img, origin, t.cnn, len * 0.9, unit * 1.5, CNN_RGB);
             match t.tvs {
                 Some(w) => draw_arrow(&mut img, origin, w, len * 0.8, unit * 0.8, TVS_RGB),
-                None => {
-                    let (x, y) = (origin.0 as i32, (origin.1 - len * 0.4) as i32);
-                    for d in -1..=1 {
-                        draw_cross_mut(&mut img, TVS_RGB, x + d, y);
-                        draw_cross_mut(&mut img, TVS_RGB, x, y + d);
-                    }
-                }
+                None => draw_nil_cross(&mut img, (origin.0, origin.1 - len * 0.4), unit * 2.5, TVS_RGB),
             }
             img
         })
@@ -142,7 +145,8 @@ mod tests {
         let black = columns(GT_RGB, 0, 100);
         assert!(green.iter().filter(|&&x| x > 60).count() > 5, "{green:?}");
         assert!(black.iter().filter(|&&x| x < 40).count() > 5, "{black:?}");
-        assert!(columns(TVS_RGB, 0, 100).iter().all(|&x| (46..=54).contains(&x)));
+        let cross = columns(TVS_RGB, 0, 100);
+        assert!(cross.len() > 8 && cross.iter().all(|&x| (38..=62).contains(&x)), "{cross:?}");
         // Second tile: everything vertical at its centre (x = 106 + 50).
         let yellow = columns(TVS_RGB, 106, 206);
         assert!(!yellow.is_empty() && yellow.iter().all(|&x| (150..=162).contains(&x)), "{yellow:?}");

@@ -59,7 +59,8 @@ pub fn write(out: &Path, m: &MetricsFile, results: &[ImageResult], strip: &[Stri
             ("TVS (answered)", plots::TVS_COLOUR),
             ("TVS (NIL = straight)", plotters::style::RGBColor(150, 120, 40)),
         ],
-        (r2_lo, 1.0),
+        // Headroom above R² = 1 for the legend.
+        (r2_lo, 1.4),
         Some(("paper CNN ≈ 0.88", m.paper.r2)),
     )?;
     write_png(out, "r2_by_test_set.png", &png)?;
@@ -124,7 +125,7 @@ pub fn write(out: &Path, m: &MetricsFile, results: &[ImageResult], strip: &[Stri
             "",
             &groups,
             &[("CNN", plots::CNN_COLOUR), ("TVS (answered)", plots::TVS_COLOUR), ("paper CNN", plots::PAPER_COLOUR)],
-            (0.0, top * 1.15),
+            (0.0, top * 1.5),
             None,
         )?;
         write_png(out, "unreliable.png", &png)?;
@@ -163,4 +164,97 @@ pub fn write(out: &Path, m: &MetricsFile, results: &[ImageResult], strip: &[Stri
     let path = out.join("report.html");
     write_atomic(&path, page.as_bytes()).context("writing report.html")?;
     Ok(path)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::camera::ImageSize;
+    use crate::eval::score::{ImageResult, Judgments, ScoreContext, TvsOutcome, score};
+    use crate::eval::unreliable::Judged;
+    use crate::metrics::Bootstrap;
+    use corridor_schema::Choice;
+
+    /// A synthetic evaluation: 12 clean + 12 motion test images with a good CNN and a TVS that
+    /// NILs every third image, 4 judged unreliable images. Writes the whole report into
+    /// `REPORT_PREVIEW_DIR` when set (to look at it), else a temp folder.
+    #[test]
+    fn write_produces_every_file_and_a_self_contained_page() {
+        let mut results = Vec::new();
+        for noise in [Noise::Clean, Noise::Motion] {
+            for i in 0..12 {
+                let t = f64::from(i) / 4.0 - 1.4;
+                let err = if noise == Noise::Clean { 0.1 } else { 0.25 } * if i % 2 == 0 { 1.0 } else { -1.0 };
+                results.push(ImageResult {
+                    file_name: format!("images/test/{i}_{noise}.png"),
+                    noise,
+                    split: Split::Test,
+                    size: ImageSize::new(160, 120),
+                    truth: Some(t),
+                    cnn: t + err,
+                    tvs: if i % 3 == 0 {
+                        TvsOutcome::Nil { reason: "no consistent VP".into() }
+                    } else {
+                        TvsOutcome::Answered { omega: t * 0.8, vp_u: 80.0 + t * 20.0 }
+                    },
+                    gt_vp_u: None,
+                });
+            }
+        }
+        let mut judged = Vec::new();
+        for i in 0..4 {
+            let name = format!("images/unreliable/u{i}.png");
+            results.push(ImageResult {
+                file_name: name.clone(),
+                noise: Noise::Clean,
+                split: Split::Unreliable,
+                size: ImageSize::new(160, 120),
+                truth: None,
+                cnn: if i == 3 { -0.3 } else { 0.5 },
+                tvs: TvsOutcome::Nil { reason: "VP outside the frame".into() },
+                gt_vp_u: None,
+            });
+            for (a, pass) in [("ann", 1), ("ann", 2), ("bob", 1)] {
+                judged.push(Judged { image: name.clone(), annotator: a.into(), pass, choice: Choice::Right });
+            }
+        }
+        let ctx = ScoreContext {
+            run: "runs/x/run".into(),
+            dataset: "runs/x/dataset".into(),
+            bootstrap: Bootstrap { resamples: 200, level: 0.95, seed: 0 },
+            lambda: Some(100.0),
+        };
+        let m = score(&results, &Judgments { n_rows: judged.len(), judged, n_unmatched: 0 }, &ctx);
+        let img = RgbImage::from_fn(160, 120, |x, y| image::Rgb([(x + y) as u8, 90, 140]));
+        let strip: Vec<StripImage<'_>> =
+            [0, 6, 11].iter().map(|&i| StripImage { image: img.clone(), result: &results[i] }).collect();
+        let tmp = tempfile::tempdir().unwrap();
+        let out = std::env::var_os("REPORT_PREVIEW_DIR").map(PathBuf::from).unwrap_or_else(|| tmp.path().to_path_buf());
+        let page = write(&out, &m, &results, &strip).unwrap();
+        for f in [
+            "metrics.json",
+            "report.html",
+            "r2_by_test_set.png",
+            "scatter_clean.png",
+            "scatter_motion.png",
+            "residuals_clean.png",
+            "unreliable.png",
+            "arrows.png",
+        ] {
+            assert!(out.join(f).is_file(), "{f} missing");
+        }
+        let back = corridor_schema::metrics::read_metrics(&out.join("metrics.json")).unwrap();
+        // serde_json's float parsing may differ from the written value in the last bit.
+        assert_eq!((back.test_sets.len(), back.unreliable.as_ref().map(|u| u.n_images)), (2, Some(4)));
+        assert!((back.test_sets[1].cnn.r2.unwrap() - m.test_sets[1].cnn.r2.unwrap()).abs() < 1e-12);
+        let html = std::fs::read_to_string(page).unwrap();
+        // Self-contained: six embedded PNGs, nothing fetched from anywhere.
+        assert_eq!(html.matches("src=\"data:image/png;base64,").count(), 6);
+        assert!(!html.contains("src=\"http") && !html.contains("<link") && !html.contains("<script"));
+        // The paper's numbers sit beside ours, and TVS's numbers are stated.
+        assert!(html.contains("78.75 %") && html.contains("0.180") && html.contains("≈ 0.88"));
+        assert!(html.contains("TVS baseline R²"));
+        // 3 of 4 unreliable images turned right as every judge said: 75 %.
+        assert!(html.contains("accuracy <b>75.00 %</b>"), "{html}");
+    }
 }

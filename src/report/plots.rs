@@ -76,6 +76,7 @@ pub fn scatter_png(title: &str, cnn: &[(f64, f64)], tvs: &[(f64, f64)]) -> Resul
             .configure_mesh()
             .x_desc("true ω (rad/s, clockwise +)")
             .y_desc("predicted ω")
+            .light_line_style(RGBColor(238, 238, 238))
             .label_style((FAMILY, 12))
             .draw()
             .map_err(pe)?;
@@ -137,6 +138,7 @@ pub fn residual_histogram_png(title: &str, cnn: &[f64], tvs: &[f64]) -> Result<V
             .configure_mesh()
             .x_desc("residual: predicted − true ω (rad/s)")
             .y_desc("share of images")
+            .light_line_style(RGBColor(238, 238, 238))
             .label_style((FAMILY, 12))
             .draw()
             .map_err(pe)?;
@@ -197,6 +199,7 @@ pub fn grouped_bars_png(
         chart
             .configure_mesh()
             .disable_x_mesh()
+            .light_line_style(WHITE)
             .x_labels(0)
             .x_label_formatter(&|_| String::new())
             .y_desc(y_desc)
