@@ -1,8 +1,10 @@
 //! Reading judgments.csv files and matching each row to an image of the dataset's unreliable
 //! split. A judgment names its image relative to the *source* folder (`images/u_0003.png`);
 //! the dataset renames and regroups images (`images/unreliable/u_0003.png`) but keeps the
-//! source id, so a row is matched by exact path, then by file name, then by file stem = source id.
+//! source id, so a row is matched by exact path, then by source id, then by file name, then by
+//! file stem = source id.
 
+use super::ground_truth::source_id_like;
 use super::score::Judgments;
 use super::unreliable::Judged;
 use anyhow::Result;
@@ -36,9 +38,9 @@ pub fn match_judgments(rows: &[JudgmentRow], metadata: &[MetadataRow]) -> Judgme
     for j in rows {
         let key = by_path
             .get(j.image.as_str())
+            .or_else(|| by_source.get(source_id_like(&j.image).as_str()))
             .or_else(|| by_name.get(file_name(&j.image)))
-            .or_else(|| by_source.get(stem(&j.image)))
-            .or_else(|| by_source.get(j.image.as_str()));
+            .or_else(|| by_source.get(stem(&j.image)));
         match key {
             Some(k) => judged.push(Judged {
                 image: (*k).to_string(),
@@ -95,18 +97,28 @@ mod tests {
         let md = vec![
             meta("images/unreliable/u1.png", "u1", Split::Unreliable),
             meta("images/unreliable/x.png", "src_7", Split::Unreliable),
+            meta("images/sub~u2__clean.png", "sub/u2", Split::Unreliable),
             meta("images/test/t1.png", "t1", Split::Test),
         ];
         let rows = [
             row("images/unreliable/u1.png"), // exact
             row("images/u1.png"),            // same file name
             row("images/src_7.jpg"),         // stem = source id
+            row("images/sub/u2.jpg"),        // source id of a nested image
             row("images/t1.png"),            // a test image: not unreliable
             row("nowhere.png"),
         ];
         let j = match_judgments(&rows, &md);
         let keys: Vec<&str> = j.judged.iter().map(|x| x.image.as_str()).collect();
-        assert_eq!(keys, ["images/unreliable/u1.png", "images/unreliable/u1.png", "images/unreliable/x.png"]);
-        assert_eq!((j.n_rows, j.n_unmatched), (5, 2));
+        assert_eq!(
+            keys,
+            [
+                "images/unreliable/u1.png",
+                "images/unreliable/u1.png",
+                "images/unreliable/x.png",
+                "images/sub~u2__clean.png"
+            ]
+        );
+        assert_eq!((j.n_rows, j.n_unmatched), (6, 2));
     }
 }

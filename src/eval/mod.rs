@@ -5,6 +5,7 @@
 //! [`score::ImageResult`]s; `score` turns them (and the human judgments, `unreliable`) into a
 //! [`corridor_schema::MetricsFile`]; [`crate::report::write`] draws and writes the report.
 
+pub mod ground_truth;
 pub mod judgments;
 pub mod score;
 pub mod unreliable;

@@ -1,0 +1,79 @@
+//! The annotated vanishing points behind the labels, for the x_v comparison in pixels.
+//!
+//! A dataset carries only ω; the VP a person marked lives in the source's annotation journal.
+//! Given the journal, each source id gets the VP's u as a fraction of the image width (noisy
+//! copies share their source's geometry, and a fraction survives any resize).
+
+use crate::label::marks_to_pixels;
+use anyhow::Result;
+use corridor_schema::{Status, read_journal};
+use std::collections::{BTreeMap, HashMap};
+use std::path::Path;
+
+/// The source id `corridor build` gives an image of the source folder: its path without a
+/// leading `./` or `images/` and without the extension (`images/sub/u_3.png` → `sub/u_3`).
+pub fn source_id_like(image: &str) -> String {
+    let p = image.replace('\\', "/");
+    let p = p.strip_prefix("./").unwrap_or(&p);
+    let p = p.strip_prefix("images/").unwrap_or(p);
+    match p.rfind('.') {
+        Some(dot) if dot > p.rfind('/').map_or(0, |s| s + 1) => p[..dot].to_string(),
+        _ => p.to_string(),
+    }
+}
+
+/// Source id → u_vp / width, averaged over annotators, from the annotated records of the
+/// journal (the last record per image and annotator; unreadable lines and marks are skipped —
+/// `corridor build` already reported them).
+pub fn annotated_vp_fraction(journal: &Path) -> Result<HashMap<String, f64>> {
+    let j = read_journal(journal)?;
+    let mut sums: BTreeMap<String, (f64, u32)> = BTreeMap::new();
+    for (_, r) in j.latest().into_values() {
+        if r.status != Status::Annotated || r.width == 0 {
+            continue;
+        }
+        if let Ok((vp, _)) = marks_to_pixels(r) {
+            if vp.u.is_finite() {
+                let e = sums.entry(source_id_like(&r.image)).or_insert((0.0, 0));
+                e.0 += vp.u / f64::from(r.width);
+                e.1 += 1;
+            }
+        }
+    }
+    Ok(sums.into_iter().map(|(k, (s, n))| (k, s / f64::from(n))).collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn source_ids_follow_the_builder_rule() {
+        assert_eq!(source_id_like("images/a.png"), "a");
+        assert_eq!(source_id_like("./images/sub/b.v2.jpg"), "sub/b.v2");
+        assert_eq!(source_id_like("c"), "c");
+        assert_eq!(source_id_like("images/d.dir/e"), "d.dir/e");
+    }
+
+    #[test]
+    fn vp_fractions_average_annotators_and_skip_unreliable() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("annotations.jsonl");
+        let rec = |image: &str, who: &str, status: &str, vp: f64| {
+            let marks =
+                if status == "annotated" { format!(",\"vp\":[{vp},50],\"median\":[{vp},100]") } else { String::new() };
+            format!(
+                "{{\"schema_version\":1,\"image\":\"{image}\",\"sha256\":\"{}\",\"width\":200,\"height\":100,\
+\"annotator\":\"{who}\",\"time\":\"2026-01-01T00:00:00Z\",\"status\":\"{status}\"{marks}}}\n",
+                "0".repeat(64)
+            )
+        };
+        let text = rec("images/a.png", "x", "annotated", 100.0)
+            + &rec("images/a.png", "y", "annotated", 140.0)
+            + &rec("images/u.png", "x", "unreliable", 0.0);
+        std::fs::write(&p, text).unwrap();
+        let f = annotated_vp_fraction(&p).unwrap();
+        assert_eq!(f.len(), 1, "{f:?}");
+        assert!((f["a"] - 0.6).abs() < 1e-12);
+    }
+}
