@@ -42,11 +42,17 @@ pub fn escape(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;").replace('"', "&quot;")
 }
 
+/// A number to `digits` decimals; `—` when undefined. A value that rounds to zero prints
+/// without a sign (no "-0.000").
 fn num(v: Option<f64>, digits: usize) -> String {
     match v {
-        Some(v) => format!("{v:.digits$}"),
+        Some(v) => unsigned_zero(format!("{v:.digits$}")),
         None => "—".into(),
     }
+}
+
+fn unsigned_zero(s: String) -> String {
+    if s.starts_with('-') && s[1..].chars().all(|c| c == '0' || c == '.') { s[1..].to_string() } else { s }
 }
 
 fn pct(v: Option<f64>) -> String {
@@ -55,7 +61,9 @@ fn pct(v: Option<f64>) -> String {
 
 fn with_ci(v: Option<f64>, ci: Option<[f64; 2]>, digits: usize) -> String {
     match (v, ci) {
-        (Some(v), Some([a, b])) => format!("{v:.digits$} <small>[{a:.digits$}, {b:.digits$}]</small>"),
+        (Some(v), Some([a, b])) => {
+            format!("{}<br><small>[{}, {}]</small>", num(Some(v), digits), num(Some(a), digits), num(Some(b), digits))
+        }
         (v, _) => num(v, digits),
     }
 }
@@ -74,7 +82,7 @@ fn regression_cells(r: Option<&Regression>) -> String {
 
 const STYLE: &str = "body{font-family:system-ui,'DejaVu Sans',sans-serif;margin:24px auto;max-width:1200px;\
 color:#222;line-height:1.4}h1{margin-bottom:4px}h2{margin-top:32px;border-bottom:1px solid #ccc}\
-table{border-collapse:collapse;margin:8px 0}td,th{border:1px solid #ccc;padding:4px 8px;text-align:right}\
+table{border-collapse:collapse;margin:8px 0}td,th{border:1px solid #ccc;padding:4px 8px;text-align:right}td{white-space:nowrap}\
 th{background:#f3f3f3}td:first-child,th:first-child{text-align:left}small{color:#666}\
 .muted{color:#666}.figs{display:flex;flex-wrap:wrap;gap:12px}figure{margin:0}\
 figcaption{font-size:13px;color:#444;max-width:720px}.key{font-size:20px}\
@@ -117,10 +125,15 @@ pub fn render(m: &MetricsFile, figures: &[Figure], strip: Option<(&[u8], &[Strip
     if let Some(clean) = m.test_sets.iter().find(|t| t.noise == corridor_schema::Noise::Clean) {
         let _ = write!(
             h,
-            "<p class=\"key\">Clean test set (n = {}): CNN R² <b>{}</b> (paper ≈ {:.2}) · TVS baseline R² {} on the {} \
+            "<p class=\"key\">Clean test set (n = {}): CNN R² <b>{}</b>{} (paper ≈ {:.2}) · TVS baseline R² {} on the {} \
 images it answered, NIL on {}.",
             clean.n_images,
-            with_ci(clean.cnn.r2, clean.cnn.r2_ci, 3),
+            num(clean.cnn.r2, 3),
+            clean
+                .cnn
+                .r2_ci
+                .map(|[a, b]| format!(" <small>[{}, {}]</small>", num(Some(a), 3), num(Some(b), 3)))
+                .unwrap_or_default(),
             m.paper.r2,
             num(clean.tvs.answered.as_ref().and_then(|r| r.r2), 3),
             clean.tvs.answered.as_ref().map_or(0, |r| r.n),
@@ -297,8 +310,10 @@ mod tests {
 
     #[test]
     fn intervals_and_missing_values_format() {
-        assert_eq!(with_ci(Some(0.5), Some([0.25, 0.75]), 2), "0.50 <small>[0.25, 0.75]</small>");
+        assert_eq!(with_ci(Some(0.5), Some([0.25, 0.75]), 2), "0.50<br><small>[0.25, 0.75]</small>");
         assert_eq!(with_ci(None, Some([0.25, 0.75]), 2), "—");
         assert_eq!(pct(Some(0.7875)), "78.75 %");
+        assert_eq!(num(Some(-0.0001), 3), "0.000");
+        assert_eq!(num(Some(-0.25), 2), "-0.25");
     }
 }
