@@ -130,8 +130,8 @@ pub struct UnreliableMetrics {
     pub fp_score_pct_of_max: Option<f64>,
     pub consistency: Vec<Consistency>,
     pub consistency_mean: Option<f64>,
-    /// Inter-judge agreement on left/right/unsure, per pass over images every judge saw, averaged
-    /// over passes; `null` with one judge.
+    /// Inter-judge agreement (Fleiss' κ) on left/right/unsure, each judge's majority answer over
+    /// their passes per image, over the images every judge answered; `null` with one judge.
     pub fleiss_kappa: Option<f64>,
     /// TVS on the unreliable images: NIL rate and the same accuracy/FP over its answers.
     pub tvs_nil_rate: f64,

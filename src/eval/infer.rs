@@ -14,6 +14,7 @@ use corridor_trainer::Predictor;
 use image::RgbImage;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
+use std::collections::HashMap;
 use std::path::Path;
 
 /// How to run inference.
@@ -58,8 +59,15 @@ pub fn strip_choice(rows: &[&MetadataRow], n: usize) -> Vec<String> {
     picked
 }
 
-/// Run the CNN of `run` and TVS over the test and unreliable rows of `metadata`.
-pub fn infer(run: &Path, dataset: &Path, metadata: &[MetadataRow], cfg: &InferConfig) -> Result<Inferred> {
+/// Run the CNN of `run` and TVS over the test and unreliable rows of `metadata`. `gt_vp` maps a
+/// source id to its annotated VP's u as a fraction of the width (may be empty).
+pub fn infer(
+    run: &Path,
+    dataset: &Path,
+    metadata: &[MetadataRow],
+    gt_vp: &HashMap<String, f64>,
+    cfg: &InferConfig,
+) -> Result<Inferred> {
     let predictor = Predictor::load(run).with_context(|| format!("loading the model of run {}", run.display()))?;
     let rows: Vec<&MetadataRow> =
         metadata.iter().filter(|r| matches!(r.split, Split::Test | Split::Unreliable)).collect();
@@ -98,7 +106,7 @@ pub fn infer(run: &Path, dataset: &Path, metadata: &[MetadataRow], cfg: &InferCo
                 truth: row.omega,
                 cnn: w,
                 tvs: t,
-                gt_vp_u: None,
+                gt_vp_u: gt_vp.get(&row.source_id).map(|f| f * f64::from(width)),
             });
         }
         bar.inc(chunk.len() as u64);

@@ -78,39 +78,39 @@ pub fn consistency(judged: &[Judged]) -> Vec<Consistency> {
         .collect()
 }
 
-/// Fleiss' κ among judges over left/right/unsure: for each pass, the images every judge answered
-/// in that pass are the items and the judges the raters; the mean over passes where κ is defined.
-/// `None` with fewer than two judges.
+/// A judge's answer to one image over their passes: the choice given in more than half of them,
+/// else unsure (the annotator app's end screen uses the same rule).
+pub fn majority(choices: &[Choice]) -> Choice {
+    [Choice::Left, Choice::Right]
+        .into_iter()
+        .find(|&c| choices.iter().filter(|&&x| x == c).count() * 2 > choices.len())
+        .unwrap_or(Choice::Unsure)
+}
+
+/// Fleiss' κ among judges over left/right/unsure: each judge's [`majority`] answer per image
+/// are the ratings, the images every judge answered the items. `None` with fewer than two judges.
 pub fn inter_judge_kappa(judged: &[Judged]) -> Option<f64> {
-    let all = latest(judged);
-    let judges: BTreeSet<&String> = all.keys().map(|(a, _, _)| a).collect();
-    if judges.len() < 2 {
+    let mut by: BTreeMap<String, BTreeMap<String, Vec<Choice>>> = BTreeMap::new();
+    for ((annotator, _pass, image), choice) in latest(judged) {
+        by.entry(annotator).or_default().entry(image).or_default().push(choice);
+    }
+    if by.len() < 2 {
         return None;
     }
-    let passes: BTreeSet<u8> = all.keys().map(|(_, p, _)| *p).collect();
-    let mut kappas = Vec::new();
-    for pass in passes {
-        let mut per_image: BTreeMap<&String, Vec<Choice>> = BTreeMap::new();
-        for ((_, p, image), choice) in &all {
-            if *p == pass {
-                per_image.entry(image).or_default().push(*choice);
-            }
-        }
-        let counts: Vec<Vec<u32>> = per_image
-            .values()
-            .filter(|c| c.len() == judges.len())
-            .map(|c| {
+    let images: BTreeSet<&String> = by.values().flat_map(|m| m.keys()).collect();
+    let counts: Vec<Vec<u32>> = images
+        .into_iter()
+        .filter_map(|image| {
+            let answers: Vec<Choice> = by.values().map(|m| m.get(image).map(|c| majority(c))).collect::<Option<_>>()?;
+            Some(
                 [Choice::Left, Choice::Right, Choice::Unsure]
                     .iter()
-                    .map(|k| c.iter().filter(|x| *x == k).count() as u32)
-                    .collect()
-            })
-            .collect();
-        if let Some(k) = fleiss_kappa(&counts) {
-            kappas.push(k);
-        }
-    }
-    mean(&kappas)
+                    .map(|k| answers.iter().filter(|x| *x == k).count() as u32)
+                    .collect(),
+            )
+        })
+        .collect();
+    fleiss_kappa(&counts)
 }
 
 #[cfg(test)]
@@ -196,17 +196,20 @@ mod tests {
         assert!((c[1].consistency.unwrap() - 1.0 / 3.0).abs() < 1e-12);
     }
 
-    /// Pass 1: items a (R,R), b (R,L), c (L,?) → counts [0,2,0], [1,1,0], [1,0,1].
-    /// P_i: 1, 0, 0 → P̄ = 1/3. p_j = (2/6, 3/6, 1/6) → P_e = (4+9+1)/36 = 14/36.
-    /// κ₁ = (1/3 − 14/36)/(1 − 14/36) = (−2/36)/(22/36) = −1/11.
-    /// Pass 2: a (R,L), b (L,L), c (L,R) → [1,1,0], [2,0,0], [1,1,0]. P̄ = 1/3, p = (4/6, 2/6, 0),
-    /// P_e = 20/36, κ₂ = (12/36 − 20/36)/(16/36) = −1/2. Mean κ = (−1/11 − 1/2)/2 = −13/44.
+    /// Majorities: ann a R (R,R), b unsure (R,L), c L; bob a unsure (R,L), b L, c unsure (?,R).
+    /// Items a [0,1,1], b [1,0,1], c [1,0,1] (left, right, unsure): every P_i = 0, so P̄ = 0;
+    /// p = (2/6, 1/6, 3/6), P_e = 14/36; κ = (0 − 14/36)/(1 − 14/36) = −7/11.
     #[test]
-    fn fleiss_kappa_per_pass_averaged() {
+    fn fleiss_kappa_over_judges_majority_answers() {
         let k = inter_judge_kappa(&table()).unwrap();
-        assert!((k - (-13.0 / 44.0)).abs() < 1e-12, "{k}");
+        assert!((k - (-7.0 / 11.0)).abs() < 1e-12, "{k}");
         let one_judge: Vec<Judged> = table().into_iter().filter(|j| j.annotator == "ann").collect();
         assert_eq!(inter_judge_kappa(&one_judge), None);
+        use Choice::*;
+        assert_eq!(
+            (majority(&[Left, Left, Right]), majority(&[Left, Right]), majority(&[Right])),
+            (Left, Unsure, Right)
+        );
     }
 
     #[test]

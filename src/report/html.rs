@@ -215,7 +215,7 @@ as the paper does.</p><table><tr><th></th><th>accuracy</th><th>FP score</th><th>
 </tr><tr><td>CNN</td><td>{}</td><td>{}</td><td>{}</td></tr><tr><td>TVS (answered {} of images)</td><td>{}</td>\
 <td>{}</td><td></td></tr><tr><td>paper (CNN)</td><td>{}</td><td>{:.3}</td><td></td></tr></table>\
 <p>Largest |ω| in the test set: {} rad/s. Judges' consistency across passes (same answer in every pass): {}; \
-agreement between judges, Fleiss' κ (mean over passes): {}.</p>",
+agreement between judges on their majority answers, Fleiss' κ: {}.</p>",
                 u.n_images,
                 u.n_judgments,
                 u.n_unmatched,
