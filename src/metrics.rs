@@ -97,6 +97,9 @@ pub fn stream_seed(seed: u64, key: &str) -> u64 {
     u64::from_le_bytes([d[0], d[1], d[2], d[3], d[4], d[5], d[6], d[7]])
 }
 
+/// A statistic of paired samples (truth, prediction); `None` where undefined.
+pub type Statistic<'a> = &'a dyn Fn(&[f64], &[f64]) -> Option<f64>;
+
 /// Percentile-bootstrap intervals of several statistics of paired samples (truth, prediction).
 ///
 /// Every resample draws n pairs with replacement from a `ChaCha8Rng` seeded by
@@ -107,7 +110,7 @@ pub fn stream_seed(seed: u64, key: &str) -> u64 {
 pub fn bootstrap_intervals(
     truth: &[f64],
     pred: &[f64],
-    stats: &[&dyn Fn(&[f64], &[f64]) -> Option<f64>],
+    stats: &[Statistic<'_>],
     b: &Bootstrap,
     key: &str,
 ) -> Vec<Option<Interval>> {
@@ -185,7 +188,7 @@ mod tests {
         let t: Vec<f64> = (0..40).map(|i| f64::from(i) * 0.1 - 2.0).collect();
         let p: Vec<f64> = t.iter().map(|x| x + 0.3).collect();
         let b = Bootstrap { resamples: 300, level: 0.95, seed: 7 };
-        let stats: [&dyn Fn(&[f64], &[f64]) -> Option<f64>; 2] = [&|t, p| Some(mae(t, p)), &r2_score];
+        let stats: [Statistic<'_>; 2] = [&|t, p| Some(mae(t, p)), &r2_score];
         let a = bootstrap_intervals(&t, &p, &stats, &b, "clean");
         // Every error is exactly 0.3, so every resample's MAE is 0.3.
         let m = a[0].unwrap();
@@ -207,7 +210,7 @@ mod tests {
         let x: Vec<f64> = (0..n).map(|i| (f64::from(i) * 0.618_033_988_749_895) % 1.0).collect();
         let zeros = vec![0.0; n as usize];
         let b = Bootstrap { resamples: 4000, level: 0.95, seed: 1 };
-        let stat: [&dyn Fn(&[f64], &[f64]) -> Option<f64>; 1] = [&|t, _| mean(t)];
+        let stat: [Statistic<'_>; 1] = [&|t, _| mean(t)];
         let ci = bootstrap_intervals(&x, &zeros, &stat, &b, "mean")[0].unwrap();
         let m = mean(&x).unwrap();
         let sd = (x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / f64::from(n - 1)).sqrt();

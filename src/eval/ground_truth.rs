@@ -32,12 +32,12 @@ pub fn annotated_vp_fraction(journal: &Path) -> Result<HashMap<String, f64>> {
         if r.status != Status::Annotated || r.width == 0 {
             continue;
         }
-        if let Ok((vp, _)) = marks_to_pixels(r) {
-            if vp.u.is_finite() {
-                let e = sums.entry(source_id_like(&r.image)).or_insert((0.0, 0));
-                e.0 += vp.u / f64::from(r.width);
-                e.1 += 1;
-            }
+        if let Ok((vp, _)) = marks_to_pixels(r)
+            && vp.u.is_finite()
+        {
+            let e = sums.entry(source_id_like(&r.image)).or_insert((0.0, 0));
+            e.0 += vp.u / f64::from(r.width);
+            e.1 += 1;
         }
     }
     Ok(sums.into_iter().map(|(k, (s, n))| (k, s / f64::from(n))).collect())

@@ -90,7 +90,7 @@ pub fn infer(
             .par_iter()
             .map(|img| match tvs(img, &tvs_cfg) {
                 Ok(f) => TvsOutcome::Answered { omega: f.omega.0, vp_u: f.vp.u },
-                Err(nil) => TvsOutcome::Nil { reason: nil.to_string() },
+                Err(nil) => TvsOutcome::Nil { reason: nil.reason.to_string() },
             })
             .collect();
         for ((row, img), (w, t)) in chunk.iter().zip(images).zip(cnn.into_iter().zip(tvs_out)) {

@@ -153,7 +153,8 @@ mod tests {
     #[test]
     fn per_pass_scores_and_their_means_on_a_hand_made_table() {
         let s = score_predictions(&table(), &preds());
-        let got: Vec<(&str, u8, usize, Option<f64>, Option<f64>)> =
+        type Row<'a> = (&'a str, u8, usize, Option<f64>, Option<f64>);
+        let got: Vec<Row<'_>> =
             s.per_pass.iter().map(|p| (p.annotator.as_str(), p.pass, p.n, p.accuracy, p.fp_score)).collect();
         let close = |a: Option<f64>, b: Option<f64>| match (a, b) {
             (Some(a), Some(b)) => (a - b).abs() < 1e-12,
