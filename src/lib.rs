@@ -7,12 +7,14 @@ pub mod camera;
 pub mod check;
 pub mod cli;
 pub mod control;
+pub mod eval;
 pub mod geometry;
 pub mod label;
 pub mod metrics;
 pub mod synth;
 pub mod tvs;
 pub mod split;
+pub mod report;
 
 pub use camera::{Camera, ImageSize, Pixel};
 pub use control::{Features, Form, Gains, LabelProfile, OmegaCw, Units};
