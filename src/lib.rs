@@ -11,10 +11,10 @@ pub mod eval;
 pub mod geometry;
 pub mod label;
 pub mod metrics;
+pub mod report;
+pub mod split;
 pub mod synth;
 pub mod tvs;
-pub mod split;
-pub mod report;
 
 pub use camera::{Camera, ImageSize, Pixel};
 pub use control::{Features, Form, Gains, LabelProfile, OmegaCw, Units};

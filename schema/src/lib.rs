@@ -12,16 +12,16 @@ pub mod image_io;
 pub mod io;
 pub mod judgment;
 pub mod labels;
-pub mod truth;
 pub mod metrics;
+pub mod truth;
 
 pub use annotation::{AnnotationRecord, Intrinsics, Marks, Op, Segments, Status, read_journal};
 pub use dataset::{AugmentRow, DatasetManifest, MetadataRow, Noise, Split};
 pub use error::{Located, SchemaError};
 pub use judgment::{Choice, JudgmentRow};
 pub use labels::LabelRow;
-pub use truth::{SynthFormat, SynthManifest, TruthRow};
 pub use metrics::MetricsFile;
+pub use truth::{SynthFormat, SynthManifest, TruthRow};
 
 /// The one schema version every file of this release writes. Readers reject any other value.
 pub const SCHEMA_VERSION: u32 = 1;

@@ -14,8 +14,8 @@ mod check;
 mod deep_feature;
 mod label;
 mod omega;
-mod synth;
 mod predict;
+mod synth;
 mod train;
 mod tvs;
 
