@@ -12,8 +12,10 @@ mod bench;
 mod build;
 mod check;
 mod deep_feature;
+mod eval;
 mod label;
 mod omega;
+mod pipeline;
 mod predict;
 mod synth;
 mod train;
@@ -62,6 +64,10 @@ pub enum Command {
     Predict(predict::Args),
     /// The traditional baseline: line segments → vanishing point → median line → ω, or NIL
     Tvs(tvs::Args),
+    /// Score a trained run on a dataset beside the TVS baseline: report.html, metrics.json, plots
+    Eval(eval::Args),
+    /// The main job: build → train → eval a source folder in one command
+    Pipeline(pipeline::Args),
 }
 
 /// Parse the command line, run the command, map errors to exit code 1.
@@ -79,6 +85,8 @@ pub fn main() -> ExitCode {
         Command::Train(a) => train::run(a),
         Command::Predict(a) => predict::run(a),
         Command::Tvs(a) => tvs::run(a),
+        Command::Eval(a) => eval::run(a),
+        Command::Pipeline(a) => pipeline::run(a),
     };
     match result {
         Ok(code) => code,

@@ -82,7 +82,7 @@ fn regression_cells(r: Option<&Regression>) -> String {
 
 const STYLE: &str = "body{font-family:system-ui,'DejaVu Sans',sans-serif;margin:24px auto;max-width:1200px;\
 color:#222;line-height:1.4}h1{margin-bottom:4px}h2{margin-top:32px;border-bottom:1px solid #ccc}\
-table{border-collapse:collapse;margin:8px 0}td,th{border:1px solid #ccc;padding:4px 8px;text-align:right}td{white-space:nowrap}\
+table{border-collapse:collapse;margin:8px 0;font-size:13px}td,th{border:1px solid #ccc;padding:4px 8px;text-align:right}td{white-space:nowrap}\
 th{background:#f3f3f3}td:first-child,th:first-child{text-align:left}small{color:#666}\
 .muted{color:#666}.figs{display:flex;flex-wrap:wrap;gap:12px}figure{margin:0}\
 figcaption{font-size:13px;color:#444;max-width:720px}.key{font-size:20px}\
