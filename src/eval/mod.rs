@@ -71,11 +71,16 @@ pub fn evaluate(
         lambda: (manifest.profile == "paper").then_some(crate::control::Gains::PAPER.lambda),
     };
     let metrics = score::score(&inferred.results, &judged, &ctx);
-    let strip: Vec<crate::report::StripImage<'_>> = inferred
+    let mut strip: Vec<crate::report::StripImage<'_>> = inferred
         .strip
         .into_iter()
         .map(|(image, i)| crate::report::StripImage { image, result: &inferred.results[i] })
         .collect();
+    // Left turns to right turns, so the arrows read as a sweep.
+    strip.sort_by(|a, b| {
+        let key = |s: &crate::report::StripImage<'_>| s.result.truth.unwrap_or(0.0);
+        key(a).total_cmp(&key(b)).then_with(|| a.result.file_name.cmp(&b.result.file_name))
+    });
     let report_html = crate::report::write(out, &metrics, &inferred.results, &strip)
         .with_context(|| format!("writing the report into {}", out.display()))?;
     Ok(EvalOutcome { report_html, metrics })
