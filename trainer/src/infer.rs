@@ -293,6 +293,19 @@ pub struct Predictor {
     pub batch: usize,
 }
 
+impl Clone for Predictor {
+    /// A copy with its own scratch buffer (so clones can run on different threads at once).
+    fn clone(&self) -> Self {
+        Predictor {
+            net: self.net.clone(),
+            input_size: self.input_size,
+            kind: self.kind,
+            col: std::sync::Mutex::new(Vec::new()),
+            batch: self.batch,
+        }
+    }
+}
+
 impl Predictor {
     /// Load `RUN/best.bpk` with the settings of `RUN/config.json`, on the CPU.
     pub fn load(run_dir: &Path) -> Result<Predictor, TrainerError> {
