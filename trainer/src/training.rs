@@ -172,6 +172,8 @@ pub struct RunConfig {
     pub dataset_sha256: String,
     pub train_images: usize,
     pub val_images: usize,
+    /// sha256 of the `--weights` file, when the run started from pretrained weights.
+    pub weights_sha256: Option<String>,
     pub train: TrainConfig,
 }
 
@@ -322,6 +324,11 @@ pub fn train(dataset_dir: &Path, run_dir: &Path, cfg: &TrainConfig) -> Result<Tr
         dataset_sha256: dataset_sha256.clone(),
         train_images: n_train,
         val_images: n_val,
+        weights_sha256: match &cfg.weights {
+            Some(w) if w.is_file() => Some(corridor_schema::image_io::sha256_file(w)?),
+            Some(w) => return Err(TrainerError::file(w, "no such weights file")),
+            None => None,
+        },
         train: cfg.clone(),
     };
 

@@ -144,3 +144,48 @@ fn loader_list_matches_torchvision() {
         .collect();
     assert_eq!(ours, theirs);
 }
+
+#[test]
+fn training_starts_from_the_file_and_records_its_checksum() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("r18.safetensors");
+    let sd = torchvision_state_dict();
+    write_safetensors(&path, &sd);
+    let data = dir.path().join("data");
+    std::fs::create_dir_all(data.join("images")).unwrap();
+    let mut csv = String::from("file_name,omega,source_id,noise,noise_params,split,fold\n");
+    for i in 0..6u32 {
+        image::RgbImage::from_fn(32, 32, |x, _| image::Rgb([(x * 8 + i) as u8, 90, 30]))
+            .save(data.join(format!("images/{i}.png")))
+            .unwrap();
+        let split = if i < 4 { "train" } else { "val" };
+        csv.push_str(&format!("images/{i}.png,{},s{i},clean,{{}},{split},\n", f64::from(i) / 10.0));
+    }
+    std::fs::write(data.join("metadata.csv"), csv).unwrap();
+    std::fs::write(data.join("dataset.json"), "{}\n").unwrap();
+    let run = dir.path().join("run");
+    let cfg = corridor_trainer::TrainConfig {
+        epochs: 1,
+        batch: 2,
+        lr: 1e-4,
+        input_size: 32,
+        weights: Some(path.clone()),
+        progress: false,
+        ..Default::default()
+    };
+    let s = corridor_trainer::train(&data, &run, &cfg).unwrap();
+    assert!(s.pretrained);
+    let config: serde_json::Value = serde_json::from_slice(&std::fs::read(run.join("config.json")).unwrap()).unwrap();
+    assert_eq!(config["weights_sha256"], corridor_schema::image_io::sha256_file(&path).unwrap());
+
+    // Two SGD steps at lr 1e-4 leave conv1 near the file's marker value.
+    let bytes = std::fs::read(run.join("best.bpk")).unwrap();
+    let record = burn::store::ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(bytes)).unwrap();
+    use burn::module::Module;
+    let m =
+        corridor_trainer::Regressor::new(corridor_trainer::ModelKind::Resnet18, 1, &Device::flex()).load_record(record);
+    let corridor_trainer::Regressor::Resnet18(net) = m else { panic!("not resnet18") };
+    let w = net.conv1.weight.val().into_data().try_to_vec::<f32>().unwrap();
+    let target = marker(0);
+    assert!(w.iter().all(|v| (v - target).abs() < 0.05), "conv1 drifted from {target}: {:?}", &w[..4]);
+}
