@@ -33,13 +33,14 @@ impl std::error::Error for Located {}
 pub enum SchemaError {
     #[error("{0}")]
     At(#[from] Located),
-    #[error("{path}: {source}")]
-    Io { path: PathBuf, source: std::io::Error },
+    /// The I/O error is part of the message, not a `source`: anyhow's `{:#}` would print it twice.
+    #[error("{path}: {error}")]
+    Io { path: PathBuf, error: std::io::Error },
 }
 
 impl SchemaError {
     pub fn io(path: &Path, source: std::io::Error) -> Self {
-        SchemaError::Io { path: path.to_path_buf(), source }
+        SchemaError::Io { path: path.to_path_buf(), error: source }
     }
     pub fn at(path: &Path, line: Option<u64>, message: impl Into<String>) -> Self {
         SchemaError::At(Located::new(path, line, message))
