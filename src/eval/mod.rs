@@ -122,10 +122,12 @@ pub fn summary_lines(m: &MetricsFile) -> [String; 3] {
     };
     let third = match &m.unreliable {
         Some(u) => format!(
-            "unreliable images (n = {}): accuracy {} %, FP score {} (TVS {} %, {}; paper 78.75 %, 0.180) · Fleiss' κ {}",
+            "unreliable images (n = {}): CNN accuracy {} %, FP score {} · TVS answers {:.0} % ({} %, {}) · paper 78.75 %, \
+             0.180 · Fleiss' κ {}",
             u.n_images,
             fmt(u.accuracy_mean.map(|a| a * 100.0), 1),
             fmt(u.fp_score_mean, 3),
+            (1.0 - u.tvs_nil_rate) * 100.0,
             fmt(u.tvs_accuracy_mean.map(|a| a * 100.0), 1),
             fmt(u.tvs_fp_score_mean, 3),
             fmt(u.fleiss_kappa, 2)
