@@ -127,6 +127,29 @@ fn pipeline_then_eval_write_a_complete_report() {
     // Without --annotations, x_v is measured against the deep feature of the label.
     assert_eq!(m2.test_sets[0].x_v.ground_truth, "deep_feature");
 
+    // Same inputs, one thread instead of all: byte-identical metrics.json and report.html.
+    let single = tmp.path().join("single");
+    let o = Command::new(env!("CARGO_BIN_EXE_corridor"))
+        .env("RAYON_NUM_THREADS", "1")
+        .args([
+            "eval",
+            out.join("run").to_str().unwrap(),
+            out.join("dataset").to_str().unwrap(),
+            "--judgments",
+            source.join("judgments.csv").to_str().unwrap(),
+            "--out",
+            single.to_str().unwrap(),
+            "--resamples",
+            "100",
+            "--quiet",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o));
+    for f in ["metrics.json", "report.html"] {
+        assert!(std::fs::read(again.join(f)).unwrap() == std::fs::read(single.join(f)).unwrap(), "{f} differs");
+    }
+
     // Bad input: exit code 1 and a message naming the missing file.
     let o = corridor(&[
         "eval",
