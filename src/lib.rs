@@ -5,6 +5,7 @@
 pub mod camera;
 pub mod cli;
 pub mod control;
+pub mod drive;
 pub mod geometry;
 pub mod label;
 pub mod metrics;

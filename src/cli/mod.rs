@@ -9,6 +9,7 @@ use std::process::ExitCode;
 mod args;
 mod bench;
 mod deep_feature;
+mod drive;
 mod label;
 mod omega;
 mod synth;
@@ -44,6 +45,8 @@ pub enum Command {
     Bench(bench::Args),
     /// Render synthetic corridors with exact VP, median line, edges and ω
     Synth(synth::Args),
+    /// Closed-loop simulation: drive a virtual wheelchair down synthetic corridors
+    Drive(drive::Args),
 }
 
 /// Parse the command line, run the command, map errors to exit code 1.
@@ -55,6 +58,7 @@ pub fn main() -> ExitCode {
         Command::Label(a) => label::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Synth(a) => synth::run(a),
+        Command::Drive(a) => drive::run(a),
     };
     match result {
         Ok(code) => code,

@@ -1,0 +1,138 @@
+//! `corridor drive`: closed-loop simulation of the wheelchair in synthetic corridors.
+
+use super::args::parse_size;
+use crate::camera::ImageSize;
+use crate::control::{Gains, OmegaCw};
+use crate::drive::{
+    Controller, CourseRanges, DriveParams, GtController, Mount, NilPolicy, SimConfig, drive_all, write_outputs,
+};
+use anyhow::{Result, bail};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Debug, clap::Args)]
+#[command(
+    long_about = "Drive a virtual wheelchair down synthetic corridors (the synth renderer) at a constant \
+speed, the controller updating ω at --rate Hz from each camera frame. Each run starts at a random \
+lateral offset and heading (up to --max-start-heading degrees to the corridor axis) in a random \
+corridor; it succeeds when the chair reaches the end without touching a wall.\n\n\
+Controllers: `gt` applies the control law (paper eq. 1–4, pseudo-inverse) to the exact features in \
+normalized image coordinates, with h = the camera height and l = --l (l > 0: the camera ahead of \
+the axle, which also corrects the lateral offset; l = 0 aligns the heading only).\n\n\
+Writes DIR/runs.csv (one row of metrics per run), DIR/summary.json, DIR/trajectories.csv, \
+DIR/trajectories.png (top-down, one panel per run: green reached the end, red touched a wall, \
+orange stalled, grey timed out; the lateral axis is stretched) and, with --frames K, DIR/frames.png \
+(every K-th camera frame of run 0).",
+    after_help = "Examples:\n  corridor drive --controller gt --runs 50 --seed 1 --out runs/drive_gt\n  \
+corridor drive --controller gt --l 0 --rate 2 --latency 0.5 --out runs/drive_l0 --frames 5"
+)]
+pub struct Args {
+    /// Which controller drives: `gt` (exact features)
+    #[arg(long, default_value = "gt")]
+    pub controller: String,
+    /// Number of runs (each in its own corridor)
+    #[arg(long, default_value_t = 50)]
+    pub runs: u32,
+    /// Random seed: run i depends only on (seed, i)
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Controller updates per second
+    #[arg(long, default_value_t = 0.6)]
+    pub rate: f64,
+    /// Actuation latency: seconds between a frame and its ω reaching the wheels
+    #[arg(long, default_value_t = 0.0)]
+    pub latency: f64,
+    /// Largest |ω|, rad/s (0 = no limit)
+    #[arg(long, default_value_t = 0.6)]
+    pub omega_limit: f64,
+    /// When the controller gives no ω (NIL): hold the last ω or stop the chair
+    #[arg(long, value_enum, default_value = "hold")]
+    pub on_nil: NilPolicy,
+    /// Forward speed ν, m/s
+    #[arg(long, default_value_t = 0.2)]
+    pub speed: f64,
+    /// Camera distance ahead of the wheel axle, m (the law's l)
+    #[arg(long = "l", default_value_t = 0.3, allow_hyphen_values = true)]
+    pub l: f64,
+    /// Error gain λ of the gt controller (normalized units)
+    #[arg(long, default_value_t = 0.8)]
+    pub lambda: f64,
+    /// Camera height, m (also the law's h for gt)
+    #[arg(long, default_value_t = 0.5)]
+    pub camera_height: f64,
+    /// Largest |starting heading| to the corridor axis, degrees
+    #[arg(long, default_value_t = 60.0)]
+    pub max_start_heading: f64,
+    /// Camera image size, WxH (rendered for image-based controllers and --frames)
+    #[arg(long, value_parser = parse_size, default_value = "320x240")]
+    pub size: [u32; 2],
+    /// Keep every K-th camera frame of run 0 and write frames.png
+    #[arg(long, default_value_t = 0)]
+    pub frames: usize,
+    /// Worker threads [default: all cores]
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Output folder
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+pub fn run(a: Args) -> Result<ExitCode> {
+    for (name, v, ok) in [
+        ("--rate", a.rate, a.rate > 0.0 && a.rate <= 100.0),
+        ("--latency", a.latency, a.latency >= 0.0 && a.latency <= 60.0),
+        ("--omega-limit", a.omega_limit, a.omega_limit >= 0.0),
+        ("--speed", a.speed, a.speed > 0.0 && a.speed <= 5.0),
+        ("--camera-height", a.camera_height, a.camera_height > 0.05 && a.camera_height < 2.3),
+        ("--max-start-heading", a.max_start_heading, (0.0..=90.0).contains(&a.max_start_heading)),
+        ("--l", a.l, a.l.abs() <= 2.0),
+        ("--lambda", a.lambda, a.lambda > 0.0),
+    ] {
+        if !ok || !v.is_finite() {
+            bail!("{name} = {v} is out of range (see --help)");
+        }
+    }
+    if a.runs == 0 {
+        bail!("--runs must be at least 1");
+    }
+    let mount = Mount { ahead_m: a.l, height_m: a.camera_height, ..SimConfig::default().mount };
+    let sim = SimConfig {
+        v_m_s: a.speed,
+        rate_hz: a.rate,
+        latency_s: a.latency,
+        omega_limit: (a.omega_limit > 0.0).then_some(a.omega_limit),
+        on_nil: a.on_nil,
+        size: ImageSize::new(a.size[0], a.size[1]),
+        mount,
+        keep_frames_every: a.frames,
+        ..SimConfig::default()
+    };
+    let course = CourseRanges { max_start_heading_deg: a.max_start_heading, ..CourseRanges::default() };
+    let params = DriveParams { runs: a.runs, seed: a.seed, sim, course };
+    let gains = Gains { lambda: a.lambda, h: a.camera_height, l: a.l, w: 0.0, v_star: a.speed };
+    let max_turn = OmegaCw(if a.omega_limit > 0.0 { a.omega_limit } else { 0.6 });
+    let make: Box<dyn Fn() -> Result<Box<dyn Controller>> + Sync> = match a.controller.as_str() {
+        "gt" => Box::new(move || Ok(Box::new(GtController { gains, max_turn }) as Box<dyn Controller>)),
+        other => bail!("unknown --controller `{other}` (this build offers: gt)"),
+    };
+    let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build()?;
+    let out = pool.install(|| drive_all(&params, make.as_ref()))?;
+    write_outputs(&a.out, &out, params.sim.goal_margin_m)?;
+    let s = &out.summary;
+    println!(
+        "{}: {}/{} runs reached the end ({:.0} %), {} collided, {} stalled, {} timed out; mean |lateral| {:.3} m, \
+mean |heading| {:.1}°",
+        s.controller,
+        s.reached_end,
+        s.runs,
+        100.0 * s.success_rate,
+        s.collided,
+        s.stalled,
+        s.timed_out,
+        s.mean_abs_lateral_m,
+        s.mean_abs_heading_deg
+    );
+    eprintln!("wrote {}", a.out.display());
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,70 @@
+//! Controllers: what turns an observation of the corridor into ω. The simulator calls them at
+//! the control rate; they see the camera image (when they ask for it) and, for the ground-truth
+//! controller only, the exact geometry.
+
+use crate::camera::{Camera, ImageSize};
+use crate::control::{Form, Gains, OmegaCw, features_from_pixels, omega};
+use crate::synth::{Pose, Scene, Truth, TruthError};
+use anyhow::Result;
+use image::RgbImage;
+
+/// What a controller may look at in one control step.
+pub struct Observation<'a> {
+    pub scene: &'a Scene,
+    /// The camera's pose (only the ground-truth controller may use it).
+    pub pose: &'a Pose,
+    pub size: ImageSize,
+    /// The exact features of the frame, or why it has none (camera facing ≥ 90° off the axis).
+    pub truth: &'a Result<Truth, TruthError>,
+    /// The rendered camera image, when [`Controller::needs_image`] said so.
+    pub image: Option<&'a RgbImage>,
+}
+
+/// One control decision: an angular velocity, or NIL (no estimate from this frame) with a reason.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Decision {
+    Omega(OmegaCw),
+    Nil(String),
+}
+
+pub trait Controller: Send {
+    /// Short name for reports (`gt`, `tvs`, `model:RUN`).
+    fn name(&self) -> String;
+    /// Whether the simulator must render the camera image for [`Controller::decide`].
+    fn needs_image(&self) -> bool;
+    fn decide(&mut self, obs: &Observation<'_>) -> Result<Decision>;
+}
+
+/// The ground-truth controller: the control law (paper eq. 1–4, pseudo-inverse) on the exact
+/// features in normalized image coordinates, where the law's interaction matrix is geometrically
+/// right (h is the camera height, l the camera's distance ahead of the axle).
+///
+/// When the camera faces 90° or more away from the corridor there is no vanishing point; the
+/// controller then turns back towards the corridor axis at `max_turn`.
+#[derive(Debug, Clone)]
+pub struct GtController {
+    pub gains: Gains,
+    pub max_turn: OmegaCw,
+}
+
+impl Controller for GtController {
+    fn name(&self) -> String {
+        "gt".into()
+    }
+    fn needs_image(&self) -> bool {
+        false
+    }
+    fn decide(&mut self, obs: &Observation<'_>) -> Result<Decision> {
+        match obs.truth {
+            Ok(t) => {
+                let f = features_from_pixels(t.vp, t.median, obs.size, &Camera::Normalized(t.intrinsics))?;
+                Ok(Decision::Omega(omega(&f, &self.gains, Form::Pinv)?))
+            }
+            // Turned left (yaw > 0) ⇒ turn right (ω > 0), and vice versa.
+            Err(TruthError::NoVanishingPoint) => {
+                Ok(Decision::Omega(OmegaCw(self.max_turn.0 * obs.pose.yaw_rad.signum())))
+            }
+            Err(e) => Ok(Decision::Nil(e.to_string())),
+        }
+    }
+}

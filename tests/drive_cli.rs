@@ -1,0 +1,48 @@
+//! End-to-end test of `corridor drive` through the real binary.
+
+use std::process::{Command, Output};
+
+fn corridor(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_corridor")).args(args).output().expect("run corridor")
+}
+
+#[test]
+fn drive_gt_writes_metrics_plots_and_frames() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("d");
+    let o = corridor(&[
+        "drive",
+        "--controller",
+        "gt",
+        "--runs",
+        "3",
+        "--seed",
+        "2",
+        "--frames",
+        "20",
+        "--size",
+        "64x48",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout).contains("gt: 3/3 runs reached the end"));
+    let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    assert_eq!(runs.lines().count(), 4, "{runs}");
+    assert!(runs.lines().next().unwrap().starts_with("run,controller,outcome,reached_end,collided,time_s"));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["runs"], 3);
+    assert_eq!(summary["success_rate"], 1.0);
+    let plot = corridor_schema::image_io::load_rgb(&out.join("trajectories.png")).unwrap();
+    assert_eq!(plot.width(), 840);
+    let frames = corridor_schema::image_io::load_rgb(&out.join("frames.png")).unwrap();
+    assert_eq!(frames.height(), 48);
+    assert!(frames.width() > 64, "several frames side by side");
+
+    let o = corridor(&["drive", "--controller", "nope", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown --controller `nope`"));
+    let o = corridor(&["drive", "--rate", "0", "--out", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(1));
+}
