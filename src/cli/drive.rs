@@ -3,12 +3,15 @@
 use super::args::parse_size;
 use crate::camera::ImageSize;
 use crate::control::{Gains, OmegaCw};
+use crate::drive::controller::{ModelController, TvsController};
 use crate::drive::{
     Controller, CourseRanges, DriveParams, GtController, Mount, NilPolicy, SimConfig, drive_all, write_outputs,
 };
-use anyhow::{Result, bail};
-use std::path::PathBuf;
+use crate::tvs::TvsConfig;
+use anyhow::{Context, Result, bail};
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::Arc;
 
 #[derive(Debug, clap::Args)]
 #[command(
@@ -18,18 +21,27 @@ lateral offset and heading (up to --max-start-heading degrees to the corridor ax
 corridor; it succeeds when the chair reaches the end without touching a wall.\n\n\
 Controllers: `gt` applies the control law (paper eq. 1–4, pseudo-inverse) to the exact features in \
 normalized image coordinates, with h = the camera height and l = --l (l > 0: the camera ahead of \
-the axle, which also corrects the lateral offset; l = 0 aligns the heading only).\n\n\
+the axle, which also corrects the lateral offset; l = 0 aligns the heading only). `tvs` runs the \
+line-segment baseline on each rendered frame (NIL ⇒ --on-nil), `model:RUN` a trained CNN; both \
+output paper-unit ω (l = 0: heading only), scaled by --omega-scale.\n\n\
 Writes DIR/runs.csv (one row of metrics per run), DIR/summary.json, DIR/trajectories.csv, \
 DIR/trajectories.png (top-down, one panel per run: green reached the end, red touched a wall, \
 orange stalled, grey timed out; the lateral axis is stretched) and, with --frames K, DIR/frames.png \
 (every K-th camera frame of run 0).",
     after_help = "Examples:\n  corridor drive --controller gt --runs 50 --seed 1 --out runs/drive_gt\n  \
-corridor drive --controller gt --l 0 --rate 2 --latency 0.5 --out runs/drive_l0 --frames 5"
+corridor drive --controller gt --l 0 --rate 2 --latency 0.5 --out runs/drive_l0 --frames 5\n  \
+corridor drive --controller tvs --runs 10 --on-nil hold --out runs/drive_tvs\n  \
+corridor drive --controller model:runs/paper --runs 10 --out runs/drive_cnn"
 )]
 pub struct Args {
-    /// Which controller drives: `gt` (exact features)
+    /// Which controller drives: `gt` (exact features), `tvs` (the line-segment baseline on each
+    /// frame) or `model:RUN` (a run folder of `corridor train`)
     #[arg(long, default_value = "gt")]
     pub controller: String,
+    /// tvs and model: multiply their ω (paper units, ≈ 3.4·tan(heading) at 320 px / 60°) by this
+    /// before it reaches the wheels; at 0.6 Hz the loop needs a gain below ≈ 1.2 per second
+    #[arg(long, default_value_t = 0.2)]
+    pub omega_scale: f64,
     /// Number of runs (each in its own corridor)
     #[arg(long, default_value_t = 50)]
     pub runs: u32,
@@ -87,6 +99,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         ("--max-start-heading", a.max_start_heading, (0.0..=90.0).contains(&a.max_start_heading)),
         ("--l", a.l, a.l.abs() <= 2.0),
         ("--lambda", a.lambda, a.lambda > 0.0),
+        ("--omega-scale", a.omega_scale, a.omega_scale > 0.0),
     ] {
         if !ok || !v.is_finite() {
             bail!("{name} = {v} is out of range (see --help)");
@@ -111,9 +124,29 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let params = DriveParams { runs: a.runs, seed: a.seed, sim, course };
     let gains = Gains { lambda: a.lambda, h: a.camera_height, l: a.l, w: 0.0, v_star: a.speed };
     let max_turn = OmegaCw(if a.omega_limit > 0.0 { a.omega_limit } else { 0.6 });
+    let scale = a.omega_scale;
     let make: Box<dyn Fn() -> Result<Box<dyn Controller>> + Sync> = match a.controller.as_str() {
         "gt" => Box::new(move || Ok(Box::new(GtController { gains, max_turn }) as Box<dyn Controller>)),
-        other => bail!("unknown --controller `{other}` (this build offers: gt)"),
+        "tvs" => Box::new(move || {
+            Ok(Box::new(TvsController { config: TvsConfig::default(), omega_scale: scale }) as Box<dyn Controller>)
+        }),
+        other => match other.strip_prefix("model:") {
+            Some(run) if !run.is_empty() => {
+                let predictor = Arc::new(
+                    corridor_trainer::Predictor::load(Path::new(run))
+                        .with_context(|| format!("loading the model of run {run}"))?,
+                );
+                let name = other.to_string();
+                Box::new(move || {
+                    Ok(Box::new(ModelController {
+                        name: name.clone(),
+                        predictor: predictor.clone(),
+                        omega_scale: scale,
+                    }) as Box<dyn Controller>)
+                })
+            }
+            _ => bail!("unknown --controller `{other}` (use gt, tvs or model:RUN_DIR)"),
+        },
     };
     let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build()?;

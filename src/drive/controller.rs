@@ -68,3 +68,52 @@ impl Controller for GtController {
         }
     }
 }
+
+/// The traditional baseline on each rendered frame: TVS (line segments → VP → median line → ω,
+/// paper profile), or NIL when it finds no corridor (e.g. the VP is outside the frame).
+///
+/// `omega_scale` converts the label's ω (paper units, ≈ 3.4·tan(heading) for a 320-px, 60° camera)
+/// into the command: at 0.6 Hz the loop is stable only for a loop gain below ≈ 1.2 per second.
+pub struct TvsController {
+    pub config: crate::tvs::TvsConfig,
+    pub omega_scale: f64,
+}
+
+impl Controller for TvsController {
+    fn name(&self) -> String {
+        "tvs".into()
+    }
+    fn needs_image(&self) -> bool {
+        true
+    }
+    fn decide(&mut self, obs: &Observation<'_>) -> Result<Decision> {
+        let img = obs.image.ok_or_else(|| anyhow::anyhow!("tvs controller called without an image"))?;
+        Ok(match crate::tvs::tvs(img, &self.config) {
+            Ok(f) => Decision::Omega(OmegaCw(f.omega.0 * self.omega_scale)),
+            Err(nil) => Decision::Nil(nil.to_string()),
+        })
+    }
+}
+
+/// A trained CNN (`corridor train`'s run folder) regressing ω from each rendered frame; it
+/// never says NIL. `omega_scale` as for [`TvsController`].
+pub struct ModelController {
+    pub name: String,
+    pub predictor: std::sync::Arc<corridor_trainer::Predictor>,
+    pub omega_scale: f64,
+}
+
+impl Controller for ModelController {
+    fn name(&self) -> String {
+        self.name.clone()
+    }
+    fn needs_image(&self) -> bool {
+        true
+    }
+    fn decide(&mut self, obs: &Observation<'_>) -> Result<Decision> {
+        let img = obs.image.ok_or_else(|| anyhow::anyhow!("model controller called without an image"))?;
+        let w = self.predictor.predict(std::slice::from_ref(img))?;
+        let w = w.first().copied().ok_or_else(|| anyhow::anyhow!("the model returned no prediction"))?;
+        Ok(Decision::Omega(OmegaCw(w * self.omega_scale)))
+    }
+}
