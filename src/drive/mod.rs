@@ -195,6 +195,28 @@ mod tests {
         assert_ne!(a.runs[0].2.trajectory, c.runs[0].2.trajectory);
     }
 
+    /// The TVS controller sees rendered frames: from a straight start in a plain, high-contrast
+    /// corridor it finds the floor–wall edges and drives to the end.
+    #[test]
+    fn tvs_drives_on_rendered_frames() {
+        let scene = crate::synth::Scene {
+            width_m: 2.4,
+            height_m: 2.6,
+            length_m: 8.0,
+            look: crate::synth::Look::plain([0.15; 3], [0.85; 3], [0.5; 3]),
+            occluders: vec![],
+        };
+        let cfg = SimConfig { size: crate::camera::ImageSize::new(160, 120), ..SimConfig::default() };
+        let start = ChairState { x_m: 0.1, z_m: 1.5, heading_rad: 5f64.to_radians() };
+        let mut ctl = controller::TvsController { config: crate::tvs::TvsConfig::default(), omega_scale: 0.2 };
+        let r = simulate(&scene, start, &cfg, &mut ctl).unwrap();
+        assert!(r.control_steps > 5);
+        assert!(r.nil_steps < r.control_steps, "TVS found the corridor in no frame");
+        assert_eq!(r.outcome, Outcome::ReachedEnd);
+        // Heading 5° left: the first command turns right.
+        assert!(r.trajectory.iter().find(|p| p.omega != 0.0).is_some_and(|p| p.omega > 0.0));
+    }
+
     /// A controller that never sees anything.
     struct Blind;
     impl Controller for Blind {
