@@ -7,6 +7,7 @@ pub mod camera;
 pub mod check;
 pub mod cli;
 pub mod control;
+pub mod drive;
 pub mod eval;
 pub mod geometry;
 pub mod label;
