@@ -73,7 +73,7 @@ impl Default for TvsConfig {
             coarse_levels: 2,
             min_length_frac: 0.02,
             vertical_reject_deg: 10.0,
-            horizontal_reject_deg: 4.0,
+            horizontal_reject_deg: 8.0,
             max_segments: 200,
             inlier_deg: 2.0,
             hypothesis_segments: 40,

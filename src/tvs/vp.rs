@@ -168,12 +168,13 @@ fn best_hypothesis(segs: &[Seg], pool: &[usize], cfg: &TvsConfig, sin_max: f64) 
 /// Measure a candidate at `h` with inliers `inl`: support, above/below split, lines, score.
 pub fn measure(segs: &[Seg], inl: Vec<usize>, h: [f64; 3], height: u32, cfg: &TvsConfig) -> Candidate {
     let sin_max = cfg.inlier_deg.to_radians().sin();
-    let (mut support, mut above, mut below) = (0.0, 0.0, 0.0);
+    let (mut support, mut long_support, mut above, mut below) = (0.0, 0.0, 0.0, 0.0);
     let pixel = to_pixel(h);
     for &i in &inl {
         let s = &segs[i];
         let w = s.len * weight(s, h, sin_max);
         support += w;
+        long_support += w * s.len;
         match pixel {
             Some(p) if s.mid[1] < p.v => above += w,
             Some(_) => below += w,
@@ -203,7 +204,12 @@ pub fn measure(segs: &[Seg], inl: Vec<usize>, h: [f64; 3], height: u32, cfg: &Tv
         }
     };
     let one_sided = BALANCE_FLOOR / (1.0 + BALANCE_FLOOR);
-    let score = support * if pixel.is_some() { balance } else { one_sided } * horizon;
+    // Σ length²·weight: the corridor's own edges (floor–wall, ceiling–wall, skirting, light rows)
+    // run across the whole image, while lateral families (tile joints, ceiling panels, door
+    // thresholds) are many short lines whose lateral VP, on the horizon too, would otherwise
+    // outvote it by count.
+    let diag = segs.iter().map(|s| s.len).fold(1.0, f64::max);
+    let score = long_support / diag * if pixel.is_some() { balance } else { one_sided } * horizon;
     Candidate { h, inliers: inl, support, above, below, lines, score }
 }
 
@@ -347,7 +353,7 @@ mod tests {
     #[test]
     fn corridor_vp_beats_a_more_populated_one_sided_floor_pattern() {
         // The corridor: 6 lines, above and below its VP. A tile pattern converging to a point
-        // on the horizon far right: 9 long lines, all below it (more total length).
+        // on the horizon far right: 9 shorter lines, all below it (more total length).
         let vp = Pixel::new(150.0, 110.0);
         let tiles = Pixel::new(900.0, 110.0);
         let mut segs = vec![
@@ -360,7 +366,7 @@ mod tests {
         ];
         for k in 0..9 {
             // Rays from the far point into the lower image, long enough to be in frame.
-            segs.push(ray(tiles, 180.0 - 10.0 - 1.6 * f64::from(k), 700.0, 860.0, 0.0));
+            segs.push(ray(tiles, 180.0 - 10.0 - 1.6 * f64::from(k), 700.0, 780.0, 0.0));
         }
         let segs = sorted(segs);
         let cfg = TvsConfig::default();
