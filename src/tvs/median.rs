@@ -13,7 +13,7 @@ use super::TvsConfig;
 use super::segments::Seg;
 use super::vp::weight;
 use crate::camera::Pixel;
-use crate::geometry::{GeometryError, features_from_segments};
+use crate::geometry::{GeometryError, features_from_segments, vp_from_segments};
 
 /// The floor–wall edges and the remaining supporting segments.
 #[derive(Debug, Clone, PartialEq)]
@@ -21,6 +21,45 @@ pub struct EdgePair {
     pub left: Vec<usize>,
     pub right: Vec<usize>,
     pub other: Vec<usize>,
+    /// When one floor–wall edge is out of view (empty `left` or `right`), its direction inferred
+    /// from the ceiling–wall edges ([`infer_slope`]): du/dv of the ray from the VP, going down.
+    pub inferred: Option<f64>,
+}
+
+/// Length-weighted mean unit direction from `vp` to the midpoints of `idx`.
+fn mean_ray(vp: Pixel, segs: &[Seg], idx: &[usize]) -> Option<[f64; 2]> {
+    let (mut x, mut y) = (0.0, 0.0);
+    for &i in idx {
+        let s = &segs[i];
+        let (du, dv) = (s.mid[0] - vp.u, s.mid[1] - vp.v);
+        let n = du.hypot(dv);
+        if n > 0.0 {
+            x += s.len * du / n;
+            y += s.len * dv / n;
+        }
+    }
+    let n = f64::hypot(x, y);
+    (n > 0.0).then(|| [x / n, y / n])
+}
+
+/// |dv/du| of a ray direction.
+fn steepness(d: [f64; 2]) -> f64 {
+    (d[1] / d[0]).abs()
+}
+
+/// The missing floor–wall edge's du/dv from the three other wall edges.
+///
+/// A line parallel to the corridor at lateral offset d and height y (from the camera) images,
+/// for a camera yawed by ψ (no roll or pitch), to the ray through the VP of slope
+/// dv/du = (y/d)·cos ψ. On one wall d is shared by the floor edge (y = −h) and the ceiling
+/// edge (y = H − h), so |slope_floor / slope_ceiling| = h/(H − h) on *both* walls, whatever the
+/// yaw and the camera's offset. With the VP near a side of the frame, that side's floor–wall
+/// edge is often out of view while its ceiling–wall edge is not: the ratio measured on the
+/// other wall gives the missing edge. Small roll and pitch make this approximate.
+pub fn infer_slope(floor_other: [f64; 2], ceiling_other: [f64; 2], ceiling_same: [f64; 2], left: bool) -> Option<f64> {
+    let ratio = steepness(floor_other) / steepness(ceiling_other);
+    let t = steepness(ceiling_same) * ratio;
+    (t.is_finite() && t > 0.0).then(|| if left { -1.0 / t } else { 1.0 / t })
 }
 
 /// Ray angle (degrees, v down: 0 = right, 90 = straight down) of a segment's midpoint from `vp`.
@@ -64,18 +103,45 @@ pub fn floor_wall_pair(vp: Pixel, segs: &[Seg], inliers: &[usize], cfg: &TvsConf
     let (l, r): (Vec<usize>, Vec<usize>) = below.iter().partition(|&&i| segs[i].mid[0] < vp.u);
     let left = dominant(vp, segs, &l, cfg.edge_cluster_deg);
     let right = dominant(vp, segs, &r, cfg.edge_cluster_deg);
-    if left.is_empty() || right.is_empty() {
+    // `left`/`right` may hold segments outside `inliers` (the looser floor-edge angle).
+    let other: Vec<usize> = inliers.iter().copied().filter(|i| !left.contains(i) && !right.contains(i)).collect();
+    if !left.is_empty() && !right.is_empty() {
+        return Some(EdgePair { left, right, other, inferred: None });
+    }
+    if left.is_empty() && right.is_empty() {
         return None;
     }
-    let other = inliers.iter().copied().filter(|i| !left.contains(i) && !right.contains(i)).collect();
-    // `left`/`right` may hold segments outside `inliers` (the looser floor-edge angle).
-    Some(EdgePair { left, right, other })
+    // One floor–wall edge out of view: infer it from the ceiling–wall edges, if both show.
+    let above: Vec<usize> = inliers.iter().copied().filter(|&i| segs[i].ends[1].max(segs[i].ends[3]) < vp.v).collect();
+    let (al, ar): (Vec<usize>, Vec<usize>) = above.iter().partition(|&&i| segs[i].mid[0] < vp.u);
+    let cl = mean_ray(vp, segs, &dominant(vp, segs, &al, cfg.edge_cluster_deg))?;
+    let cr = mean_ray(vp, segs, &dominant(vp, segs, &ar, cfg.edge_cluster_deg))?;
+    let inferred = if left.is_empty() {
+        infer_slope(mean_ray(vp, segs, &right)?, cr, cl, true)?
+    } else {
+        infer_slope(mean_ray(vp, segs, &left)?, cl, cr, false)?
+    };
+    Some(EdgePair { left, right, other, inferred: Some(inferred) })
 }
 
 /// VP (least squares over all supporting segments) and a median-line point on the bottom row.
 pub fn median(segs: &[Seg], pair: &EdgePair, height: u32) -> Result<(Pixel, Pixel), GeometryError> {
     let ends = |idx: &[usize]| idx.iter().map(|&i| segs[i].ends).collect::<Vec<_>>();
     let (left, right, other) = (ends(&pair.left), ends(&pair.right), ends(&pair.other));
+    if let Some(slope) = pair.inferred {
+        // One edge seen, one inferred: VP from all supporters, the seen edge's direction from
+        // its segments (through the VP), the midpoint of the two rays on the bottom row.
+        let all: Vec<[f64; 4]> = left.iter().chain(&right).chain(&other).copied().collect();
+        let vp = vp_from_segments(&all)?;
+        let seen = if pair.left.is_empty() { &pair.right } else { &pair.left };
+        let d = mean_ray(vp, segs, seen).ok_or(GeometryError::TooFewSegments { needed: 1, got: 0 })?;
+        if d[1] <= 0.0 {
+            return Err(GeometryError::HorizontalEdge { side: "seen" });
+        }
+        let below = (f64::from(height) - vp.v).max(1.0);
+        let mid = (d[0] / d[1] + slope) / 2.0;
+        return Ok((vp, Pixel::new(vp.u + below * mid, vp.v + below)));
+    }
     // First pass for the VP's row, so the median point lands on the bottom row of the image.
     let (vp, _) = features_from_segments(&left, &right, &other, 1.0)?;
     let below = (f64::from(height) - vp.v).max(1.0);
@@ -119,9 +185,47 @@ mod tests {
     }
 
     #[test]
-    fn one_sided_floor_edges_are_no_pair() {
+    fn one_floor_edge_and_one_ceiling_edge_are_no_pair() {
         let vp = Pixel::new(150.0, 100.0);
-        let segs = vec![seg(vp, 135.0, 20.0, 80.0), seg(vp, -40.0, 20.0, 140.0), seg(vp, -150.0, 20.0, 140.0)];
-        assert!(floor_wall_pair(vp, &segs, &[0, 1, 2], &TvsConfig::default()).is_none());
+        let segs = vec![seg(vp, 135.0, 20.0, 80.0), seg(vp, -40.0, 20.0, 140.0)];
+        assert!(floor_wall_pair(vp, &segs, &[0, 1], &TvsConfig::default()).is_none());
+    }
+
+    /// A box corridor 2 m wide, 2.5 m high, camera 0.5 m up and 0.3 m left of centre, yawed by
+    /// 20°, f = 250 px: every edge is the exact projection, so the inferred right floor edge
+    /// must match the true one, and the median point the true midpoint.
+    #[test]
+    fn a_missing_floor_edge_is_inferred_from_the_ceiling_edges() {
+        let (f, psi, h, ceil, d_left, d_right) = (250.0, 20f64.to_radians(), 0.5, 2.5, -0.7, 1.3);
+        let vp = Pixel::new(160.0 - f * psi.tan(), 120.0);
+        // Point (d, y, z) in corridor axes (y down) → pixel, camera yawed by ψ.
+        let project = |d: f64, y: f64, z: f64| {
+            let xc = d * psi.cos() - z * psi.sin();
+            let zc = d * psi.sin() + z * psi.cos();
+            [160.0 + f * xc / zc, 120.0 + f * y / zc]
+        };
+        let edge = |d: f64, y: f64, z0: f64, z1: f64| {
+            let (a, b) = (project(d, y, z0), project(d, y, z1));
+            Seg::new([a[0], a[1], b[0], b[1]]).unwrap()
+        };
+        let segs = vec![
+            edge(d_left, h, 4.0, 30.0),          // left floor–wall
+            edge(d_left, h - ceil, 4.0, 30.0),   // left ceiling–wall
+            edge(d_right, h - ceil, 12.0, 60.0), // right ceiling–wall (right floor edge unseen)
+        ];
+        let pair = floor_wall_pair(vp, &segs, &[0, 1, 2], &TvsConfig::default()).unwrap();
+        assert!(pair.right.is_empty() && pair.left == vec![0]);
+        // The true right floor edge's du/dv through the VP, from two of its points.
+        let (a, b) = (project(d_right, h, 10.0), project(d_right, h, 20.0));
+        let want = (b[0] - a[0]) / (b[1] - a[1]);
+        let got = pair.inferred.unwrap();
+        assert!((got - want).abs() < 1e-6 * want.abs(), "{got} vs {want}");
+        // And the median point is the midpoint of the true edges on the bottom row.
+        let (vp_got, m) = median(&segs, &pair, 240).unwrap();
+        assert!((vp_got.u - vp.u).abs() < 1e-6 && (vp_got.v - vp.v).abs() < 1e-6, "{vp_got:?}");
+        let (c, e) = (project(d_left, h, 10.0), project(d_left, h, 20.0));
+        let left_slope = (e[0] - c[0]) / (e[1] - c[1]);
+        let want_u = vp.u + (240.0 - vp.v) * (left_slope + want) / 2.0;
+        assert!((m.u - want_u).abs() < 1e-6, "{m:?} vs {want_u}");
     }
 }

@@ -428,13 +428,20 @@ mod tests {
     }
 
     #[test]
-    fn a_corridor_without_a_right_floor_edge_has_no_floor_wall_pair() {
+    fn a_hidden_floor_edge_is_inferred_and_a_hidden_wall_is_nil() {
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         let mut s = Scene::random(320, 240, Pixel::new(160.0, 115.0), 0, &mut rng);
-        // The right wall painted like the floor: its floor–wall edge vanishes, the ceiling–wall
-        // edges and the left floor–wall edge still fix the VP.
-        s.greys[3] = s.greys[0];
         s.doors.retain(|d| d.left_wall);
+        // The right wall painted like the floor: its floor–wall edge vanishes; its ceiling–wall
+        // edge and the left wall's two edges give the missing one (median.rs, infer_slope).
+        s.greys[3] = s.greys[0];
+        let f = run(&s).expect("inferred right edge");
+        assert!(f.segments.right.is_empty() && !f.segments.left.is_empty());
+        let (truth, _) =
+            label_pixels(s.vp, s.median_point(), ImageSize::new(320, 240), None, &LabelProfile::paper()).unwrap();
+        assert!((f.theta_v - truth.theta_v).abs() < 0.05, "θ {} vs {}", f.theta_v, truth.theta_v);
+        // The ceiling painted like them too: the right wall has no edge at all → NIL.
+        s.greys[1] = s.greys[0];
         assert_eq!(run(&s).unwrap_err().reason, NilReason::NoFloorWallPair);
     }
 
