@@ -35,11 +35,21 @@ pub type Figure = (String, f64);
 
 fn measure(stage: Stage) -> Result<Vec<Figure>> {
     match stage {
-        Stage::Augment => bail!("bench augment: not built yet"),
+        Stage::Synth => crate::synth::bench::measure(),
+        // ResNet-18 at 224×224, random weights and inputs (corridor_trainer::bench).
+        Stage::Train => {
+            use corridor_trainer::{ModelKind, bench};
+            Ok(vec![("train_b8".into(), bench::train_throughput(ModelKind::Resnet18, 224, 8, 3))])
+        }
+        Stage::Infer => {
+            use corridor_trainer::{ModelKind, bench};
+            Ok(vec![
+                ("infer_b1".into(), bench::infer_throughput(ModelKind::Resnet18, 224, 1, 12)),
+                ("infer_b8".into(), bench::infer_throughput(ModelKind::Resnet18, 224, 8, 3)),
+            ])
+        }
         Stage::Tvs => crate::tvs::bench::measure(),
-        Stage::Synth => bail!("bench synth: not built yet"),
-        Stage::Train => bail!("bench train: not built yet"),
-        Stage::Infer => bail!("bench infer: not built yet"),
+        Stage::Augment => Ok(corridor_augment::bench()),
     }
 }
 
