@@ -79,7 +79,7 @@ impl Default for TvsConfig {
             hypothesis_segments: 40,
             max_candidates: 4,
             min_lines: 3,
-            min_support_frac: 0.6,
+            min_support_frac: 0.45,
             horizon_sigma_frac: 0.35,
             edge_cluster_deg: 2.0,
             profile: LabelProfile::paper(),
