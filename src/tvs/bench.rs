@@ -1,5 +1,7 @@
-//! `corridor bench tvs`: TVS throughput on drawn corridors, decode excluded (the images are in
-//! memory before the clock starts), end to end otherwise (grey conversion, LSD, VP, median, ω).
+//! `corridor bench tvs`: TVS throughput, decode excluded (the images are in memory before the
+//! clock starts), end to end otherwise (grey conversion, LSD, VP, median, ω). Measured on
+//! `synth` corridors (textured floors, doors, lights, people: many segments, like photographs)
+//! and, for comparison, on the plain drawn corridors of [`super::scene`].
 
 use super::scene::Scene;
 use super::{TvsConfig, tvs};
@@ -10,7 +12,13 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 use std::time::{Duration, Instant};
 
-/// Corridors of `w`×`h` with their VP spread over the frame's central part, some clutter.
+/// `n` reliable `synth` corridors of `w`×`h`.
+fn synth_images(w: u32, h: u32, n: u32) -> Result<Vec<image::RgbImage>> {
+    let p = crate::synth::SynthParams::new(n, 0x7715, crate::camera::ImageSize::new(w, h));
+    (0..n).into_par_iter().map(|i| Ok(crate::synth::item(&p, i, true)?.image)).collect()
+}
+
+/// Drawn corridors of `w`×`h` with their VP spread over the frame's central part, some clutter.
 fn images(w: u32, h: u32, n: usize) -> Vec<image::RgbImage> {
     let mut rng = ChaCha8Rng::seed_from_u64(0x7715);
     (0..n)
@@ -34,8 +42,8 @@ fn rate(imgs: &[image::RgbImage], min_time: Duration, each: impl Fn(&[image::Rgb
     done as f64 / t.elapsed().as_secs_f64()
 }
 
-/// `(key, img/s)`: one core at 640×480 (the acceptance figure), 320×240, and 640×480 across
-/// images in the caller's thread pool.
+/// `(key, img/s)`: one core at 640×480 on synth images (the acceptance figure), one core at
+/// 320×240 and on drawn 640×480 corridors, and synth 640×480 across images in the caller's pool.
 pub fn measure() -> Result<Vec<(String, f64)>> {
     let cfg = TvsConfig::default();
     let single = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
@@ -44,11 +52,13 @@ pub fn measure() -> Result<Vec<(String, f64)>> {
             std::hint::black_box(tvs(img, &cfg).is_ok());
         }
     };
-    let vga = images(640, 480, 16);
-    let qvga = images(320, 240, 16);
+    let vga = synth_images(640, 480, 16)?;
+    let qvga = synth_images(320, 240, 16)?;
+    let drawn = images(640, 480, 16);
     let t = Duration::from_millis(1500);
     let one_vga = single.install(|| rate(&vga, t, serial));
     let one_qvga = single.install(|| rate(&qvga, t, serial));
+    let one_drawn = single.install(|| rate(&drawn, t, serial));
     let pool_vga = rate(&vga, t, |imgs| {
         imgs.par_iter().for_each(|img| {
             std::hint::black_box(tvs(img, &cfg).is_ok());
@@ -57,6 +67,7 @@ pub fn measure() -> Result<Vec<(String, f64)>> {
     Ok(vec![
         ("tvs_640x480_1thread".into(), one_vga),
         ("tvs_320x240_1thread".into(), one_qvga),
+        ("tvs_640x480_drawn_1thread".into(), one_drawn),
         ("tvs_640x480_pool".into(), pool_vga),
     ])
 }
