@@ -12,7 +12,7 @@
 use super::TvsConfig;
 use super::segments::Seg;
 use super::vp::weight;
-use crate::camera::Pixel;
+use crate::camera::{ImageSize, Pixel};
 use crate::geometry::{GeometryError, features_from_segments, vp_from_segments};
 
 /// The floor–wall edges and the remaining supporting segments.
@@ -86,6 +86,73 @@ fn dominant(vp: Pixel, segs: &[Seg], side: &[usize], half_width_deg: f64) -> Vec
     side.iter().zip(&rays).filter(|(_, r)| (*r - centre).abs() <= half_width_deg).map(|(&i, _)| i).collect()
 }
 
+/// Up to `n` ray clusters of `side`, densest first, each with its mass (summed length): the
+/// densest cluster, then the densest among the rest, and so on.
+fn clusters(vp: Pixel, segs: &[Seg], side: &[usize], half_width_deg: f64, n: usize) -> Vec<(Vec<usize>, f64)> {
+    let mut rest = side.to_vec();
+    let mut out = Vec::new();
+    while out.len() < n && !rest.is_empty() {
+        let c = dominant(vp, segs, &rest, half_width_deg);
+        if c.is_empty() {
+            break;
+        }
+        let mass = c.iter().map(|&i| segs[i].len).sum();
+        rest.retain(|i| !c.contains(i));
+        out.push((c, mass));
+    }
+    out
+}
+
+/// Log-ratio tolerance of the wall invariant (see [`infer_slope`]) when it picks floor edges:
+/// roll and pitch of a few degrees change the measured slopes by some 10–20 %.
+const INVARIANT_SIGMA: f64 = 0.25;
+
+/// The floor–wall edge pair among the candidate ray clusters below the VP, using the ceiling–
+/// wall edges when both show: on both walls |slope_floor / slope_ceiling| = h/(H − h) (see
+/// [`infer_slope`]), so a dado or handrail line (too shallow) or a floor-tile seam (too steep)
+/// taken for a floor–wall edge breaks the equality that the true pair keeps. Among all
+/// combinations of up to three clusters per quadrant, the one maximising the product of the
+/// four masses × the invariant's agreement wins. Without both ceiling edges, each side keeps its
+/// densest cluster.
+fn choose_floor_edges(
+    vp: Pixel,
+    segs: &[Seg],
+    fl: &[usize],
+    fr: &[usize],
+    inliers: &[usize],
+    half: f64,
+) -> (Vec<usize>, Vec<usize>) {
+    let (fl, fr) = (clusters(vp, segs, fl, half, 3), clusters(vp, segs, fr, half, 3));
+    let above: Vec<usize> = inliers.iter().copied().filter(|&i| segs[i].ends[1].max(segs[i].ends[3]) < vp.v).collect();
+    let (al, ar): (Vec<usize>, Vec<usize>) = above.iter().partition(|&&i| segs[i].mid[0] < vp.u);
+    let (cl, cr) = (clusters(vp, segs, &al, half, 3), clusters(vp, segs, &ar, half, 3));
+    let first = |c: &[(Vec<usize>, f64)]| c.first().map(|x| x.0.clone()).unwrap_or_default();
+    if fl.is_empty() || fr.is_empty() || cl.is_empty() || cr.is_empty() {
+        return (first(&fl), first(&fr));
+    }
+    let t = |idx: &[usize]| mean_ray(vp, segs, idx).map(steepness).unwrap_or(f64::NAN);
+    let tq = |c: &[(Vec<usize>, f64)]| c.iter().map(|(i, m)| (t(i), *m)).collect::<Vec<_>>();
+    let (tfl, tfr, tcl, tcr) = (tq(&fl), tq(&fr), tq(&cl), tq(&cr));
+    let mut best = (f64::NEG_INFINITY, 0, 0);
+    for (a, &(ta, ma)) in tfl.iter().enumerate() {
+        for (b, &(tb, mb)) in tfr.iter().enumerate() {
+            for &(tc, mc) in &tcl {
+                for &(td, md) in &tcr {
+                    let z = ((ta / tc) / (tb / td)).ln() / INVARIANT_SIGMA;
+                    let score = (ma * mb * mc * md).ln() - 0.5 * z * z;
+                    if score.is_finite() && score > best.0 {
+                        best = (score, a, b);
+                    }
+                }
+            }
+        }
+    }
+    if best.0 == f64::NEG_INFINITY {
+        return (first(&fl), first(&fr));
+    }
+    (fl[best.1].0.clone(), fr[best.2].0.clone())
+}
+
 /// Split the supporters of the VP into the left and right floor–wall edges and the rest; `None`
 /// when one side has no segment below the VP.
 ///
@@ -93,7 +160,13 @@ fn dominant(vp: Pixel, segs: &[Seg], side: &[usize], half_width_deg: f64) -> Vec
 /// the floor edges matter most for θ_v, and a VP refined on the other inliers can be a few
 /// pixels off, enough to lose a short floor edge near it. Once chosen, the edges take part in
 /// the final least-squares VP, which pulls it back onto them.
-pub fn floor_wall_pair(vp: Pixel, segs: &[Seg], inliers: &[usize], cfg: &TvsConfig) -> Option<EdgePair> {
+pub fn floor_wall_pair(
+    vp: Pixel,
+    segs: &[Seg],
+    inliers: &[usize],
+    size: ImageSize,
+    cfg: &TvsConfig,
+) -> Option<EdgePair> {
     let sin_loose = (2.0 * cfg.inlier_deg).to_radians().sin();
     let h = [vp.u, vp.v, 1.0];
     let below: Vec<usize> = (0..segs.len())
@@ -101,8 +174,7 @@ pub fn floor_wall_pair(vp: Pixel, segs: &[Seg], inliers: &[usize], cfg: &TvsConf
         .filter(|&i| inliers.contains(&i) || weight(&segs[i], h, sin_loose) > 0.0)
         .collect();
     let (l, r): (Vec<usize>, Vec<usize>) = below.iter().partition(|&&i| segs[i].mid[0] < vp.u);
-    let left = dominant(vp, segs, &l, cfg.edge_cluster_deg);
-    let right = dominant(vp, segs, &r, cfg.edge_cluster_deg);
+    let (left, right) = choose_floor_edges(vp, segs, &l, &r, inliers, cfg.edge_cluster_deg);
     // `left`/`right` may hold segments outside `inliers` (the looser floor-edge angle).
     let other: Vec<usize> = inliers.iter().copied().filter(|i| !left.contains(i) && !right.contains(i)).collect();
     if !left.is_empty() && !right.is_empty() {
@@ -121,6 +193,20 @@ pub fn floor_wall_pair(vp: Pixel, segs: &[Seg], inliers: &[usize], cfg: &TvsConf
     } else {
         infer_slope(mean_ray(vp, segs, &left)?, cl, cr, false)?
     };
+    // Only an edge that is out of view may be inferred: one whose ray would cross much of the
+    // frame yet was not seen is occluded or misjudged, and the answer is NIL.
+    let (w, h) = (f64::from(size.width), f64::from(size.height));
+    let reach_u = if inferred > 0.0 {
+        (w - vp.u) / inferred
+    } else if inferred < 0.0 {
+        vp.u / -inferred
+    } else {
+        f64::INFINITY
+    };
+    let dv = reach_u.min(h - vp.v).max(0.0);
+    if dv * inferred.hypot(1.0) > 0.45 * w.hypot(h) {
+        return None;
+    }
     Some(EdgePair { left, right, other, inferred: Some(inferred) })
 }
 
@@ -170,7 +256,7 @@ mod tests {
             seg(vp, -150.0, 20.0, 140.0), // 6 ceiling edge
         ];
         let cfg = TvsConfig::default();
-        let pair = floor_wall_pair(vp, &segs, &(0..7).collect::<Vec<_>>(), &cfg).unwrap();
+        let pair = floor_wall_pair(vp, &segs, &(0..7).collect::<Vec<_>>(), ImageSize::new(320, 240), &cfg).unwrap();
         assert_eq!(pair.left, vec![0, 1, 2]);
         assert_eq!(pair.right, vec![4]);
         assert_eq!(pair.other, vec![3, 5, 6]);
@@ -188,7 +274,7 @@ mod tests {
     fn one_floor_edge_and_one_ceiling_edge_are_no_pair() {
         let vp = Pixel::new(150.0, 100.0);
         let segs = vec![seg(vp, 135.0, 20.0, 80.0), seg(vp, -40.0, 20.0, 140.0)];
-        assert!(floor_wall_pair(vp, &segs, &[0, 1], &TvsConfig::default()).is_none());
+        assert!(floor_wall_pair(vp, &segs, &[0, 1], ImageSize::new(320, 240), &TvsConfig::default()).is_none());
     }
 
     /// A box corridor 2 m wide, 2.5 m high, camera 0.5 m up and 0.3 m left of centre, yawed by
@@ -213,7 +299,10 @@ mod tests {
             edge(d_left, h - ceil, 4.0, 30.0),   // left ceiling–wall
             edge(d_right, h - ceil, 12.0, 60.0), // right ceiling–wall (right floor edge unseen)
         ];
-        let pair = floor_wall_pair(vp, &segs, &[0, 1, 2], &TvsConfig::default()).unwrap();
+        // A frame that ends 11 px right of the VP (u = 69): the right floor edge is out of view
+        // there. In a 320-px frame it would cross the image unseen, and is not inferred.
+        assert!(floor_wall_pair(vp, &segs, &[0, 1, 2], ImageSize::new(320, 240), &TvsConfig::default()).is_none());
+        let pair = floor_wall_pair(vp, &segs, &[0, 1, 2], ImageSize::new(80, 240), &TvsConfig::default()).unwrap();
         assert!(pair.right.is_empty() && pair.left == vec![0]);
         // The true right floor edge's du/dv through the VP, from two of its points.
         let (a, b) = (project(d_right, h, 10.0), project(d_right, h, 20.0));

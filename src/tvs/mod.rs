@@ -243,7 +243,7 @@ fn features(a: &Analysis, size: ImageSize, cfg: &TvsConfig) -> Result<TvsFeature
     if !size.contains(vp0) {
         return Err(NilReason::VpOutsideFrame.into());
     }
-    let pair = median::floor_wall_pair(vp0, &a.kept, &chosen.inliers, cfg).ok_or(NilReason::NoFloorWallPair)?;
+    let pair = median::floor_wall_pair(vp0, &a.kept, &chosen.inliers, size, cfg).ok_or(NilReason::NoFloorWallPair)?;
     let (vp, median_point) = median::median(&a.kept, &pair, size.height).map_err(|_| NilReason::NoFloorWallPair)?;
     let (f, omega) = label_pixels(vp, median_point, size, None, &cfg.profile).map_err(|e| match e {
         ControlError::VpOutsideFrame { .. } => NilReason::VpOutsideFrame,
@@ -430,10 +430,12 @@ mod tests {
     #[test]
     fn a_hidden_floor_edge_is_inferred_and_a_hidden_wall_is_nil() {
         let mut rng = ChaCha8Rng::seed_from_u64(9);
-        let mut s = Scene::random(320, 240, Pixel::new(160.0, 115.0), 0, &mut rng);
+        let mut s = Scene::random(320, 240, Pixel::new(290.0, 115.0), 0, &mut rng);
         s.doors.retain(|d| d.left_wall);
-        // The right wall painted like the floor: its floor–wall edge vanishes; its ceiling–wall
+        // VP near the right side, the right floor–wall edge leaving the frame after ~40 px, and
+        // the right wall painted like the floor so even that piece vanishes; its ceiling–wall
         // edge and the left wall's two edges give the missing one (median.rs, infer_slope).
+        s.end_wall = [20.0, 8.0, 30.0, 12.0];
         s.greys[3] = s.greys[0];
         let f = run(&s).expect("inferred right edge");
         assert!(f.segments.right.is_empty() && !f.segments.left.is_empty());
