@@ -277,6 +277,36 @@ mod tests {
         assert!(floor_wall_pair(vp, &segs, &[0, 1], ImageSize::new(320, 240), &TvsConfig::default()).is_none());
     }
 
+    /// Camera 1.5 m up (a person's photo), yawed 10°, f = 250 px; the left wall carries a dado
+    /// rail 0.9 m above the floor, below the camera, imaged longer than the floor–wall edge.
+    /// The densest left cluster is the dado; the wall invariant must still pick the floor edge.
+    #[test]
+    fn the_wall_invariant_rejects_a_longer_dado_line() {
+        let (f, psi, h, ceil) = (250.0, 10f64.to_radians(), 1.5, 2.6);
+        let project = |d: f64, y: f64, z: f64| {
+            let xc = d * psi.cos() - z * psi.sin();
+            let zc = d * psi.sin() + z * psi.cos();
+            [160.0 + f * xc / zc, 120.0 + f * y / zc]
+        };
+        let edge = |d: f64, y: f64, z0: f64, z1: f64| {
+            let (a, b) = (project(d, y, z0), project(d, y, z1));
+            Seg::new([a[0], a[1], b[0], b[1]]).unwrap()
+        };
+        let vp = Pixel::new(160.0 - f * psi.tan(), 120.0);
+        let segs = vec![
+            edge(-0.8, h, 8.0, 14.0),        // 0 left floor–wall, short
+            edge(-0.8, h - 0.9, 3.0, 30.0),  // 1 left dado rail, long
+            edge(-0.8, h - ceil, 3.0, 30.0), // 2 left ceiling–wall
+            edge(1.2, h, 4.0, 30.0),         // 3 right floor–wall
+            edge(1.2, h - ceil, 4.0, 30.0),  // 4 right ceiling–wall
+        ];
+        assert!(segs[1].len > 2.0 * segs[0].len);
+        let size = ImageSize::new(320, 240);
+        let pair = floor_wall_pair(vp, &segs, &[0, 1, 2, 3, 4], size, &TvsConfig::default()).unwrap();
+        assert_eq!((pair.left.clone(), pair.right.clone()), (vec![0], vec![3]));
+        assert!(pair.other.contains(&1));
+    }
+
     /// A box corridor 2 m wide, 2.5 m high, camera 0.5 m up and 0.3 m left of centre, yawed by
     /// 20°, f = 250 px: every edge is the exact projection, so the inferred right floor edge
     /// must match the true one, and the median point the true midpoint.
