@@ -91,9 +91,10 @@ impl Default for TvsConfig {
 /// `segments` (DESIGN §4) plus the other inliers of the VP (ceiling–wall edges, door tops …).
 #[derive(Debug, Clone, PartialEq, Default, Serialize)]
 pub struct SupportSegments {
-    /// The left floor–wall edge (possibly several collinear pieces).
+    /// The left floor–wall edge (possibly several collinear pieces). Empty when that edge was
+    /// out of view and inferred from the ceiling–wall edges (see `median::infer_slope`).
     pub left: Vec<[f64; 4]>,
-    /// The right floor–wall edge.
+    /// The right floor–wall edge (empty when inferred, as for `left`).
     pub right: Vec<[f64; 4]>,
     /// Every other segment through the VP.
     pub other: Vec<[f64; 4]>,
@@ -123,7 +124,8 @@ pub enum NilReason {
     NoConsistentVp,
     /// The corridor's VP lies outside the frame (an unreliable image).
     VpOutsideFrame,
-    /// No floor–wall edge on one side of the VP (or the pair gives no median line).
+    /// No floor–wall edge on one side of the VP that is seen or can be inferred (or the pair
+    /// gives no median line).
     NoFloorWallPair,
 }
 
