@@ -13,8 +13,8 @@ use rayon::prelude::*;
 use std::time::{Duration, Instant};
 
 /// Batches per figure, and the wall time each batch aims at.
-const BATCHES: usize = 5;
-const BATCH_TARGET: Duration = Duration::from_millis(300);
+const BATCHES: usize = 15;
+const BATCH_TARGET: Duration = Duration::from_millis(60);
 
 /// `(key, img/s)` for each operator: `gaussian_sigma1`, `gaussian_sigma3`, `motion_len15`, `jpeg_q25`.
 pub fn bench() -> Vec<(String, f64)> {

@@ -14,12 +14,14 @@
 pub mod bench;
 mod border;
 pub mod gaussian;
+mod gaussian_wide;
 pub mod jpeg;
 pub mod motion;
 pub mod noise;
 pub mod pipeline;
 pub mod png;
 pub mod seed;
+mod simd;
 pub mod testimg;
 
 pub use bench::bench;

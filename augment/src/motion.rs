@@ -14,7 +14,7 @@ use image::RgbImage;
 use std::collections::BTreeMap;
 
 const BITS: u32 = 16;
-const LANES: usize = 16;
+const LANES: usize = 32;
 const SAMPLES_PER_PX: f64 = 8.0;
 
 /// A motion-blur kernel: integer offsets `(dx, dy)` (pixels, v down) with real weights summing to 1.
@@ -64,17 +64,26 @@ pub fn motion_blur(img: &RgbImage, length_px: f64, angle_deg: f64) -> RgbImage {
         // SAFETY: the CPU supports AVX2 (checked just above).
         return unsafe { convolve_avx2(img, &kernel) };
     }
-    convolve_portable(img, &kernel)
+    convolve_portable(img, &kernel, false)
 }
 
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 unsafe fn convolve_avx2(img: &RgbImage, kernel: &MotionKernel) -> RgbImage {
-    convolve_portable(img, kernel)
+    convolve_portable(img, kernel, true)
 }
 
+/// `(a · w) >> 16`: one `pmulhuw` lane.
 #[inline(always)]
-fn convolve_portable(img: &RgbImage, kernel: &MotionKernel) -> RgbImage {
+fn mulhi(a: u16, w: u16) -> u16 {
+    ((u32::from(a) * u32::from(w)) >> 16) as u16
+}
+
+/// Above this many taps the 16-bit sums' truncation could reach half a level: use u32 lanes.
+const MAX_TAPS_U16: usize = 250;
+
+#[inline(always)]
+fn convolve_portable(img: &RgbImage, kernel: &MotionKernel, avx2: bool) -> RgbImage {
     let (width, height) = img.dimensions();
     let (w, h) = (width as usize, height as usize);
     let mut out = RgbImage::new(width, height);
@@ -84,53 +93,97 @@ fn convolve_portable(img: &RgbImage, kernel: &MotionKernel) -> RgbImage {
     let pad = kernel.reach();
     let n = 3 * w;
     let stride = 3 * (w + 2 * pad);
-    // Reflect-101 padded copy, `pad` pixels on every side.
-    let src = img.as_raw();
-    let mut padded = vec![0u8; stride * (h + 2 * pad)];
-    let mut row_buf = Vec::with_capacity(stride);
-    for j in 0..h + 2 * pad {
-        let y = reflect101(j as isize - pad as isize, h);
-        pad_row_rgb(&src[y * n..(y + 1) * n], pad, &mut row_buf);
-        padded[j * stride..(j + 1) * stride].copy_from_slice(&row_buf);
-    }
     let weights = quantize_weights(&kernel.taps.iter().map(|t| t.2).collect::<Vec<_>>(), 1 << BITS);
-    // Each tap as (offset of output pixel 0 of row 0 in `padded`, weight); zero weights dropped.
-    let taps: Vec<(usize, u32)> = kernel
+    // Taps as (row offset dy + pad, byte offset of column dx + pad, weight); zero weights dropped.
+    let taps: Vec<(usize, usize, u32)> = kernel
         .taps
         .iter()
         .zip(&weights)
         .filter(|(_, w)| **w > 0)
         .map(|(&(dx, dy, _), &wq)| {
-            let row = (pad as i64 + i64::from(dy)) as usize;
-            let col = (pad as i64 + i64::from(dx)) as usize;
-            (row * stride + 3 * col, wq)
+            ((pad as i64 + i64::from(dy)) as usize, 3 * (pad as i64 + i64::from(dx)) as usize, wq)
         })
         .collect();
-    let round = 1u32 << (BITS - 1);
+    if taps.len() == 1 && taps[0].2 == 1 << BITS {
+        return img.clone();
+    }
+    let src = img.as_raw();
     let dst = &mut *out;
+    let mut row_buf = Vec::with_capacity(stride);
+    let ring_len = 2 * pad + 1;
+    if taps.len() <= MAX_TAPS_U16 {
+        // 16-bit lanes: rows widened to `x << 8`, `(x·256·w) >> 16` = x·w/256, sums ≤ 255·256.
+        // Truncation loses < 1 unit (1/256 level) per tap, half on average: given back below.
+        let taps16: Vec<(usize, usize, u16)> = taps.iter().map(|&(r, c, w)| (r, c, w as u16)).collect();
+        let round = 128u16 + (taps16.len() as u16).div_ceil(2);
+        let mut ring = vec![0u16; ring_len * stride];
+        let mut fill = |j: usize, ring: &mut [u16]| {
+            let y = reflect101(j as isize - pad as isize, h);
+            pad_row_rgb(&src[y * n..(y + 1) * n], pad, &mut row_buf);
+            let slot = (j % ring_len) * stride;
+            for (d, &s) in ring[slot..slot + stride].iter_mut().zip(row_buf.iter()) {
+                *d = u16::from(s) << 8;
+            }
+        };
+        for j in 0..2 * pad {
+            fill(j, &mut ring);
+        }
+        let mut offs: Vec<(usize, u16)> = vec![(0, 0); taps16.len()];
+        for y in 0..h {
+            fill(y + 2 * pad, &mut ring);
+            // Virtual row of tap (dy) for output row y: y + pad + dy.
+            for (o, &(r, c, wq)) in offs.iter_mut().zip(&taps16) {
+                *o = (((y + r) % ring_len) * stride + c, wq);
+            }
+            let out_row = &mut dst[y * n..(y + 1) * n];
+            let mut i = 0;
+            #[cfg(target_arch = "x86_64")]
+            if avx2 {
+                // SAFETY: only called with avx2 = true after the CPU check in `motion_blur`.
+                i = unsafe { crate::simd::motion_row(&ring, &offs, round, out_row) };
+            }
+            let _ = avx2;
+            while i + LANES <= n {
+                let mut acc = [round; LANES];
+                for &(off, wq) in &offs {
+                    let s = &ring[off + i..off + i + LANES];
+                    for l in 0..LANES {
+                        acc[l] = acc[l].wrapping_add(mulhi(s[l], wq));
+                    }
+                }
+                for l in 0..LANES {
+                    out_row[i + l] = (acc[l] >> 8).min(255) as u8;
+                }
+                i += LANES;
+            }
+            for i in i..n {
+                let mut acc = round;
+                for &(off, wq) in &offs {
+                    acc = acc.wrapping_add(mulhi(ring[off + i], wq));
+                }
+                out_row[i] = (acc >> 8).min(255) as u8;
+            }
+        }
+        return out;
+    }
+    // Very long kernels: u32 lanes over a reflect-101 padded copy, exact up to the final rounding.
+    let mut padded = vec![0u8; stride * (h + 2 * pad)];
+    for j in 0..h + 2 * pad {
+        let y = reflect101(j as isize - pad as isize, h);
+        pad_row_rgb(&src[y * n..(y + 1) * n], pad, &mut row_buf);
+        padded[j * stride..(j + 1) * stride].copy_from_slice(&row_buf);
+    }
+    let taps32: Vec<(usize, u32)> = taps.iter().map(|&(r, c, w)| (r * stride + c, w)).collect();
+    let round = 1u32 << (BITS - 1);
     for y in 0..h {
         let base = y * stride;
         let out_row = &mut dst[y * n..(y + 1) * n];
-        let mut i = 0;
-        while i + LANES <= n {
-            let mut acc = [round; LANES];
-            for &(off, wq) in &taps {
-                let s = &padded[base + off + i..base + off + i + LANES];
-                for l in 0..LANES {
-                    acc[l] += wq * u32::from(s[l]);
-                }
-            }
-            for l in 0..LANES {
-                out_row[i + l] = (acc[l] >> BITS) as u8;
-            }
-            i += LANES;
-        }
-        for i in i..n {
+        for (i, o) in out_row.iter_mut().enumerate() {
             let mut acc = round;
-            for &(off, wq) in &taps {
+            for &(off, wq) in &taps32 {
                 acc += wq * u32::from(padded[base + off + i]);
             }
-            out_row[i] = (acc >> BITS) as u8;
+            *o = (acc >> BITS) as u8;
         }
     }
     out
@@ -225,11 +278,22 @@ mod tests {
     }
 
     #[test]
+    fn simd_and_portable_paths_give_the_same_bytes() {
+        for (w, h) in [(640u32, 40u32), (37, 29)] {
+            let img = crate::testimg::corridor_like(w, h, 12);
+            for (len, ang) in [(15.0, 30.0), (9.6, 171.0), (22.4, 90.0)] {
+                let k = MotionKernel::new(len, ang);
+                assert_eq!(convolve_portable(&img, &k, false), motion_blur(&img, len, ang), "{w}x{h} L={len}");
+            }
+        }
+    }
+
+    #[test]
     fn constant_image_stays_constant() {
         for (w, h) in [(1u32, 1u32), (5, 3), (40, 30)] {
             for v in [0u8, 3, 128, 255] {
                 let img = RgbImage::from_pixel(w, h, Rgb([v, 255 - v, 77]));
-                for (len, ang) in [(15.0, 30.0), (2.5, 90.0), (30.0, 200.0)] {
+                for (len, ang) in [(15.0, 30.0), (2.5, 90.0), (30.0, 200.0), (0.0, 0.0), (160.0, 33.0)] {
                     assert_eq!(motion_blur(&img, len, ang), img, "{w}x{h} v={v} L={len}");
                 }
             }
