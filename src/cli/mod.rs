@@ -14,6 +14,10 @@ mod check;
 mod deep_feature;
 mod label;
 mod omega;
+mod predict;
+mod synth;
+mod train;
+mod tvs;
 
 pub use args::{ProfileArgs, parse_point, parse_size};
 
@@ -50,6 +54,14 @@ pub enum Command {
     Check(check::Args),
     /// Throughput of a stage on this machine (img/s)
     Bench(bench::Args),
+    /// Render synthetic corridors with exact VP, median line, edges and ω
+    Synth(synth::Args),
+    /// Train the steering CNN (ResNet-18 or small) on a dataset/ folder
+    Train(train::Args),
+    /// ω for images from a trained run
+    Predict(predict::Args),
+    /// The traditional baseline: line segments → vanishing point → median line → ω, or NIL
+    Tvs(tvs::Args),
 }
 
 /// Parse the command line, run the command, map errors to exit code 1.
@@ -63,6 +75,10 @@ pub fn main() -> ExitCode {
         Command::Build(a) => build::run(a),
         Command::Check(a) => check::run(a),
         Command::Bench(a) => bench::run(a),
+        Command::Synth(a) => synth::run(a),
+        Command::Train(a) => train::run(a),
+        Command::Predict(a) => predict::run(a),
+        Command::Tvs(a) => tvs::run(a),
     };
     match result {
         Ok(code) => code,
