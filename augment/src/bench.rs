@@ -16,10 +16,13 @@ use std::time::{Duration, Instant};
 const BATCHES: usize = 15;
 const BATCH_TARGET: Duration = Duration::from_millis(60);
 
+/// An operator under test.
+type Op<'a> = &'a (dyn Fn(&RgbImage) -> RgbImage + Sync);
+
 /// `(key, img/s)` for each operator: `gaussian_sigma1`, `gaussian_sigma3`, `motion_len15`, `jpeg_q25`.
 pub fn bench() -> Vec<(String, f64)> {
     let img = corridor_like(640, 480, 1);
-    let ops: [(&str, &(dyn Fn(&RgbImage) -> RgbImage + Sync)); 4] = [
+    let ops: [(&str, Op); 4] = [
         ("gaussian_sigma1", &|i| gaussian_blur(i, 1.0)),
         ("gaussian_sigma3", &|i| gaussian_blur(i, 3.0)),
         ("motion_len15", &|i| motion_blur(i, 15.0, 30.0)),
@@ -29,7 +32,7 @@ pub fn bench() -> Vec<(String, f64)> {
 }
 
 /// Best-of-`BATCHES` throughput of `op` over the current pool.
-pub fn images_per_second(img: &RgbImage, op: &(dyn Fn(&RgbImage) -> RgbImage + Sync)) -> f64 {
+pub fn images_per_second(img: &RgbImage, op: Op) -> f64 {
     let threads = rayon::current_num_threads();
     // Calibrate: how many images fit in one batch.
     let t = Instant::now();

@@ -23,10 +23,10 @@ pub fn gaussian_h(wide: &[u16], w: &[u16], r: usize, out: &mut [u16]) -> usize {
         unsafe {
             let c = _mm256_loadu_si256(p.add(c0 + i) as *const __m256i);
             let mut acc = _mm256_mulhi_epu16(c, ws[0]);
-            for k in 1..=r {
+            for (k, wk) in ws.iter().enumerate().skip(1) {
                 let a = _mm256_loadu_si256(p.add(c0 + i - 3 * k) as *const __m256i);
                 let b = _mm256_loadu_si256(p.add(c0 + i + 3 * k) as *const __m256i);
-                acc = _mm256_add_epi16(acc, _mm256_mulhi_epu16(_mm256_add_epi16(a, b), ws[k]));
+                acc = _mm256_add_epi16(acc, _mm256_mulhi_epu16(_mm256_add_epi16(a, b), *wk));
             }
             _mm256_storeu_si256(out.as_mut_ptr().add(i) as *mut __m256i, acc);
         }
@@ -69,10 +69,10 @@ unsafe fn gaussian_v16(ring: &[u16], rows: &[usize], off: usize, ws: &[__m256i],
     unsafe {
         let c = _mm256_loadu_si256(p.add(rows[r] + off) as *const __m256i);
         let mut acc = _mm256_add_epi16(_mm256_set1_epi16(round as i16), _mm256_mulhi_epu16(c, ws[0]));
-        for k in 1..=r {
+        for (k, wk) in ws.iter().enumerate().skip(1) {
             let a = _mm256_loadu_si256(p.add(rows[r - k] + off) as *const __m256i);
             let b = _mm256_loadu_si256(p.add(rows[r + k] + off) as *const __m256i);
-            acc = _mm256_add_epi16(acc, _mm256_mulhi_epu16(_mm256_add_epi16(a, b), ws[k]));
+            acc = _mm256_add_epi16(acc, _mm256_mulhi_epu16(_mm256_add_epi16(a, b), *wk));
         }
         _mm256_srli_epi16(acc, 7)
     }

@@ -3,7 +3,7 @@
 //! Each stage's measurement lives with the stage (`synth::bench`, `corridor_augment::bench`, …);
 //! this file runs it in a thread pool of the asked size and prints the figures.
 
-use anyhow::{Result, bail};
+use anyhow::Result;
 use std::process::ExitCode;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
