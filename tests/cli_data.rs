@@ -207,6 +207,23 @@ fn build_is_leak_free_complete_deterministic_and_checkable() {
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains(&format!("{victim}: sha256")), "{}", stderr(&o));
 
+    // A leak written into metadata.csv by hand: named with its line, next to the hash mismatch.
+    let meta = fs::read_to_string(b.join("metadata.csv")).unwrap();
+    let mut lines: Vec<String> = meta.lines().map(String::from).collect();
+    let i = lines.iter().position(|l| l.contains("__clean.png") && l.contains(",train,")).unwrap();
+    lines[i] = lines[i].replace(",train,", ",val,");
+    let leaked = tmp.path().join("leaked");
+    fs::create_dir_all(&leaked).unwrap();
+    for (k, v) in &tb {
+        fs::create_dir_all(leaked.join(k).parent().unwrap()).unwrap();
+        fs::write(leaked.join(k), v).unwrap();
+    }
+    fs::write(leaked.join("metadata.csv"), lines.join("\n") + "\n").unwrap();
+    let o = corridor(&["check", p(&leaked)]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = stderr(&o);
+    assert!(err.contains("metadata.csv: sha256") && err.contains("(a leak)"), "{err}");
+
     // An existing dataset is only replaced with --force.
     let o = build(&source, &b, "2", &[]);
     assert_eq!(o.status.code(), Some(1));
@@ -247,6 +264,7 @@ fn python_interop(dataset: &Path) {
     assert!(o.status.success(), "python interop failed:\n{}\n{}", String::from_utf8_lossy(&o.stdout), stderr(&o));
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.contains("\"rows\""), "{out}");
+    eprintln!("python interop: {}", out.trim());
 }
 
 #[test]
