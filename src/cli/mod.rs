@@ -12,6 +12,7 @@ mod bench;
 mod build;
 mod check;
 mod deep_feature;
+mod drive;
 mod label;
 mod omega;
 mod predict;
@@ -56,6 +57,8 @@ pub enum Command {
     Bench(bench::Args),
     /// Render synthetic corridors with exact VP, median line, edges and ω
     Synth(synth::Args),
+    /// Closed-loop simulation: drive a virtual wheelchair down synthetic corridors
+    Drive(drive::Args),
     /// Train the steering CNN (ResNet-18 or small) on a dataset/ folder
     Train(train::Args),
     /// ω for images from a trained run
@@ -76,6 +79,7 @@ pub fn main() -> ExitCode {
         Command::Check(a) => check::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Synth(a) => synth::run(a),
+        Command::Drive(a) => drive::run(a),
         Command::Train(a) => train::run(a),
         Command::Predict(a) => predict::run(a),
         Command::Tvs(a) => tvs::run(a),
