@@ -89,6 +89,25 @@ pub fn read_csv_from<T: DeserializeOwned, R: std::io::Read>(
     Ok(rows)
 }
 
+/// Read a JSON document that carries a `schema_version`, rejecting any version but this build's
+/// before deserializing (so an old or future file gets a version error, not a confusing field one).
+pub fn read_versioned_json<T: DeserializeOwned>(path: &Path) -> Result<T, SchemaError> {
+    let bytes = fs::read(path).map_err(|e| SchemaError::io(path, e))?;
+    let value: serde_json::Value =
+        serde_json::from_slice(&bytes).map_err(|e| SchemaError::at(path, Some(e.line() as u64), e.to_string()))?;
+    match value.get("schema_version").and_then(|v| v.as_u64()) {
+        Some(v) if v == u64::from(crate::SCHEMA_VERSION) => {}
+        other => {
+            return Err(SchemaError::at(
+                path,
+                None,
+                format!("unsupported schema_version {other:?} (this build reads {})", crate::SCHEMA_VERSION),
+            ));
+        }
+    }
+    serde_json::from_value(value).map_err(|e| SchemaError::at(path, None, e.to_string()))
+}
+
 /// Append one line to a journal and fsync it before returning: when this returns Ok, the line
 /// survives a crash or a SIGKILL (DESIGN §4: the journal is fsync'd per write).
 pub fn append_line_durable(path: &Path, line: &str) -> Result<(), SchemaError> {

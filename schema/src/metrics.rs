@@ -154,20 +154,7 @@ impl PaperNumbers {
 
 /// Read metrics.json, rejecting other schema versions.
 pub fn read_metrics(path: &Path) -> Result<MetricsFile, SchemaError> {
-    let bytes = std::fs::read(path).map_err(|e| SchemaError::io(path, e))?;
-    let value: serde_json::Value =
-        serde_json::from_slice(&bytes).map_err(|e| SchemaError::at(path, Some(e.line() as u64), e.to_string()))?;
-    match value.get("schema_version").and_then(|v| v.as_u64()) {
-        Some(v) if v == u64::from(crate::SCHEMA_VERSION) => {}
-        other => {
-            return Err(SchemaError::at(
-                path,
-                None,
-                format!("unsupported schema_version {other:?} (this build reads {})", crate::SCHEMA_VERSION),
-            ));
-        }
-    }
-    serde_json::from_value(value).map_err(|e| SchemaError::at(path, None, e.to_string()))
+    crate::io::read_versioned_json(path)
 }
 
 #[cfg(test)]

@@ -163,20 +163,7 @@ pub struct SynthManifest {
 
 /// Read synth.json, rejecting other schema versions.
 pub fn read_synth_manifest(path: &Path) -> Result<SynthManifest, SchemaError> {
-    let bytes = std::fs::read(path).map_err(|e| SchemaError::io(path, e))?;
-    let value: serde_json::Value =
-        serde_json::from_slice(&bytes).map_err(|e| SchemaError::at(path, None, format!("malformed JSON: {e}")))?;
-    match value.get("schema_version").and_then(|v| v.as_u64()) {
-        Some(v) if v == u64::from(SCHEMA_VERSION) => {}
-        other => {
-            return Err(SchemaError::at(
-                path,
-                None,
-                format!("unsupported schema_version {other:?} (this build reads {SCHEMA_VERSION})"),
-            ));
-        }
-    }
-    serde_json::from_value(value).map_err(|e| SchemaError::at(path, None, format!("bad manifest: {e}")))
+    crate::io::read_versioned_json(path)
 }
 
 #[cfg(test)]
