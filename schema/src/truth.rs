@@ -4,7 +4,6 @@
 //! corridor, the exact vanishing point and median-line point, and the features and ω of the
 //! paper profile. `synth.json` records the parameters of the run, so any image can be regenerated.
 
-use crate::SCHEMA_VERSION;
 use crate::error::SchemaError;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -219,7 +218,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("synth.json");
         let m = SynthManifest {
-            schema_version: SCHEMA_VERSION,
+            schema_version: crate::SCHEMA_VERSION,
             tool_version: "0.1.0".into(),
             seed: 7,
             count: 3,
