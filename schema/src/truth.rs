@@ -4,7 +4,6 @@
 //! corridor, the exact vanishing point and median-line point, and the features and ω of the
 //! paper profile. `synth.json` records the parameters of the run, so any image can be regenerated.
 
-use crate::SCHEMA_VERSION;
 use crate::error::SchemaError;
 use serde::{Deserialize, Serialize};
 use std::path::Path;
@@ -163,20 +162,7 @@ pub struct SynthManifest {
 
 /// Read synth.json, rejecting other schema versions.
 pub fn read_synth_manifest(path: &Path) -> Result<SynthManifest, SchemaError> {
-    let bytes = std::fs::read(path).map_err(|e| SchemaError::io(path, e))?;
-    let value: serde_json::Value =
-        serde_json::from_slice(&bytes).map_err(|e| SchemaError::at(path, None, format!("malformed JSON: {e}")))?;
-    match value.get("schema_version").and_then(|v| v.as_u64()) {
-        Some(v) if v == u64::from(SCHEMA_VERSION) => {}
-        other => {
-            return Err(SchemaError::at(
-                path,
-                None,
-                format!("unsupported schema_version {other:?} (this build reads {SCHEMA_VERSION})"),
-            ));
-        }
-    }
-    serde_json::from_value(value).map_err(|e| SchemaError::at(path, None, format!("bad manifest: {e}")))
+    crate::io::read_versioned_json(path)
 }
 
 #[cfg(test)]
@@ -232,7 +218,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("synth.json");
         let m = SynthManifest {
-            schema_version: SCHEMA_VERSION,
+            schema_version: crate::SCHEMA_VERSION,
             tool_version: "0.1.0".into(),
             seed: 7,
             count: 3,

@@ -73,13 +73,13 @@ impl Default for TvsConfig {
             coarse_levels: 2,
             min_length_frac: 0.02,
             vertical_reject_deg: 10.0,
-            horizontal_reject_deg: 4.0,
+            horizontal_reject_deg: 8.0,
             max_segments: 200,
             inlier_deg: 2.0,
             hypothesis_segments: 40,
             max_candidates: 4,
             min_lines: 3,
-            min_support_frac: 0.6,
+            min_support_frac: 0.45,
             horizon_sigma_frac: 0.35,
             edge_cluster_deg: 2.0,
             profile: LabelProfile::paper(),
@@ -91,9 +91,10 @@ impl Default for TvsConfig {
 /// `segments` (DESIGN §4) plus the other inliers of the VP (ceiling–wall edges, door tops …).
 #[derive(Debug, Clone, PartialEq, Default, Serialize)]
 pub struct SupportSegments {
-    /// The left floor–wall edge (possibly several collinear pieces).
+    /// The left floor–wall edge (possibly several collinear pieces). Empty when that edge was
+    /// out of view and inferred from the ceiling–wall edges (see `median::infer_slope`).
     pub left: Vec<[f64; 4]>,
-    /// The right floor–wall edge.
+    /// The right floor–wall edge (empty when inferred, as for `left`).
     pub right: Vec<[f64; 4]>,
     /// Every other segment through the VP.
     pub other: Vec<[f64; 4]>,
@@ -123,7 +124,8 @@ pub enum NilReason {
     NoConsistentVp,
     /// The corridor's VP lies outside the frame (an unreliable image).
     VpOutsideFrame,
-    /// No floor–wall edge on one side of the VP (or the pair gives no median line).
+    /// No floor–wall edge on one side of the VP that is seen or can be inferred (or the pair
+    /// gives no median line).
     NoFloorWallPair,
 }
 
@@ -243,7 +245,7 @@ fn features(a: &Analysis, size: ImageSize, cfg: &TvsConfig) -> Result<TvsFeature
     if !size.contains(vp0) {
         return Err(NilReason::VpOutsideFrame.into());
     }
-    let pair = median::floor_wall_pair(vp0, &a.kept, &chosen.inliers, cfg).ok_or(NilReason::NoFloorWallPair)?;
+    let pair = median::floor_wall_pair(vp0, &a.kept, &chosen.inliers, size, cfg).ok_or(NilReason::NoFloorWallPair)?;
     let (vp, median_point) = median::median(&a.kept, &pair, size.height).map_err(|_| NilReason::NoFloorWallPair)?;
     let (f, omega) = label_pixels(vp, median_point, size, None, &cfg.profile).map_err(|e| match e {
         ControlError::VpOutsideFrame { .. } => NilReason::VpOutsideFrame,
@@ -428,13 +430,22 @@ mod tests {
     }
 
     #[test]
-    fn a_corridor_without_a_right_floor_edge_has_no_floor_wall_pair() {
+    fn a_hidden_floor_edge_is_inferred_and_a_hidden_wall_is_nil() {
         let mut rng = ChaCha8Rng::seed_from_u64(9);
-        let mut s = Scene::random(320, 240, Pixel::new(160.0, 115.0), 0, &mut rng);
-        // The right wall painted like the floor: its floor–wall edge vanishes, the ceiling–wall
-        // edges and the left floor–wall edge still fix the VP.
-        s.greys[3] = s.greys[0];
+        let mut s = Scene::random(320, 240, Pixel::new(290.0, 115.0), 0, &mut rng);
         s.doors.retain(|d| d.left_wall);
+        // VP near the right side, the right floor–wall edge leaving the frame after ~40 px, and
+        // the right wall painted like the floor so even that piece vanishes; its ceiling–wall
+        // edge and the left wall's two edges give the missing one (median.rs, infer_slope).
+        s.end_wall = [20.0, 8.0, 30.0, 12.0];
+        s.greys[3] = s.greys[0];
+        let f = run(&s).expect("inferred right edge");
+        assert!(f.segments.right.is_empty() && !f.segments.left.is_empty());
+        let (truth, _) =
+            label_pixels(s.vp, s.median_point(), ImageSize::new(320, 240), None, &LabelProfile::paper()).unwrap();
+        assert!((f.theta_v - truth.theta_v).abs() < 0.05, "θ {} vs {}", f.theta_v, truth.theta_v);
+        // The ceiling painted like them too: the right wall has no edge at all → NIL.
+        s.greys[1] = s.greys[0];
         assert_eq!(run(&s).unwrap_err().reason, NilReason::NoFloorWallPair);
     }
 
