@@ -6,21 +6,10 @@
 
 use crate::label::marks_to_pixels;
 use anyhow::Result;
+use corridor_augment::source_id_of;
 use corridor_schema::{Status, read_journal};
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
-
-/// The source id `corridor build` gives an image of the source folder: its path without a
-/// leading `./` or `images/` and without the extension (`images/sub/u_3.png` → `sub/u_3`).
-pub fn source_id_like(image: &str) -> String {
-    let p = image.replace('\\', "/");
-    let p = p.strip_prefix("./").unwrap_or(&p);
-    let p = p.strip_prefix("images/").unwrap_or(p);
-    match p.rfind('.') {
-        Some(dot) if dot > p.rfind('/').map_or(0, |s| s + 1) => p[..dot].to_string(),
-        _ => p.to_string(),
-    }
-}
 
 /// Source id → u_vp / width, averaged over annotators, from the annotated records of the
 /// journal (the last record per image and annotator; unreadable lines and marks are skipped —
@@ -35,7 +24,7 @@ pub fn annotated_vp_fraction(journal: &Path) -> Result<HashMap<String, f64>> {
         if let Ok((vp, _)) = marks_to_pixels(r)
             && vp.u.is_finite()
         {
-            let e = sums.entry(source_id_like(&r.image)).or_insert((0.0, 0));
+            let e = sums.entry(source_id_of(&r.image)).or_insert((0.0, 0));
             e.0 += vp.u / f64::from(r.width);
             e.1 += 1;
         }
@@ -46,14 +35,6 @@ pub fn annotated_vp_fraction(journal: &Path) -> Result<HashMap<String, f64>> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn source_ids_follow_the_builder_rule() {
-        assert_eq!(source_id_like("images/a.png"), "a");
-        assert_eq!(source_id_like("./images/sub/b.v2.jpg"), "sub/b.v2");
-        assert_eq!(source_id_like("c"), "c");
-        assert_eq!(source_id_like("images/d.dir/e"), "d.dir/e");
-    }
 
     #[test]
     fn vp_fractions_average_annotators_and_skip_unreliable() {

@@ -4,10 +4,10 @@
 //! source id, so a row is matched by exact path, then by source id, then by file name, then by
 //! file stem = source id.
 
-use super::ground_truth::source_id_like;
 use super::score::Judgments;
 use super::unreliable::Judged;
 use anyhow::Result;
+use corridor_augment::source_id_of;
 use corridor_schema::judgment::read_judgments;
 use corridor_schema::{JudgmentRow, MetadataRow, Split};
 use std::collections::HashMap;
@@ -38,7 +38,7 @@ pub fn match_judgments(rows: &[JudgmentRow], metadata: &[MetadataRow]) -> Judgme
     for j in rows {
         let key = by_path
             .get(j.image.as_str())
-            .or_else(|| by_source.get(source_id_like(&j.image).as_str()))
+            .or_else(|| by_source.get(source_id_of(&j.image).as_str()))
             .or_else(|| by_name.get(file_name(&j.image)))
             .or_else(|| by_source.get(stem(&j.image)));
         match key {
