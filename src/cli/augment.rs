@@ -32,6 +32,13 @@ pub struct Args {
     /// All four noises per image instead of one random noise
     #[arg(long)]
     pub all_noises: bool,
+    #[command(flatten)]
+    pub noise: NoiseArgs,
+}
+
+/// The noise parameter ranges (DESIGN §7), shared by `augment` and `build`.
+#[derive(Debug, clap::Args)]
+pub struct NoiseArgs {
     /// Mild Gaussian σ range as a fraction of the width, LOW,HIGH
     #[arg(long, value_parser = super::parse_point, default_value = "0.0015,0.003")]
     pub mild_sigma: [f64; 2],
@@ -46,30 +53,27 @@ pub struct Args {
     pub jpeg_quality: [f64; 2],
 }
 
-impl Args {
-    pub fn noise_config(&self) -> Result<NoiseConfig> {
-        noise_config(self.mild_sigma, self.strong_sigma, self.motion_length, self.jpeg_quality)
+impl NoiseArgs {
+    /// A validated [`NoiseConfig`] from the command-line ranges.
+    pub fn config(&self) -> Result<NoiseConfig> {
+        let jpeg = self.jpeg_quality;
+        let q = |v: f64| -> Result<u8> {
+            anyhow::ensure!(
+                v.fract() == 0.0 && (1.0..=100.0).contains(&v),
+                "--jpeg-quality: `{v}` is not an integer in 1..=100"
+            );
+            Ok(v as u8)
+        };
+        let cfg = NoiseConfig {
+            mild_sigma_rel: self.mild_sigma,
+            strong_sigma_rel: self.strong_sigma,
+            motion_length_rel: self.motion_length,
+            jpeg_quality: [q(jpeg[0])?, q(jpeg[1])?],
+            ..NoiseConfig::default()
+        };
+        cfg.validate().map_err(anyhow::Error::msg)?;
+        Ok(cfg)
     }
-}
-
-/// A validated [`NoiseConfig`] from the command-line ranges.
-pub fn noise_config(mild: [f64; 2], strong: [f64; 2], motion: [f64; 2], jpeg: [f64; 2]) -> Result<NoiseConfig> {
-    let q = |v: f64| -> Result<u8> {
-        anyhow::ensure!(
-            v.fract() == 0.0 && (1.0..=100.0).contains(&v),
-            "--jpeg-quality: `{v}` is not an integer in 1..=100"
-        );
-        Ok(v as u8)
-    };
-    let cfg = NoiseConfig {
-        mild_sigma_rel: mild,
-        strong_sigma_rel: strong,
-        motion_length_rel: motion,
-        jpeg_quality: [q(jpeg[0])?, q(jpeg[1])?],
-        ..NoiseConfig::default()
-    };
-    cfg.validate().map_err(anyhow::Error::msg)?;
-    Ok(cfg)
 }
 
 /// A rayon pool of `threads` workers (all cores when `None`).
@@ -83,7 +87,7 @@ pub fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
-    let config = a.noise_config()?;
+    let config = a.noise.config()?;
     let labels = corridor_schema::labels::read_labels(&a.labels)?;
     let opts = DirOptions { seed: a.seed, all_noises: a.all_noises, config, progress: true };
     let report = pool(a.threads)?

@@ -1,7 +1,7 @@
 //! `corridor build`: label + split + augment + export in one go.
 
 use super::args::ProfileArgs;
-use super::augment::{noise_config, pool};
+use super::augment::{NoiseArgs, pool};
 use crate::build::{BuildOptions, build};
 use crate::split::SplitConfig;
 use anyhow::Result;
@@ -46,18 +46,8 @@ pub struct Args {
     pub force: bool,
     #[command(flatten)]
     pub profile: ProfileArgs,
-    /// Mild Gaussian σ range as a fraction of the width, LOW,HIGH
-    #[arg(long, value_parser = super::parse_point, default_value = "0.0015,0.003")]
-    pub mild_sigma: [f64; 2],
-    /// Strong Gaussian σ range as a fraction of the width, LOW,HIGH
-    #[arg(long, value_parser = super::parse_point, default_value = "0.005,0.009")]
-    pub strong_sigma: [f64; 2],
-    /// Motion-blur length range as a fraction of the width, LOW,HIGH
-    #[arg(long, value_parser = super::parse_point, default_value = "0.015,0.035")]
-    pub motion_length: [f64; 2],
-    /// JPEG quality range, LOW,HIGH (integers, both included)
-    #[arg(long, value_parser = super::parse_point, default_value = "8,25")]
-    pub jpeg_quality: [f64; 2],
+    #[command(flatten)]
+    pub noise: NoiseArgs,
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
@@ -65,7 +55,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         profile: a.profile.profile().map_err(anyhow::Error::msg)?,
         intrinsics: a.profile.intrinsics().map_err(anyhow::Error::msg)?,
         split: SplitConfig { seed: a.seed, test_share: a.test_share, val_share: a.val_share, folds: a.folds },
-        noise: noise_config(a.mild_sigma, a.strong_sigma, a.motion_length, a.jpeg_quality)?,
+        noise: a.noise.config()?,
         force: a.force,
         progress: true,
     };
