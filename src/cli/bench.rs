@@ -39,7 +39,7 @@ fn measure(stage: Stage) -> Result<Vec<Figure>> {
         // ResNet-18 at 224×224, random weights and inputs (corridor_trainer::bench).
         Stage::Train => {
             use corridor_trainer::{ModelKind, bench};
-            Ok(vec![("train_b8".into(), bench::train_throughput(ModelKind::Resnet18, 224, 8, 3))])
+            Ok(vec![("train_b8".into(), bench::train_throughput(ModelKind::Resnet18, 224, 8, 12))])
         }
         Stage::Infer => {
             use corridor_trainer::{ModelKind, bench};
