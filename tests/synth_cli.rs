@@ -133,3 +133,25 @@ fn refuses_to_overwrite_a_run_and_rejects_bad_arguments() {
     let o = corridor(&["synth", "--out", out.to_str().unwrap(), "--count", "1", "--size", "64"]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn camera_and_corridor_ranges_are_configurable_and_recorded() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    let ranges = ["--hfov", "40,45", "--pitch", "-2,-1", "--camera-height", "1.0,1.1", "--corridor-width", "2,2.2"];
+    let o = synth(&out, "2", &ranges);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let rows = corridor_schema::truth::read_truth(&out.join("truth.csv")).unwrap();
+    assert_eq!(rows.len(), 10);
+    for r in &rows {
+        let (hfov, pitch) = (r.hfov_rad.to_degrees(), r.pitch_rad.to_degrees());
+        assert!((40.0..=45.0).contains(&hfov) && (-2.0..=-1.0).contains(&pitch), "{hfov} {pitch}");
+        assert!((1.0..=1.1).contains(&r.cam_height_m) && (2.0..=2.2).contains(&r.corridor_width_m));
+    }
+    let m = corridor_schema::truth::read_synth_manifest(&out.join("synth.json")).unwrap();
+    assert_eq!(m.ranges.hfov_deg, [40.0, 45.0]);
+    // A reversed range is bad input (exit 1) that names the flag.
+    let o = synth(&dir.path().join("bad"), "1", &["--roll", "3,-3"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("--roll 3,-3"), "{}", stderr(&o));
+}

@@ -21,7 +21,7 @@ pub use error::{Located, SchemaError};
 pub use judgment::{Choice, JudgmentRow};
 pub use labels::LabelRow;
 pub use metrics::MetricsFile;
-pub use truth::{SynthFormat, SynthManifest, TruthRow};
+pub use truth::{SynthFormat, SynthManifest, SynthRanges, TruthRow};
 
 /// The one schema version every file of this release writes. Readers reject any other value.
 pub const SCHEMA_VERSION: u32 = 1;

@@ -158,6 +158,64 @@ pub struct SynthManifest {
     pub jpeg_quality: u8,
     /// Supersampling: each pixel averages `supersampling²` rays.
     pub supersampling: u32,
+    /// The ranges corridors and camera poses were drawn from (absent in files written before
+    /// they became configurable: those used the defaults).
+    #[serde(default)]
+    pub ranges: SynthRanges,
+}
+
+/// Uniform ranges `[low, high]` that synth draws each image's corridor and camera from.
+/// The defaults are the documented ones of `sample_data/README.md`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SynthRanges {
+    /// Corridor width, m.
+    pub corridor_width_m: [f64; 2],
+    /// Corridor height, m.
+    pub corridor_height_m: [f64; 2],
+    /// Camera height above the floor, m (kept 0.3 m under the ceiling).
+    pub camera_height_m: [f64; 2],
+    /// Camera pitch, degrees, positive = down.
+    pub pitch_deg: [f64; 2],
+    /// Camera roll, degrees.
+    pub roll_deg: [f64; 2],
+    /// Horizontal field of view, degrees.
+    pub hfov_deg: [f64; 2],
+}
+
+impl Default for SynthRanges {
+    fn default() -> Self {
+        SynthRanges {
+            corridor_width_m: [1.6, 3.2],
+            corridor_height_m: [2.4, 3.2],
+            camera_height_m: [0.6, 1.4],
+            pitch_deg: [-3.0, 10.0],
+            roll_deg: [-3.0, 3.0],
+            hfov_deg: [55.0, 75.0],
+        }
+    }
+}
+
+impl SynthRanges {
+    /// Check every range is finite, ordered and physically possible; the error names the range.
+    pub fn validate(&self) -> Result<(), String> {
+        let all = [
+            ("corridor-width", self.corridor_width_m, 0.8, 20.0),
+            ("corridor-height", self.corridor_height_m, 1.0, 20.0),
+            ("camera-height", self.camera_height_m, 0.05, 19.0),
+            ("pitch", self.pitch_deg, -45.0, 45.0),
+            ("roll", self.roll_deg, -45.0, 45.0),
+            ("hfov", self.hfov_deg, 10.0, 150.0),
+        ];
+        for (name, [lo, hi], min, max) in all {
+            if !(lo.is_finite() && hi.is_finite() && min <= lo && lo <= hi && hi <= max) {
+                return Err(format!("--{name} {lo},{hi}: need {min} <= LOW <= HIGH <= {max}"));
+            }
+        }
+        if self.camera_height_m[0] + 0.3 > self.corridor_height_m[1] {
+            return Err("--camera-height: the camera must fit 0.3 m under the ceiling".into());
+        }
+        Ok(())
+    }
 }
 
 /// Read synth.json, rejecting other schema versions.
@@ -214,6 +272,17 @@ mod tests {
     }
 
     #[test]
+    fn ranges_validation_names_the_bad_range() {
+        assert!(SynthRanges::default().validate().is_ok());
+        let r = SynthRanges { pitch_deg: [5.0, -5.0], ..SynthRanges::default() };
+        assert!(r.validate().unwrap_err().starts_with("--pitch 5,-5"));
+        let r = SynthRanges { hfov_deg: [f64::NAN, 60.0], ..SynthRanges::default() };
+        assert!(r.validate().unwrap_err().starts_with("--hfov"));
+        let r = SynthRanges { camera_height_m: [3.0, 3.0], ..SynthRanges::default() };
+        assert!(r.validate().unwrap_err().contains("under the ceiling"));
+    }
+
+    #[test]
     fn manifest_rejects_other_versions() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("synth.json");
@@ -228,9 +297,15 @@ mod tests {
             format: SynthFormat::Jpg,
             jpeg_quality: 90,
             supersampling: 2,
+            ranges: SynthRanges { hfov_deg: [40.0, 50.0], ..SynthRanges::default() },
         };
         std::fs::write(&p, serde_json::to_vec(&m).unwrap()).unwrap();
         assert_eq!(read_synth_manifest(&p).unwrap(), m);
+        // A manifest written before the ranges existed reads with the default ranges.
+        let mut old = serde_json::to_value(&m).unwrap();
+        old.as_object_mut().unwrap().remove("ranges");
+        std::fs::write(&p, old.to_string()).unwrap();
+        assert_eq!(read_synth_manifest(&p).unwrap().ranges, SynthRanges::default());
         let text = serde_json::to_string(&m).unwrap().replace("\"schema_version\":1", "\"schema_version\":9");
         std::fs::write(&p, text).unwrap();
         assert!(read_synth_manifest(&p).unwrap_err().to_string().contains("unsupported schema_version"));

@@ -1,10 +1,10 @@
 //! `corridor synth`: render synthetic corridors with exact ground truth.
 
-use super::args::parse_size;
+use super::args::{parse_point, parse_size};
 use crate::camera::ImageSize;
 use crate::synth::{SynthParams, generate};
 use anyhow::Result;
-use corridor_schema::SynthFormat;
+use corridor_schema::{SynthFormat, SynthRanges};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -53,6 +53,24 @@ pub struct Args {
     /// Anti-aliasing: each pixel averages S×S rays
     #[arg(long, default_value_t = crate::synth::DEFAULT_SUPERSAMPLING)]
     pub supersampling: u32,
+    /// Corridor width range, m, LOW,HIGH
+    #[arg(long, value_parser = parse_point, default_value = "1.6,3.2")]
+    pub corridor_width: [f64; 2],
+    /// Corridor height range, m, LOW,HIGH
+    #[arg(long, value_parser = parse_point, default_value = "2.4,3.2")]
+    pub corridor_height: [f64; 2],
+    /// Camera height range above the floor, m, LOW,HIGH
+    #[arg(long, value_parser = parse_point, default_value = "0.6,1.4")]
+    pub camera_height: [f64; 2],
+    /// Camera pitch range, degrees (positive = looking down), LOW,HIGH
+    #[arg(long, value_parser = parse_point, allow_hyphen_values = true, default_value = "-3,10")]
+    pub pitch: [f64; 2],
+    /// Camera roll range, degrees, LOW,HIGH
+    #[arg(long, value_parser = parse_point, allow_hyphen_values = true, default_value = "-3,3")]
+    pub roll: [f64; 2],
+    /// Horizontal field-of-view range, degrees, LOW,HIGH
+    #[arg(long, value_parser = parse_point, default_value = "55,75")]
+    pub hfov: [f64; 2],
     /// Worker threads [default: all cores]
     #[arg(long)]
     pub threads: Option<usize>,
@@ -73,6 +91,14 @@ pub fn run(a: Args) -> Result<ExitCode> {
         },
         jpeg_quality: a.jpeg_quality,
         supersampling: a.supersampling,
+        ranges: SynthRanges {
+            corridor_width_m: a.corridor_width,
+            corridor_height_m: a.corridor_height,
+            camera_height_m: a.camera_height,
+            pitch_deg: a.pitch,
+            roll_deg: a.roll,
+            hfov_deg: a.hfov,
+        },
     };
     params.validate()?;
     let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));

@@ -386,7 +386,7 @@ mod tests {
     fn the_image_is_identical_at_any_thread_count() {
         let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(3);
         let size = ImageSize::new(96, 72);
-        let (scene, p) = crate::synth::scene::sample(&mut rng, size, true);
+        let (scene, p) = crate::synth::scene::sample(&mut rng, size, true, &corridor_schema::SynthRanges::default());
         let one = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap();
         let three = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
         let a = one.install(|| render(&scene, &p, size));

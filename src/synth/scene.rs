@@ -8,6 +8,7 @@
 use super::texture::{Look, Rgb};
 use super::vec3::V3;
 use crate::camera::{ImageSize, Intrinsics, Pixel};
+use corridor_schema::SynthRanges;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
@@ -119,24 +120,13 @@ impl CameraFrame {
     }
 }
 
-/// Ranges synth draws from (uniform unless noted). Documented in `sample_data/README.md`.
+/// Fixed ranges synth draws from (uniform unless noted). The configurable ones (corridor size,
+/// camera height, pitch, roll, FOV) are [`SynthRanges`]. Documented in `sample_data/README.md`.
 pub mod ranges {
-    /// Corridor width, m.
-    pub const WIDTH_M: (f64, f64) = (1.6, 3.2);
-    /// Corridor height, m.
-    pub const HEIGHT_M: (f64, f64) = (2.4, 3.2);
     /// Corridor length, m (the end wall closes it).
-    pub const LENGTH_M: (f64, f64) = (30.0, 80.0);
+    pub const LENGTH_M: [f64; 2] = [30.0, 80.0];
     /// Camera distance from the start wall, m.
-    pub const CAM_Z_M: (f64, f64) = (1.5, 8.0);
-    /// Camera height above the floor, m.
-    pub const CAM_HEIGHT_M: (f64, f64) = (0.6, 1.4);
-    /// Camera pitch, degrees, positive = down.
-    pub const PITCH_DEG: (f64, f64) = (-3.0, 10.0);
-    /// Camera roll, degrees.
-    pub const ROLL_DEG: (f64, f64) = (-3.0, 3.0);
-    /// Horizontal field of view, degrees.
-    pub const HFOV_DEG: (f64, f64) = (55.0, 75.0);
+    pub const CAM_Z_M: [f64; 2] = [1.5, 8.0];
     /// The camera keeps at least this distance from each wall, m.
     pub const WALL_CLEARANCE_M: f64 = 0.3;
     /// A reliable image's VP keeps this share of the width from the left and right borders,
@@ -148,27 +138,27 @@ pub mod ranges {
     pub const OCCLUDER_CHANCE: f64 = 0.3;
 }
 
-fn uniform(rng: &mut ChaCha8Rng, (lo, hi): (f64, f64)) -> f64 {
+fn uniform(rng: &mut ChaCha8Rng, [lo, hi]: [f64; 2]) -> f64 {
     rng.random_range(lo..=hi)
 }
 
 /// Draw a corridor, a camera pose in it whose VP lies inside the frame (`reliable`) or outside
 /// it (unreliable: a large yaw), and the corridor's look. Poses that miss the requested side by
 /// the margin are redrawn from the same stream, so the result depends only on the stream.
-pub fn sample(rng: &mut ChaCha8Rng, size: ImageSize, reliable: bool) -> (Scene, Pose) {
+pub fn sample(rng: &mut ChaCha8Rng, size: ImageSize, reliable: bool, r: &SynthRanges) -> (Scene, Pose) {
     use ranges::*;
-    let width_m = uniform(rng, WIDTH_M);
-    let height_m = uniform(rng, HEIGHT_M);
+    let width_m = uniform(rng, r.corridor_width_m);
+    let height_m = uniform(rng, r.corridor_height_m);
     let length_m = uniform(rng, LENGTH_M);
     let half_free = width_m / 2.0 - WALL_CLEARANCE_M;
     let mut pose = Pose {
         x_m: rng.random_range(-half_free..=half_free) * 0.8,
         z_m: uniform(rng, CAM_Z_M),
-        height_m: uniform(rng, CAM_HEIGHT_M).min(height_m - 0.3),
+        height_m: uniform(rng, r.camera_height_m).min(height_m - 0.3),
         yaw_rad: 0.0,
-        pitch_rad: uniform(rng, PITCH_DEG).to_radians(),
-        roll_rad: uniform(rng, ROLL_DEG).to_radians(),
-        hfov_rad: uniform(rng, HFOV_DEG).to_radians(),
+        pitch_rad: uniform(rng, r.pitch_deg).to_radians(),
+        roll_rad: uniform(rng, r.roll_deg).to_radians(),
+        hfov_rad: uniform(rng, r.hfov_deg).to_radians(),
     };
     let w = f64::from(size.width);
     let margin = VP_MARGIN_SHARE * w;
@@ -312,7 +302,7 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         for i in 0..200 {
             let reliable = i % 3 != 0;
-            let (scene, p) = sample(&mut rng, size, reliable);
+            let (scene, p) = sample(&mut rng, size, reliable, &SynthRanges::default());
             let vp = CameraFrame::new(&p, size).project_direction(V3::new(0.0, 0.0, 1.0)).unwrap();
             assert_eq!(size.contains(vp), reliable, "{i}: {vp:?} {p:?}");
             assert!(p.x_m.abs() <= scene.width_m / 2.0 - ranges::WALL_CLEARANCE_M);

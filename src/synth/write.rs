@@ -16,7 +16,8 @@ use anyhow::{Context, Result, bail};
 use corridor_schema::io::{write_atomic, write_csv_atomic};
 use corridor_schema::judgment::JUDGMENT_COLUMNS;
 use corridor_schema::{
-    AnnotationRecord, Choice, JudgmentRow, Op, SCHEMA_VERSION, Segments, Status, SynthFormat, SynthManifest, TruthRow,
+    AnnotationRecord, Choice, JudgmentRow, Op, SCHEMA_VERSION, Segments, Status, SynthFormat, SynthManifest,
+    SynthRanges, TruthRow,
 };
 use image::RgbImage;
 use indicatif::ProgressBar;
@@ -48,6 +49,8 @@ pub struct SynthParams {
     pub format: SynthFormat,
     pub jpeg_quality: u8,
     pub supersampling: u32,
+    /// Corridor and camera ranges each image is drawn from.
+    pub ranges: SynthRanges,
 }
 
 impl SynthParams {
@@ -60,6 +63,7 @@ impl SynthParams {
             format: SynthFormat::Png,
             jpeg_quality: 92,
             supersampling: super::DEFAULT_SUPERSAMPLING,
+            ranges: SynthRanges::default(),
         }
     }
 
@@ -72,6 +76,7 @@ impl SynthParams {
             format: m.format,
             jpeg_quality: m.jpeg_quality,
             supersampling: m.supersampling,
+            ranges: m.ranges,
         }
     }
 
@@ -87,6 +92,7 @@ impl SynthParams {
             format: self.format,
             jpeg_quality: self.jpeg_quality,
             supersampling: self.supersampling,
+            ranges: self.ranges,
         }
     }
 
@@ -113,7 +119,7 @@ impl SynthParams {
         if !(1..=8).contains(&self.supersampling) {
             bail!("--supersampling must be in 1..=8, got {}", self.supersampling);
         }
-        Ok(())
+        self.ranges.validate().map_err(anyhow::Error::msg)
     }
 
     /// Path of image i relative to the output folder.
@@ -155,7 +161,7 @@ pub struct Item {
 /// Draw and render image `index` (whether it is unreliable comes from [`unreliable_indices`]).
 pub fn item(p: &SynthParams, index: u32, reliable: bool) -> Result<Item> {
     let mut rng = stream(p.seed, STREAM_ITEM, u64::from(index));
-    let (scene, pose) = sample(&mut rng, p.size, reliable);
+    let (scene, pose) = sample(&mut rng, p.size, reliable, &p.ranges);
     let truth = truth(&scene, &pose, p.size).with_context(|| format!("image {index}: ground truth"))?;
     let image = render_with(&scene, &pose, p.size, p.supersampling);
     Ok(Item { index, name: p.image_name(index), scene, pose, truth, image })
