@@ -50,6 +50,21 @@ pub fn encode_png(img: &image::RgbImage) -> Result<Vec<u8>> {
     Ok(out.into_inner())
 }
 
+/// The legend every plot of the report uses: a translucent white box with a black border.
+fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+) -> Result<()> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .label_font((FAMILY, 13))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(pe)
+}
+
 fn pe<E: std::fmt::Display>(e: E) -> anyhow::Error {
     anyhow!("plot: {e}")
 }
@@ -91,14 +106,7 @@ pub fn scatter_png(title: &str, cnn: &[(f64, f64)], tvs: &[(f64, f64)]) -> Resul
             .map_err(pe)?
             .label(format!("CNN ({})", cnn.len()))
             .legend(|(x, y)| Circle::new((x, y), 3, CNN_COLOUR.filled()));
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .label_font((FAMILY, 13))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(pe)?;
+        draw_legend(&mut chart, SeriesLabelPosition::UpperLeft)?;
         Ok(())
     })
 }
@@ -158,14 +166,7 @@ pub fn residual_histogram_png(title: &str, cnn: &[f64], tvs: &[f64]) -> Result<V
                 .label(format!("{name} (n = {n})"))
                 .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 10, y + 5)], colour.filled()));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font((FAMILY, 13))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(pe)?;
+        draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
         Ok(())
     })
 }
@@ -253,14 +254,7 @@ pub fn grouped_bars_png(
             let (px, py) = chart.backend_coord(&(g as f64, lo));
             root.draw(&Text::new(grp.name.clone(), (px, py + 6), style.clone())).map_err(pe)?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font((FAMILY, 13))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(pe)?;
+        draw_legend(&mut chart, SeriesLabelPosition::UpperRight)?;
         Ok(())
     })
 }
