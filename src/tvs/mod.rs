@@ -336,39 +336,18 @@ mod tests {
         assert!(nil_out >= 38, "NIL {nil_out}/40");
     }
 
-    /// Stand-ins for the four noises of DESIGN §7 at their strongest settings (the augment
-    /// crate's operators replace them once on main): Gaussian σ = 0.003·W and 0.009·W, motion
-    /// blur over 0.035·W px, JPEG quality 8.
+    /// The four noises of DESIGN §7 at their strongest settings, through the augment crate's
+    /// operators: Gaussian σ = 0.003·W and 0.009·W, motion blur over 0.035·W px, JPEG quality 8.
     fn noisy(img: &RgbImage, kind: usize, angle: f64) -> RgbImage {
+        use corridor_augment::NoiseParams;
         let w = f64::from(img.width());
-        match kind {
-            0 => imageproc::filter::gaussian_blur_f32(img, (0.003 * w) as f32),
-            1 => imageproc::filter::gaussian_blur_f32(img, (0.009 * w) as f32),
-            2 => {
-                let len = 0.035 * w;
-                let n = len.ceil() as i32;
-                let (du, dv) = (angle.cos(), angle.sin());
-                RgbImage::from_fn(img.width(), img.height(), |x, y| {
-                    let mut acc = [0u32; 3];
-                    for k in 0..=n {
-                        let t = (f64::from(k) / f64::from(n) - 0.5) * len;
-                        let u = (f64::from(x) + t * du).round().clamp(0.0, w - 1.0) as u32;
-                        let v = (f64::from(y) + t * dv).round().clamp(0.0, f64::from(img.height()) - 1.0) as u32;
-                        let p = img.get_pixel(u, v);
-                        for c in 0..3 {
-                            acc[c] += u32::from(p[c]);
-                        }
-                    }
-                    let m = (n + 1) as u32;
-                    image::Rgb([(acc[0] / m) as u8, (acc[1] / m) as u8, (acc[2] / m) as u8])
-                })
-            }
-            _ => {
-                let mut bytes = Vec::new();
-                image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, 8).encode_image(img).unwrap();
-                image::load_from_memory(&bytes).unwrap().into_rgb8()
-            }
-        }
+        let params = match kind {
+            0 => NoiseParams::GaussianMild { sigma_px: 0.003 * w },
+            1 => NoiseParams::GaussianStrong { sigma_px: 0.009 * w },
+            2 => NoiseParams::Motion { length_px: 0.035 * w, angle_deg: angle.to_degrees() },
+            _ => NoiseParams::Jpeg { quality: 8 },
+        };
+        params.apply(img).unwrap()
     }
 
     #[test]
