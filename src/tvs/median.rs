@@ -277,21 +277,27 @@ mod tests {
         assert!(floor_wall_pair(vp, &segs, &[0, 1], ImageSize::new(320, 240), &TvsConfig::default()).is_none());
     }
 
+    /// Point (d, y, z) in corridor axes (lateral offset, height with y down, depth) → pixel of a
+    /// 320×240 pinhole camera with focal length `f` px, yawed by `psi`.
+    fn yawed_project(f: f64, psi: f64, d: f64, y: f64, z: f64) -> [f64; 2] {
+        let xc = d * psi.cos() - z * psi.sin();
+        let zc = d * psi.sin() + z * psi.cos();
+        [160.0 + f * xc / zc, 120.0 + f * y / zc]
+    }
+
+    /// The exact image segment of the corridor line (d, y) from depth z0 to z1.
+    fn yawed_edge(f: f64, psi: f64, d: f64, y: f64, z0: f64, z1: f64) -> Seg {
+        let (a, b) = (yawed_project(f, psi, d, y, z0), yawed_project(f, psi, d, y, z1));
+        Seg::new([a[0], a[1], b[0], b[1]]).unwrap()
+    }
+
     /// Camera 1.5 m up (a person's photo), yawed 10°, f = 250 px; the left wall carries a dado
     /// rail 0.9 m above the floor, below the camera, imaged longer than the floor–wall edge.
     /// The densest left cluster is the dado; the wall invariant must still pick the floor edge.
     #[test]
     fn the_wall_invariant_rejects_a_longer_dado_line() {
         let (f, psi, h, ceil) = (250.0, 10f64.to_radians(), 1.5, 2.6);
-        let project = |d: f64, y: f64, z: f64| {
-            let xc = d * psi.cos() - z * psi.sin();
-            let zc = d * psi.sin() + z * psi.cos();
-            [160.0 + f * xc / zc, 120.0 + f * y / zc]
-        };
-        let edge = |d: f64, y: f64, z0: f64, z1: f64| {
-            let (a, b) = (project(d, y, z0), project(d, y, z1));
-            Seg::new([a[0], a[1], b[0], b[1]]).unwrap()
-        };
+        let edge = |d, y, z0, z1| yawed_edge(f, psi, d, y, z0, z1);
         let vp = Pixel::new(160.0 - f * psi.tan(), 120.0);
         let segs = vec![
             edge(-0.8, h, 8.0, 14.0),        // 0 left floor–wall, short
@@ -314,16 +320,8 @@ mod tests {
     fn a_missing_floor_edge_is_inferred_from_the_ceiling_edges() {
         let (f, psi, h, ceil, d_left, d_right) = (250.0, 20f64.to_radians(), 0.5, 2.5, -0.7, 1.3);
         let vp = Pixel::new(160.0 - f * psi.tan(), 120.0);
-        // Point (d, y, z) in corridor axes (y down) → pixel, camera yawed by ψ.
-        let project = |d: f64, y: f64, z: f64| {
-            let xc = d * psi.cos() - z * psi.sin();
-            let zc = d * psi.sin() + z * psi.cos();
-            [160.0 + f * xc / zc, 120.0 + f * y / zc]
-        };
-        let edge = |d: f64, y: f64, z0: f64, z1: f64| {
-            let (a, b) = (project(d, y, z0), project(d, y, z1));
-            Seg::new([a[0], a[1], b[0], b[1]]).unwrap()
-        };
+        let project = |d, y, z| yawed_project(f, psi, d, y, z);
+        let edge = |d, y, z0, z1| yawed_edge(f, psi, d, y, z0, z1);
         let segs = vec![
             edge(d_left, h, 4.0, 30.0),          // left floor–wall
             edge(d_left, h - ceil, 4.0, 30.0),   // left ceiling–wall
