@@ -47,6 +47,9 @@ fn train_then_predict_and_refuse_bad_input() {
     for f in ["config.json", "log.csv", "loss.png", "best.bpk"] {
         assert!(run.join(f).is_file(), "{f} missing");
     }
+    // (Moved from trainer/tests/train.rs: the loss curve is drawn by corridor-eval.)
+    let png = image::open(run.join("loss.png")).unwrap();
+    assert_eq!((png.width(), png.height()), (800, 500));
 
     let out = corridor()
         .arg("predict")

@@ -1,7 +1,7 @@
 //! End-to-end tests of `corridor tvs` through the real binary, on drawn corridors with known VPs.
 
-use corridor::Pixel;
-use corridor::tvs::scene::Scene;
+use corridor_core::Pixel;
+use corridor_tvs::scene::Scene;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::path::{Path, PathBuf};

@@ -1,8 +1,8 @@
 //! `sample_data/` is what `corridor synth` makes from the parameters in its `synth.json`:
 //! regenerate a few images and check they are byte-identical, and check the set's shape.
 
-use corridor::synth::write::{encode, item};
-use corridor::synth::{SynthParams, unreliable_indices};
+use corridor_synth::write::{encode, item};
+use corridor_synth::{SynthParams, unreliable_indices};
 use std::path::Path;
 
 fn sample_data() -> &'static Path {

@@ -6,11 +6,11 @@
 //! unreliable images NIL. Noisy sets: the same figures are printed (`--nocapture`); the test
 //! holds them to looser floors that catch a collapse of robustness, not the clean targets.
 
-use corridor::ImageSize;
-use corridor::synth::{SynthParams, item, unreliable_indices};
-use corridor::tvs::{TvsConfig, tvs};
 use corridor_augment::{NoiseConfig, NoiseParams};
+use corridor_core::ImageSize;
 use corridor_schema::Noise;
+use corridor_synth::{SynthParams, item, unreliable_indices};
+use corridor_tvs::{TvsConfig, tvs};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;

@@ -8,7 +8,7 @@
 //! lands within 1/4 screen point / scale of where the cursor was.
 
 use crate::session::{Draft, Handle, MarkMode, Side};
-use corridor::camera::Pixel;
+use corridor_core::camera::Pixel;
 use egui::{Align2, Color32, FontId, Pos2, Rect, Sense, Shape, Stroke, Vec2, pos2, vec2};
 
 /// At zoom 1 the image fills this share of the canvas, leaving room to mark outside it.

@@ -15,7 +15,7 @@ use corridor_schema::{Choice, JudgmentRow, Status};
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
-use std::collections::{BTreeMap, BTreeSet, HashSet};
+use std::collections::{BTreeSet, HashSet};
 use std::path::{Path, PathBuf};
 
 pub const JUDGMENTS_FILE: &str = "judgments.csv";
@@ -233,82 +233,34 @@ fn csv_line(row: &JudgmentRow) -> Result<String> {
     Ok(text.trim_end_matches(['\n', '\r']).to_string())
 }
 
-/// Consistency of one judge across the three passes.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Consistency {
-    pub annotator: String,
-    /// Images the judge answered in all three passes.
-    pub complete: usize,
-    /// Of those, images with the same answer in all three passes.
-    pub identical: usize,
-    /// Mean share of agreeing pass pairs (1-2, 1-3, 2-3) over the complete images.
-    pub pairwise: f64,
-}
+pub use corridor_core::judges::{JudgeConsistency as Consistency, majority};
 
+/// What the end screen shows; computed by corridor-core's [`corridor_core::judges`], the same
+/// functions `corridor eval` scores with, so the screen and report.html always agree.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Summary {
     pub judges: Vec<Consistency>,
-    /// Fleiss' κ over images every judge finished, each judge's answer its majority over the
+    /// Fleiss' κ over images every judge answered, each judge's answer its majority over the
     /// passes (no majority → unsure); `None` with fewer than two judges or when undefined.
     pub kappa: Option<f64>,
     pub kappa_items: usize,
 }
 
-/// The majority answer of three passes (two or three alike), else unsure.
-pub fn majority(choices: &[Choice]) -> Choice {
-    for c in [Choice::Left, Choice::Right, Choice::Unsure] {
-        if choices.iter().filter(|&&x| x == c).count() * 2 > choices.len() {
-            return c;
-        }
-    }
-    Choice::Unsure
-}
-
 /// Per-judge consistency and inter-judge agreement over `rows` restricted to `images`.
 pub fn summarize(rows: &[JudgmentRow], images: &[String]) -> Summary {
     let wanted: BTreeSet<&str> = images.iter().map(String::as_str).collect();
-    // judge → image → pass → choice (the last row wins if a pass was answered twice).
-    let mut by: BTreeMap<&str, BTreeMap<&str, BTreeMap<u8, Choice>>> = BTreeMap::new();
-    for r in rows.iter().filter(|r| wanted.contains(r.image.as_str())) {
-        by.entry(&r.annotator).or_default().entry(&r.image).or_default().insert(r.pass, r.choice);
-    }
-    let mut judges = Vec::new();
-    let mut majorities: BTreeMap<&str, BTreeMap<&str, Choice>> = BTreeMap::new();
-    for (judge, per_image) in &by {
-        let (mut complete, mut identical, mut pair_sum) = (0usize, 0usize, 0.0);
-        for (image, passes) in per_image {
-            if passes.len() < usize::from(PASSES) {
-                continue;
-            }
-            let c: Vec<Choice> = passes.values().copied().collect();
-            complete += 1;
-            if c.iter().all(|&x| x == c[0]) {
-                identical += 1;
-            }
-            let agree = [(0, 1), (0, 2), (1, 2)].iter().filter(|(a, b)| c[*a] == c[*b]).count();
-            pair_sum += agree as f64 / 3.0;
-            majorities.entry(judge).or_default().insert(image, majority(&c));
-        }
-        judges.push(Consistency {
-            annotator: judge.to_string(),
-            complete,
-            identical,
-            pairwise: if complete == 0 { 0.0 } else { pair_sum / complete as f64 },
-        });
-    }
-    let raters: Vec<&BTreeMap<&str, Choice>> = majorities.values().collect();
-    let mut counts = Vec::new();
-    if raters.len() >= 2 {
-        for image in images {
-            let answers: Option<Vec<Choice>> = raters.iter().map(|m| m.get(image.as_str()).copied()).collect();
-            if let Some(a) = answers {
-                let k = |c: Choice| a.iter().filter(|&&x| x == c).count() as u32;
-                counts.push(vec![k(Choice::Left), k(Choice::Right), k(Choice::Unsure)]);
-            }
-        }
-    }
-    let kappa = if counts.is_empty() { None } else { corridor::metrics::fleiss_kappa(&counts) };
-    Summary { judges, kappa, kappa_items: counts.len() }
+    let judged: Vec<corridor_core::judges::Judged> = rows
+        .iter()
+        .filter(|r| wanted.contains(r.image.as_str()))
+        .map(|r| corridor_core::judges::Judged {
+            image: r.image.clone(),
+            annotator: r.annotator.clone(),
+            pass: r.pass,
+            choice: r.choice,
+        })
+        .collect();
+    let k = corridor_core::judges::inter_judge_kappa(&judged);
+    Summary { judges: corridor_core::judges::judge_consistency(&judged), kappa: k.kappa, kappa_items: k.items }
 }
 
 #[cfg(test)]
@@ -354,8 +306,8 @@ mod tests {
         }
         let s = summarize(&rows, &images);
         let x = &s.judges[0];
-        assert_eq!((x.annotator.as_str(), x.complete, x.identical), ("x", 2, 1));
-        assert!((x.pairwise - (1.0 + 1.0 / 3.0) / 2.0).abs() < 1e-12);
+        assert_eq!((x.annotator.as_str(), x.n_images, x.identical), ("x", 2, 1));
+        assert!((x.pairwise.unwrap() - (1.0 + 1.0 / 3.0) / 2.0).abs() < 1e-12);
         // Two raters in full agreement on two items with p_L = p_R = 0.5: κ = (1 − 0.5)/(1 − 0.5) = 1.
         assert_eq!(s.kappa_items, 2);
         assert!((s.kappa.unwrap() - 1.0).abs() < 1e-12);

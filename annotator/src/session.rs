@@ -4,9 +4,9 @@
 
 use crate::journal::{JournalWriter, OpenReport, now_rfc3339};
 use anyhow::{Result, bail};
-use corridor::camera::{ImageSize, Pixel};
-use corridor::control::{ControlError, Features, LabelProfile, OmegaCw, label_pixels};
-use corridor::geometry::features_from_segments;
+use corridor_core::camera::{ImageSize, Pixel};
+use corridor_core::control::{ControlError, Features, LabelProfile, OmegaCw, label_pixels};
+use corridor_core::geometry::features_from_segments;
 use corridor_schema::{AnnotationRecord, Marks, Op, SCHEMA_VERSION, Segments, Status};
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};

@@ -189,16 +189,16 @@ impl JudgeView {
         ui.label(format!("{} unreliable images, {PASSES} passes each.", self.session.images.len()));
         egui::Grid::new("consistency").striped(true).num_columns(4).show(ui, |ui| {
             ui.strong("judge");
-            ui.strong("images (3 passes)");
-            ui.strong("same answer all 3 passes");
+            ui.strong("images (≥ 2 passes)");
+            ui.strong("same answer every pass");
             ui.strong("pass-pair agreement");
             ui.end_row();
             for j in &s.judges {
                 ui.label(&j.annotator);
-                ui.label(j.complete.to_string());
-                let pct = if j.complete == 0 { 0.0 } else { 100.0 * j.identical as f64 / j.complete as f64 };
+                ui.label(j.n_images.to_string());
+                let pct = 100.0 * j.consistency().unwrap_or(0.0);
                 ui.label(format!("{} ({pct:.0}%)", j.identical));
-                ui.label(format!("{:.0}%", j.pairwise * 100.0));
+                ui.label(format!("{:.0}%", j.pairwise.unwrap_or(0.0) * 100.0));
                 ui.end_row();
             }
         });

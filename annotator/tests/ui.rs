@@ -6,11 +6,11 @@
 //! per notch keeping the point under the cursor fixed; a drag moves the picture with the pointer
 //! — not by calling the app's own mapping code.
 
-use corridor::camera::{ImageSize, Pixel};
-use corridor::control::{LabelProfile, label_pixels};
 use corridor_annotator::judge::{JUDGMENTS_FILE, order_for};
 use corridor_annotator::session::ImageState;
 use corridor_annotator::{AnnotatorApp, Mode};
+use corridor_core::camera::{ImageSize, Pixel};
+use corridor_core::control::{LabelProfile, label_pixels};
 use corridor_schema::{AnnotationRecord, Choice, Op, Status, read_journal};
 use egui::{Event, Key, Modifiers, MouseWheelUnit, PointerButton, Pos2, Rect, pos2, vec2};
 use egui_kittest::Harness;
@@ -116,7 +116,7 @@ fn vp_and_median_clicks_save_the_record_whose_omega_is_the_control_law() {
     let (vp, med) = (rec.vp.unwrap(), rec.median.unwrap());
     assert!(close(vp, [150.0, 100.0], 1e-3) && close(med, [60.0, 224.0], 1e-3), "{vp:?} {med:?}");
     // ω of the saved record, as `corridor label` / `corridor omega` compute it...
-    let row = corridor::label::label_record(rec, &LabelProfile::paper(), None).unwrap();
+    let row = corridor_core::label::label_record(rec, &LabelProfile::paper(), None).unwrap();
     let (_, w) = label_pixels(
         Pixel::new(vp[0], vp[1]),
         Pixel::new(med[0], med[1]),
@@ -209,8 +209,8 @@ fn undo_then_redo_restores_the_record_also_after_reopening() {
     assert!(matches!(s.current().current, ImageState::Annotated(_)));
     assert_eq!((s.current().undo_depth(), s.current().redo_depth()), (1, 0));
     // The labeler sees the redone record as the current one.
-    let row =
-        corridor::label::label_journal(&dir.path().join("annotations.jsonl"), &LabelProfile::paper(), None).unwrap();
+    let row = corridor_core::label::label_journal(&dir.path().join("annotations.jsonl"), &LabelProfile::paper(), None)
+        .unwrap();
     assert_eq!(row.rows.len(), 1);
     assert!((row.rows[0].omega - -0.740048).abs() < 2e-5, "{}", row.rows[0].omega);
 }
@@ -273,7 +273,7 @@ fn floor_wall_edges_give_the_vp_of_their_intersection_even_outside_the_image() {
     assert_eq!(recs.len(), 1);
     let seg = recs[0].segments.clone().unwrap();
     assert_eq!((seg.left.len(), seg.right.len()), (1, 1));
-    let (vp, below) = corridor::label::marks_to_pixels(&recs[0]).unwrap();
+    let (vp, below) = corridor_core::label::marks_to_pixels(&recs[0]).unwrap();
     assert!((vp.u - 160.0).abs() < 0.05 && (vp.v + 20.0).abs() < 0.05, "{vp:?}");
     // Symmetric edges: the median line is vertical through the VP.
     assert!((below.u - 160.0).abs() < 0.05, "{below:?}");
@@ -413,7 +413,7 @@ fn the_end_screen_shows_consistency_and_fleiss_kappa_of_two_judges() {
     // κ = (0.75 − 0.53125)/(1 − 0.53125) = 0.466667.
     h.get_by_label_contains("Fleiss' κ between 2 judges over 4 images: 0.467");
     let s = h.state().judge().unwrap().session.summary();
-    assert!(s.judges.iter().all(|j| j.complete == 4 && j.identical == 4 && j.pairwise == 1.0), "{s:?}");
+    assert!(s.judges.iter().all(|j| j.n_images == 4 && j.identical == 4 && j.pairwise == Some(1.0)), "{s:?}");
 }
 
 #[test]
@@ -487,6 +487,6 @@ fn sigkill_right_after_a_confirmed_click_loses_nothing() {
     assert!(close(recs[0].vp.unwrap(), [220.0, 105.0], 1e-3));
     assert!(close(recs[0].median.unwrap(), [180.0, 224.0], 1e-3));
     assert!(matches!(s.histories[0].current, ImageState::Annotated(_)));
-    let row = corridor::label::label_record(&recs[0], &LabelProfile::paper(), None).unwrap();
+    let row = corridor_core::label::label_record(&recs[0], &LabelProfile::paper(), None).unwrap();
     assert!((row.omega - 2.084474).abs() < 2e-5, "{}", row.omega);
 }

@@ -1,6 +1,6 @@
 //! Argument types shared by several commands.
 
-use crate::control::{Form, LabelProfile, Units};
+use corridor_core::control::{Form, LabelProfile, Units};
 use corridor_schema::Intrinsics;
 
 /// Parse `U,V` (either may be negative or fractional: points may lie outside the frame).
@@ -21,16 +21,53 @@ pub fn parse_size(s: &str) -> Result<[u32; 2], String> {
     Ok([parse(a)?, parse(b)?])
 }
 
+/// Feature units on the command line (corridor-core has no clap; this maps onto [`Units`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum UnitsArg {
+    /// 224×224 resize, 1 m = 5675 px (the authors' released labels).
+    Paper,
+    /// Normalized image coordinates from intrinsics.
+    Normalized,
+}
+
+impl From<UnitsArg> for Units {
+    fn from(u: UnitsArg) -> Units {
+        match u {
+            UnitsArg::Paper => Units::Paper,
+            UnitsArg::Normalized => Units::Normalized,
+        }
+    }
+}
+
+/// The inverse of J_ω on the command line (maps onto [`Form`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
+pub enum FormArg {
+    /// Moore–Penrose pseudo-inverse, −J_ω⁺F = −(J_ω·F)/(J_ω·J_ω): the law itself (eq. 4).
+    #[default]
+    Pinv,
+    /// Transpose, −J_ωᵀF: the paper's expanded eq. 8 (no normalisation).
+    Transpose,
+}
+
+impl From<FormArg> for Form {
+    fn from(f: FormArg) -> Form {
+        match f {
+            FormArg::Pinv => Form::Pinv,
+            FormArg::Transpose => Form::Transpose,
+        }
+    }
+}
+
 /// The labeling profile and its overrides (DESIGN §2): defaults reproduce the paper.
 #[derive(Debug, Clone, clap::Args)]
 pub struct ProfileArgs {
     /// Feature units: `paper` (224×224, 1 m = 5675 px, λ = 100, VP must be inside the frame) or
     /// `normalized` (from intrinsics, λ = 2.2, VP may lie outside)
     #[arg(long, value_enum, default_value = "paper")]
-    pub profile: Units,
+    pub profile: UnitsArg,
     /// Inverse of J_ω: `pinv` (the law, eq. 4) or `transpose` (the paper's expanded eq. 8)
     #[arg(long, value_enum, default_value = "pinv")]
-    pub form: Form,
+    pub form: FormArg,
     /// Error gain λ [default: 100 for paper, 2.2 for normalized]
     #[arg(long)]
     pub lambda: Option<f64>,
@@ -62,8 +99,8 @@ pub struct ProfileArgs {
 
 impl ProfileArgs {
     pub fn profile(&self) -> Result<LabelProfile, String> {
-        let mut p = LabelProfile::for_units(self.profile);
-        p.form = self.form;
+        let mut p = LabelProfile::for_units(self.profile.into());
+        p.form = self.form.into();
         let g = &mut p.gains;
         let set = |dst: &mut f64, v: Option<f64>, name: &str| -> Result<(), String> {
             if let Some(v) = v {

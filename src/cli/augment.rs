@@ -40,16 +40,16 @@ pub struct Args {
 #[derive(Debug, clap::Args)]
 pub struct NoiseArgs {
     /// Mild Gaussian σ range as a fraction of the width, LOW,HIGH
-    #[arg(long, value_parser = super::parse_point, default_value = "0.0015,0.003")]
+    #[arg(long, value_parser = super::args::parse_point, default_value = "0.0015,0.003")]
     pub mild_sigma: [f64; 2],
     /// Strong Gaussian σ range as a fraction of the width, LOW,HIGH
-    #[arg(long, value_parser = super::parse_point, default_value = "0.005,0.009")]
+    #[arg(long, value_parser = super::args::parse_point, default_value = "0.005,0.009")]
     pub strong_sigma: [f64; 2],
     /// Motion-blur length range as a fraction of the width, LOW,HIGH
-    #[arg(long, value_parser = super::parse_point, default_value = "0.015,0.035")]
+    #[arg(long, value_parser = super::args::parse_point, default_value = "0.015,0.035")]
     pub motion_length: [f64; 2],
     /// JPEG quality range, LOW,HIGH (integers, both included)
-    #[arg(long, value_parser = super::parse_point, default_value = "8,25")]
+    #[arg(long, value_parser = super::args::parse_point, default_value = "8,25")]
     pub jpeg_quality: [f64; 2],
 }
 

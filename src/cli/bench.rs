@@ -35,7 +35,7 @@ pub type Figure = (String, f64);
 
 fn measure(stage: Stage) -> Result<Vec<Figure>> {
     match stage {
-        Stage::Synth => crate::synth::bench::measure(),
+        Stage::Synth => corridor_synth::bench::measure(),
         // ResNet-18 at 224×224, random weights and inputs (corridor_trainer::bench).
         Stage::Train => {
             use corridor_trainer::{ModelKind, bench};
@@ -48,7 +48,11 @@ fn measure(stage: Stage) -> Result<Vec<Figure>> {
                 ("infer_b8".into(), bench::infer_throughput(ModelKind::Resnet18, 224, 8, 3)),
             ])
         }
-        Stage::Tvs => crate::tvs::bench::measure(),
+        Stage::Tvs => corridor_tvs::bench::measure(|w, h, n| {
+            use rayon::prelude::*;
+            let p = corridor_synth::SynthParams::new(n, 0x7715, corridor_core::camera::ImageSize::new(w, h));
+            (0..n).into_par_iter().map(|i| Ok(corridor_synth::item(&p, i, true)?.image)).collect()
+        }),
         Stage::Augment => Ok(corridor_augment::bench()),
     }
 }

@@ -2,9 +2,9 @@
 
 use super::args::ProfileArgs;
 use super::augment::{NoiseArgs, pool};
-use crate::build::{BuildOptions, build};
-use crate::split::SplitConfig;
 use anyhow::Result;
+use corridor_dataset::build::{BuildOptions, build};
+use corridor_dataset::split::SplitConfig;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;

@@ -1,8 +1,8 @@
 //! `corridor check`: verify a dataset's checksums, schema and split integrity.
 
 use super::augment::pool;
-use crate::check::check;
 use anyhow::Result;
+use corridor_dataset::check::check;
 use std::path::PathBuf;
 use std::process::ExitCode;
 

@@ -1,7 +1,7 @@
 //! `corridor deep-feature`: x_v from ω (paper eq. 9, inverted by Cardano).
 
-use crate::control::{OmegaCw, deep_feature_x_v};
 use anyhow::{Result, bail};
+use corridor_core::control::{OmegaCw, deep_feature_x_v};
 use std::process::ExitCode;
 
 #[derive(Debug, clap::Args)]

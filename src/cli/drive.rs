@@ -1,17 +1,27 @@
 //! `corridor drive`: closed-loop simulation of the wheelchair in synthetic corridors.
 
 use super::args::parse_size;
-use crate::camera::ImageSize;
-use crate::control::{Gains, OmegaCw};
-use crate::drive::controller::{ModelController, TvsController};
-use crate::drive::{
+use anyhow::{Context, Result, bail};
+use corridor_core::camera::ImageSize;
+use corridor_core::control::{Gains, OmegaCw};
+use corridor_drive::controller::{ModelController, TvsController};
+use corridor_drive::{
     Controller, CourseRanges, DriveParams, GtController, Mount, NilPolicy, SimConfig, drive_all, write_outputs,
 };
-use crate::tvs::TvsConfig;
-use anyhow::{Context, Result, bail};
+use corridor_tvs::TvsConfig;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::sync::Arc;
+
+/// What to do when the controller returns NIL (maps onto [`NilPolicy`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum NilPolicyArg {
+    /// Keep applying the last ω (0 before the first valid one).
+    Hold,
+    /// Stop the chair (ν = ω = 0) until a frame gives an ω; a stopped chair sees the same frame,
+    /// so the run ends as stalled.
+    Stop,
+}
 
 #[derive(Debug, clap::Args)]
 #[command(
@@ -59,7 +69,7 @@ pub struct Args {
     pub omega_limit: f64,
     /// When the controller gives no ω (NIL): hold the last ω or stop the chair
     #[arg(long, value_enum, default_value = "hold")]
-    pub on_nil: NilPolicy,
+    pub on_nil: NilPolicyArg,
     /// Forward speed ν, m/s
     #[arg(long, default_value_t = 0.2)]
     pub speed: f64,
@@ -114,7 +124,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
         rate_hz: a.rate,
         latency_s: a.latency,
         omega_limit: (a.omega_limit > 0.0).then_some(a.omega_limit),
-        on_nil: a.on_nil,
+        on_nil: match a.on_nil {
+            NilPolicyArg::Hold => NilPolicy::Hold,
+            NilPolicyArg::Stop => NilPolicy::Stop,
+        },
         size: ImageSize::new(a.size[0], a.size[1]),
         mount,
         keep_frames_every: a.frames,
@@ -151,7 +164,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build()?;
     let out = pool.install(|| drive_all(&params, make.as_ref()))?;
-    write_outputs(&a.out, &out, params.sim.goal_margin_m)?;
+    write_outputs(&a.out, &out)?;
+    corridor_eval::report::trajectories::write_drive_plots(&a.out, &out, params.sim.goal_margin_m)?;
     let s = &out.summary;
     println!(
         "{}: {}/{} runs reached the end ({:.0} %), {} collided, {} stalled, {} timed out; mean |lateral| {:.3} m, \

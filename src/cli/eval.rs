@@ -1,8 +1,8 @@
 //! `corridor eval`: score a trained run on a dataset, beside the TVS baseline, into a report.
 
-use crate::eval::{EvalConfig, evaluate};
-use crate::metrics::Bootstrap;
 use anyhow::Result;
+use corridor_core::metrics::Bootstrap;
+use corridor_eval::{EvalConfig, evaluate};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -47,7 +47,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     };
     cfg.infer.progress = !a.quiet;
     let outcome = evaluate(&a.run, &a.dataset, &a.judgments, &a.out, &cfg)?;
-    for line in crate::eval::summary_lines(&outcome.metrics) {
+    for line in corridor_eval::summary_lines(&outcome.metrics) {
         println!("{line}");
     }
     println!("report: {}", outcome.report_html.display());

@@ -1,8 +1,8 @@
 //! `corridor label`: annotations.jsonl → labels.csv.
 
 use super::args::ProfileArgs;
-use crate::label::label_journal;
 use anyhow::{Context, Result};
+use corridor_core::label::label_journal;
 use std::path::PathBuf;
 use std::process::ExitCode;
 

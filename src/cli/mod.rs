@@ -22,8 +22,6 @@ mod synth;
 mod train;
 mod tvs;
 
-pub use args::{ProfileArgs, parse_point, parse_size};
-
 #[derive(Debug, Parser)]
 #[command(
     name = "corridor",

@@ -1,9 +1,9 @@
 //! `corridor omega`: the control law on one pair of points.
 
 use super::args::{ProfileArgs, parse_point, parse_size};
-use crate::camera::{ImageSize, Pixel};
-use crate::control::label_pixels;
 use anyhow::{Context, Result};
+use corridor_core::camera::{ImageSize, Pixel};
+use corridor_core::control::label_pixels;
 use std::process::ExitCode;
 
 #[derive(Debug, clap::Args)]

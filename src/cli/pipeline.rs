@@ -1,20 +1,10 @@
 //! `corridor pipeline`: the README's main job — build → train → eval in one command.
 
-use crate::build::{BuildOptions, build};
-use crate::control::LabelProfile;
-use crate::eval::{EvalConfig, evaluate, summary_lines};
-use crate::split::SplitConfig;
-use anyhow::{Context, Result, bail};
-use corridor_trainer::{ModelKind, TrainConfig, train};
+use anyhow::Result;
+use corridor_pipeline::{DEFAULT_EPOCHS, DEFAULT_INPUT_SIZE, PipelineConfig};
+use corridor_trainer::ModelKind;
 use std::path::PathBuf;
 use std::process::ExitCode;
-use std::time::Instant;
-
-/// Defaults sized so the whole job on `sample_data/` finishes in ≤ 10 min on 2 CPU cores: the
-/// small CNN at a small input, a handful of epochs (the paper's ResNet-18 at 224 px and 40
-/// epochs is `--model resnet18 --input-size 224 --epochs 40`: hours on a CPU).
-pub const DEFAULT_EPOCHS: usize = 30;
-pub const DEFAULT_INPUT_SIZE: u32 = 96;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Model {
@@ -52,54 +42,20 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
-    let started = Instant::now();
-    let (dataset, run_dir, report) = (a.out.join("dataset"), a.out.join("run"), a.out.join("report"));
-    if run_dir.exists() && !a.force {
-        bail!("{} already exists; pass --force to replace it", run_dir.display());
-    }
-    std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
-
-    eprintln!("[1/3] build  {} → {}", a.source_dir.display(), dataset.display());
-    let opts = BuildOptions {
-        profile: LabelProfile::paper(),
-        intrinsics: None,
-        split: SplitConfig { seed: a.seed, ..SplitConfig::default() },
-        noise: Default::default(),
-        force: a.force,
-        progress: true,
-    };
-    let summary = build(&a.source_dir, &dataset, &opts)?;
-    eprint!("{}", summary.render());
-
-    eprintln!("[2/3] train  {} epochs of {:?} at {} px → {}", a.epochs, a.model, a.input_size, run_dir.display());
-    if a.force && run_dir.exists() {
-        std::fs::remove_dir_all(&run_dir).with_context(|| format!("removing {}", run_dir.display()))?;
-    }
-    let cfg = TrainConfig {
+    let cfg = PipelineConfig {
+        epochs: a.epochs,
         model: match a.model {
             Model::Resnet18 => ModelKind::Resnet18,
             Model::Small => ModelKind::Small,
         },
-        epochs: a.epochs,
         input_size: a.input_size,
         seed: a.seed,
-        progress: true,
-        ..TrainConfig::default()
+        force: a.force,
     };
-    let t = train(&dataset, &run_dir, &cfg)?;
-    eprintln!(
-        "       best epoch {} of {}: val R² {:.3} ({} train, {} val images, {:.0} s)",
-        t.best_epoch, t.epochs_total, t.best_val_r2, t.train_images, t.val_images, t.seconds
-    );
-
-    eprintln!("[3/3] eval   → {}", report.display());
-    let mut ecfg = EvalConfig { annotations: Some(a.source_dir.join("annotations.jsonl")), ..EvalConfig::default() };
-    ecfg.bootstrap.seed = a.seed;
-    let outcome = evaluate(&run_dir, &dataset, &[], &report, &ecfg)?;
+    let outcome = corridor_pipeline::run(&a.source_dir, &a.out, &cfg)?;
     println!("report: {}", outcome.report_html.display());
-    for line in summary_lines(&outcome.metrics) {
+    for line in &outcome.summary {
         println!("  {line}");
     }
-    eprintln!("pipeline finished in {:.0} s", started.elapsed().as_secs_f64());
     Ok(ExitCode::SUCCESS)
 }

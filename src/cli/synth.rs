@@ -1,10 +1,10 @@
 //! `corridor synth`: render synthetic corridors with exact ground truth.
 
 use super::args::{parse_point, parse_size};
-use crate::camera::ImageSize;
-use crate::synth::{SynthParams, generate};
 use anyhow::Result;
+use corridor_core::camera::ImageSize;
 use corridor_schema::{SynthFormat, SynthRanges};
+use corridor_synth::{SynthParams, generate};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -51,7 +51,7 @@ pub struct Args {
     #[arg(long, default_value_t = 92)]
     pub jpeg_quality: u8,
     /// Anti-aliasing: each pixel averages S×S rays
-    #[arg(long, default_value_t = crate::synth::DEFAULT_SUPERSAMPLING)]
+    #[arg(long, default_value_t = corridor_synth::DEFAULT_SUPERSAMPLING)]
     pub supersampling: u32,
     /// Corridor width range, m, LOW,HIGH
     #[arg(long, value_parser = parse_point, default_value = "1.6,3.2")]

@@ -106,7 +106,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     if cfg.weights.is_none() && !cfg.resume {
         eprintln!("no --weights: {} starts from random initialisation", cfg.model.as_str());
     }
-    let s = corridor_trainer::train(&a.dataset, &a.out, &cfg)
+    let s = corridor_trainer::train_with(&a.dataset, &a.out, &cfg, &corridor_eval::report::loss_curve::loss_curve_hook)
         .with_context(|| format!("training on {} into {}", a.dataset.display(), a.out.display()))?;
     if a.json {
         println!("{}", serde_json::to_string(&s)?);

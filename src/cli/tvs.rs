@@ -1,8 +1,8 @@
 //! `corridor tvs`: the traditional visual-servoing baseline on images.
 
-use crate::tvs::{Analysis, TvsConfig, analyse, draw_overlay};
 use anyhow::{Context, Result};
 use corridor_schema::image_io::load_rgb;
+use corridor_tvs::{Analysis, TvsConfig, analyse, draw_overlay};
 use std::collections::HashSet;
 use std::io::Write;
 use std::path::{Path, PathBuf};

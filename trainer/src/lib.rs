@@ -2,6 +2,9 @@
 //! angular velocity ω from a corridor image, trained on `corridor build`'s dataset/ folder, and
 //! the inference API that `corridor predict`, `eval` and `drive` use. Backend: burn's pure-Rust
 //! `flex` CPU backend by default; `cuda` and `wgpu` cargo features add GPUs.
+//!
+//! The only crate that links burn. Must never depend on: plotters (pictures are corridor-eval's),
+//! clap, or the other stages.
 
 pub mod bench;
 pub mod data;
@@ -9,7 +12,6 @@ pub mod engine;
 pub mod error;
 pub mod infer;
 pub mod model;
-mod plot;
 pub mod training;
 pub mod weights;
 
@@ -17,4 +19,4 @@ pub use data::Augment;
 pub use error::TrainerError;
 pub use infer::Predictor;
 pub use model::{ModelKind, Regressor};
-pub use training::{DeviceChoice, EpochLog, TrainConfig, TrainSummary, train};
+pub use training::{DeviceChoice, EpochHook, EpochLog, TrainConfig, TrainSummary, train, train_with};

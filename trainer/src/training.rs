@@ -4,7 +4,8 @@
 //! RUN/ holds:
 //! - `config.json` — every setting, the dataset's checksum and the tool version;
 //! - `log.csv` — per epoch: train loss, val loss, val R², learning rate, img/s, seconds;
-//! - `loss.png` — the loss curve;
+//! - `loss.png` — the loss curve, when the caller draws it (the [`EpochHook`]; corridor-eval
+//!   draws it for `corridor train` and `pipeline`: this crate links no plotting library);
 //! - `checkpoint/epoch-NNN.model.bpk` + `.optim.bpk` and `checkpoint/state.json` — the last
 //!   finished epoch (written before `state.json` points at it, so a crash leaves the previous
 //!   consistent checkpoint);
@@ -256,15 +257,6 @@ pub(crate) fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T
     serde_json::from_slice(&bytes).map_err(|e| TrainerError::file(path, format!("line {}: {e}", e.line())))
 }
 
-/// Coefficient of determination R² = 1 − SS_res / SS_tot (−∞ … 1; 0 = predicting the mean).
-pub fn r_squared(pred: &[f64], truth: &[f64]) -> f64 {
-    let n = truth.len() as f64;
-    let mean = truth.iter().sum::<f64>() / n;
-    let ss_tot: f64 = truth.iter().map(|t| (t - mean).powi(2)).sum();
-    let ss_res: f64 = pred.iter().zip(truth).map(|(p, t)| (p - t).powi(2)).sum();
-    if ss_tot > 0.0 { 1.0 - ss_res / ss_tot } else { f64::NAN }
-}
-
 /// Predictions of `model` (in inference mode) over `samples`, in order.
 pub(crate) fn predict_samples(
     model: &Regressor,
@@ -295,7 +287,22 @@ fn progress_bar(show: bool, len: u64, template: &str) -> indicatif::ProgressBar 
 }
 
 /// Train a model on `dataset_dir`'s train split, validating on its val split, into `run_dir`.
+/// Called after each epoch's checkpoint with the run folder and the log so far (e.g. to draw
+/// `loss.png`); an error names what failed and stops the run.
+pub type EpochHook<'a> = &'a dyn Fn(&Path, &[EpochLog]) -> Result<(), String>;
+
+/// [`train_with`] without an epoch hook.
 pub fn train(dataset_dir: &Path, run_dir: &Path, cfg: &TrainConfig) -> Result<TrainSummary, TrainerError> {
+    train_with(dataset_dir, run_dir, cfg, &|_, _| Ok(()))
+}
+
+/// Train a run in `run_dir` on `dataset_dir` (or resume it), calling `on_epoch` after each epoch.
+pub fn train_with(
+    dataset_dir: &Path,
+    run_dir: &Path,
+    cfg: &TrainConfig,
+    on_epoch: EpochHook<'_>,
+) -> Result<TrainSummary, TrainerError> {
     let started = Instant::now();
     cfg.validate()?;
     let device = cfg.device.device()?;
@@ -443,7 +450,8 @@ pub fn train(dataset_dir: &Path, run_dir: &Path, cfg: &TrainConfig) -> Result<Tr
         };
         let truth: Vec<f64> = val_set.iter().map(|s| f64::from(s.omega)).collect();
         let val_loss = pred.iter().zip(&truth).map(|(p, t)| (p - t).powi(2)).sum::<f64>() / truth.len() as f64;
-        let val_r2 = r_squared(&pred, &truth);
+        // corridor-core's R² (sklearn's definition); NaN in the log when undefined (constant truth).
+        let val_r2 = corridor_core::metrics::r2_score(&truth, &pred).unwrap_or(f64::NAN);
         last_img_per_s = n_train as f64 / train_seconds;
         state.log.push(EpochLog {
             epoch,
@@ -480,7 +488,7 @@ pub fn train(dataset_dir: &Path, run_dir: &Path, cfg: &TrainConfig) -> Result<Tr
             let _ = std::fs::remove_file(optim_ckpt(run_dir, previous));
         }
         corridor_schema::io::write_csv_atomic(&run_dir.join("log.csv"), &state.log)?;
-        crate::plot::write_loss_curve(&run_dir.join("loss.png"), &state.log)?;
+        on_epoch(run_dir, &state.log).map_err(|m| TrainerError::file(run_dir, m))?;
         bar.println(format!(
             "epoch {epoch:>3}: train loss {train_loss:.5}  val loss {val_loss:.5}  val R² {val_r2:.4}  {last_img_per_s:.1} img/s"
         ));
@@ -515,13 +523,6 @@ pub fn last_checkpoint(run_dir: &Path) -> Result<PathBuf, TrainerError> {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn r_squared_by_hand() {
-        // truth 1,2,3 (mean 2, SS_tot 2); pred 1,2,4 → SS_res 1 → R² = 0.5.
-        assert!((r_squared(&[1.0, 2.0, 4.0], &[1.0, 2.0, 3.0]) - 0.5).abs() < 1e-12);
-        assert!((r_squared(&[2.0, 2.0, 2.0], &[1.0, 2.0, 3.0])).abs() < 1e-12);
-    }
 
     #[test]
     fn defaults_are_the_papers() {

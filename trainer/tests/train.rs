@@ -34,8 +34,6 @@ fn small_cnn_learns_the_column_position() {
     let log = std::fs::read_to_string(run.join("log.csv")).unwrap();
     assert!(log.starts_with("epoch,train_loss,val_loss,val_r2,lr,img_per_s,seconds\n"), "{log}");
     assert_eq!(log.lines().count(), 9);
-    let png = image::open(run.join("loss.png")).unwrap();
-    assert_eq!((png.width(), png.height()), (800, 500));
     let cfg: serde_json::Value = serde_json::from_slice(&std::fs::read(run.join("config.json")).unwrap()).unwrap();
     let sha = corridor_schema::image_io::sha256_file(&data.join("dataset.json")).unwrap();
     assert_eq!(cfg["dataset_sha256"], sha);
@@ -51,7 +49,7 @@ fn small_cnn_learns_the_column_position() {
         val.iter().map(|r| corridor_schema::image_io::load_rgb(&data.join(&r.file_name)).unwrap()).collect();
     let pred = p.predict(&imgs).unwrap();
     let truth: Vec<f64> = val.iter().map(|r| r.omega.unwrap()).collect();
-    let r2 = corridor_trainer::training::r_squared(&pred, &truth);
+    let r2 = corridor_core::metrics::r2_score(&truth, &pred).unwrap();
     assert!((r2 - s.best_val_r2).abs() < 1e-3, "predictor R² {r2} vs loop {}", s.best_val_r2);
     // Any batch length gives the same answers.
     let one = p.predict(&imgs[..1]).unwrap();

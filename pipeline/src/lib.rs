@@ -1,0 +1,88 @@
+//! corridor-pipeline: the README's main job — build → train → eval a source folder in one call
+//! ([`run`]), as `corridor pipeline` runs it. Orchestration only: every stage lives in its own
+//! crate (corridor-dataset, corridor-trainer, corridor-eval).
+//!
+//! Must never depend on: clap (the CLI maps its flags onto [`PipelineConfig`]), the annotator.
+
+use anyhow::{Context, Result, bail};
+use corridor_core::control::LabelProfile;
+use corridor_dataset::build::{BuildOptions, build};
+use corridor_dataset::split::SplitConfig;
+use corridor_eval::{EvalConfig, evaluate, summary_lines};
+use corridor_trainer::{ModelKind, TrainConfig, train_with};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Defaults sized so the whole job on `sample_data/` finishes in ≤ 10 min on 2 CPU cores: the
+/// small CNN at a small input, a handful of epochs (the paper's ResNet-18 at 224 px and 40
+/// epochs is `--model resnet18 --input-size 224 --epochs 40`: hours on a CPU).
+pub const DEFAULT_EPOCHS: usize = 30;
+pub const DEFAULT_INPUT_SIZE: u32 = 96;
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct PipelineConfig {
+    pub epochs: usize,
+    pub model: ModelKind,
+    pub input_size: u32,
+    /// Seed of the split, the noises, the training and the bootstrap.
+    pub seed: u64,
+    /// Replace OUT's dataset, run and report if they exist.
+    pub force: bool,
+}
+
+/// What the pipeline wrote.
+#[derive(Debug, Clone)]
+pub struct PipelineOutcome {
+    pub report_html: PathBuf,
+    /// The three-line summary of the scores.
+    pub summary: Vec<String>,
+}
+
+/// Build `source_dir` into `out/dataset`, train `out/run` on it and evaluate into `out/report`;
+/// progress goes to stderr.
+pub fn run(source_dir: &Path, out: &Path, cfg: &PipelineConfig) -> Result<PipelineOutcome> {
+    let started = Instant::now();
+    let (dataset, run_dir, report) = (out.join("dataset"), out.join("run"), out.join("report"));
+    if run_dir.exists() && !cfg.force {
+        bail!("{} already exists; pass --force to replace it", run_dir.display());
+    }
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+
+    eprintln!("[1/3] build  {} → {}", source_dir.display(), dataset.display());
+    let opts = BuildOptions {
+        profile: LabelProfile::paper(),
+        intrinsics: None,
+        split: SplitConfig { seed: cfg.seed, ..SplitConfig::default() },
+        noise: Default::default(),
+        force: cfg.force,
+        progress: true,
+    };
+    let summary = build(source_dir, &dataset, &opts)?;
+    eprint!("{}", summary.render());
+
+    eprintln!("[2/3] train  {} epochs of {:?} at {} px → {}", cfg.epochs, cfg.model, cfg.input_size, run_dir.display());
+    if cfg.force && run_dir.exists() {
+        std::fs::remove_dir_all(&run_dir).with_context(|| format!("removing {}", run_dir.display()))?;
+    }
+    let tcfg = TrainConfig {
+        model: cfg.model,
+        epochs: cfg.epochs,
+        input_size: cfg.input_size,
+        seed: cfg.seed,
+        progress: true,
+        ..TrainConfig::default()
+    };
+    let t = train_with(&dataset, &run_dir, &tcfg, &corridor_eval::report::loss_curve::loss_curve_hook)?;
+    eprintln!(
+        "       best epoch {} of {}: val R² {:.3} ({} train, {} val images, {:.0} s)",
+        t.best_epoch, t.epochs_total, t.best_val_r2, t.train_images, t.val_images, t.seconds
+    );
+
+    eprintln!("[3/3] eval   → {}", report.display());
+    let mut ecfg = EvalConfig { annotations: Some(source_dir.join("annotations.jsonl")), ..EvalConfig::default() };
+    ecfg.bootstrap.seed = cfg.seed;
+    let outcome = evaluate(&run_dir, &dataset, &[], &report, &ecfg)?;
+    eprintln!("pipeline finished in {:.0} s", started.elapsed().as_secs_f64());
+    Ok(PipelineOutcome { report_html: outcome.report_html, summary: summary_lines(&outcome.metrics).to_vec() })
+}

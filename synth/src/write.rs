@@ -1,0 +1,350 @@
+//! `corridor synth`'s outputs: `images/`, `annotations.jsonl` (annotator `synth`), `truth.csv`,
+//! `judgments.csv` (the true turn direction of every unreliable image, three passes) and
+//! `synth.json` (the parameters, enough to regenerate any image).
+//!
+//! Image i is drawn from a ChaCha8 stream seeded by (seed, i) and which images are unreliable
+//! from a stream seeded by (seed, count), so the outputs are byte-identical at any thread count.
+//! Record times are the Unix epoch for the same reason: a synthetic record has no moment of
+//! annotation, and a wall-clock time would make two runs differ.
+
+use super::render::render_with;
+use super::scene::{Pose, Scene, sample};
+use super::texture::mix64;
+use super::truth::{Truth, truth};
+use anyhow::{Context, Result, bail};
+use corridor_core::camera::ImageSize;
+use corridor_schema::io::{write_atomic, write_csv_atomic};
+use corridor_schema::judgment::JUDGMENT_COLUMNS;
+use corridor_schema::{
+    AnnotationRecord, Choice, JudgmentRow, Op, SCHEMA_VERSION, Segments, Status, SynthFormat, SynthManifest,
+    SynthRanges, TruthRow,
+};
+use image::RgbImage;
+use indicatif::ProgressBar;
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use std::collections::BTreeSet;
+use std::path::Path;
+
+/// The annotator name of every synthetic record and judgment.
+pub const ANNOTATOR: &str = "synth";
+/// The time written into synthetic records (see the module docs).
+pub const SYNTH_TIME: &str = "1970-01-01T00:00:00Z";
+
+/// Stream tags: each kind of random draw has its own stream.
+const STREAM_ITEM: u64 = 1;
+const STREAM_UNRELIABLE: u64 = 2;
+const STREAM_JUDGE: u64 = 3;
+
+/// What to generate.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SynthParams {
+    pub count: u32,
+    pub seed: u64,
+    pub size: ImageSize,
+    /// Share of images whose VP is outside the frame; exactly round(share · count) of them.
+    pub unreliable_share: f64,
+    pub format: SynthFormat,
+    pub jpeg_quality: u8,
+    pub supersampling: u32,
+    /// Corridor and camera ranges each image is drawn from.
+    pub ranges: SynthRanges,
+}
+
+impl SynthParams {
+    pub fn new(count: u32, seed: u64, size: ImageSize) -> Self {
+        SynthParams {
+            count,
+            seed,
+            size,
+            unreliable_share: 0.1,
+            format: SynthFormat::Png,
+            jpeg_quality: 92,
+            supersampling: super::DEFAULT_SUPERSAMPLING,
+            ranges: SynthRanges::default(),
+        }
+    }
+
+    pub fn from_manifest(m: &SynthManifest) -> Self {
+        SynthParams {
+            count: m.count,
+            seed: m.seed,
+            size: ImageSize::new(m.width, m.height),
+            unreliable_share: m.unreliable_share,
+            format: m.format,
+            jpeg_quality: m.jpeg_quality,
+            supersampling: m.supersampling,
+            ranges: m.ranges,
+        }
+    }
+
+    pub fn manifest(&self) -> SynthManifest {
+        SynthManifest {
+            schema_version: SCHEMA_VERSION,
+            tool_version: corridor_core::TOOL_VERSION.into(),
+            seed: self.seed,
+            count: self.count,
+            width: self.size.width,
+            height: self.size.height,
+            unreliable_share: self.unreliable_share,
+            format: self.format,
+            jpeg_quality: self.jpeg_quality,
+            supersampling: self.supersampling,
+            ranges: self.ranges,
+        }
+    }
+
+    pub fn validate(&self) -> Result<()> {
+        if self.count == 0 {
+            bail!("--count must be at least 1");
+        }
+        if !(0.0..=1.0).contains(&self.unreliable_share) {
+            bail!("--unreliable-share must be in [0, 1], got {}", self.unreliable_share);
+        }
+        if self.size.width < 8
+            || self.size.height < 8
+            || u64::from(self.size.width) * u64::from(self.size.height) > 16_000_000
+        {
+            bail!(
+                "--size must be at least 8x8 and at most 16 megapixels, got {}x{}",
+                self.size.width,
+                self.size.height
+            );
+        }
+        if !(1..=100).contains(&self.jpeg_quality) {
+            bail!("--jpeg-quality must be in 1..=100, got {}", self.jpeg_quality);
+        }
+        if !(1..=8).contains(&self.supersampling) {
+            bail!("--supersampling must be in 1..=8, got {}", self.supersampling);
+        }
+        self.ranges.validate().map_err(anyhow::Error::msg)
+    }
+
+    /// Path of image i relative to the output folder.
+    pub fn image_name(&self, index: u32) -> String {
+        format!("images/synth_{index:06}.{}", self.format.extension())
+    }
+}
+
+/// A ChaCha8 stream for (seed, stream tag, id): independent of every other (tag, id).
+fn stream(seed: u64, tag: u64, id: u64) -> ChaCha8Rng {
+    let mut key = [0u8; 32];
+    key[..8].copy_from_slice(&seed.to_le_bytes());
+    key[8..16].copy_from_slice(&tag.to_le_bytes());
+    key[16..24].copy_from_slice(&id.to_le_bytes());
+    ChaCha8Rng::from_seed(key)
+}
+
+/// Which images are unreliable: exactly round(share · count) indices, a seeded choice.
+pub fn unreliable_indices(p: &SynthParams) -> BTreeSet<u32> {
+    let n = (p.unreliable_share * f64::from(p.count)).round() as usize;
+    let mut rng = stream(p.seed, STREAM_UNRELIABLE, u64::from(p.count));
+    rand::seq::index::sample(&mut rng, p.count as usize, n.min(p.count as usize))
+        .into_iter()
+        .map(|i| i as u32)
+        .collect()
+}
+
+/// One generated image with its scene and ground truth.
+#[derive(Debug, Clone)]
+pub struct Item {
+    pub index: u32,
+    pub name: String,
+    pub scene: Scene,
+    pub pose: Pose,
+    pub truth: Truth,
+    pub image: RgbImage,
+}
+
+/// Draw and render image `index` (whether it is unreliable comes from [`unreliable_indices`]).
+pub fn item(p: &SynthParams, index: u32, reliable: bool) -> Result<Item> {
+    let mut rng = stream(p.seed, STREAM_ITEM, u64::from(index));
+    let (scene, pose) = sample(&mut rng, p.size, reliable, &p.ranges);
+    let truth = truth(&scene, &pose, p.size).with_context(|| format!("image {index}: ground truth"))?;
+    let image = render_with(&scene, &pose, p.size, p.supersampling);
+    Ok(Item { index, name: p.image_name(index), scene, pose, truth, image })
+}
+
+/// Encode an image as PNG or JPEG.
+pub fn encode(img: &RgbImage, format: SynthFormat, jpeg_quality: u8) -> Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    match format {
+        SynthFormat::Png => {
+            use image::codecs::png::{CompressionType, FilterType, PngEncoder};
+            let enc = PngEncoder::new_with_quality(&mut bytes, CompressionType::Fast, FilterType::Adaptive);
+            img.write_with_encoder(enc).context("encoding PNG")?;
+        }
+        SynthFormat::Jpg => {
+            let mut enc = image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, jpeg_quality);
+            enc.encode_image(img).context("encoding JPEG")?;
+        }
+    }
+    Ok(bytes)
+}
+
+/// The annotation record of an item whose image file hashes to `sha256`.
+pub fn annotation(it: &Item, sha256: String) -> AnnotationRecord {
+    let t = &it.truth;
+    let (status, vp, median, segments) = if t.reliable {
+        let e = &t.edges;
+        let segments = Segments {
+            left: e.floor_left.into_iter().collect(),
+            right: e.floor_right.into_iter().collect(),
+            ceiling: e.ceiling_left.into_iter().chain(e.ceiling_right).collect(),
+        };
+        (Status::Annotated, Some([t.vp.u, t.vp.v]), Some([t.median.u, t.median.v]), Some(segments))
+    } else {
+        (Status::Unreliable, None, None, None)
+    };
+    AnnotationRecord {
+        schema_version: SCHEMA_VERSION,
+        image: it.name.clone(),
+        sha256,
+        width: t.size.width,
+        height: t.size.height,
+        annotator: ANNOTATOR.into(),
+        time: SYNTH_TIME.into(),
+        status,
+        vp,
+        median,
+        segments,
+        intrinsics: Some(t.intrinsics),
+        op: Op::Set,
+    }
+}
+
+/// The truth.csv row of an item.
+pub fn truth_row(it: &Item) -> TruthRow {
+    let (t, p, s) = (&it.truth, &it.pose, &it.scene);
+    TruthRow {
+        image: it.name.clone(),
+        reliable: t.reliable,
+        width: t.size.width,
+        height: t.size.height,
+        fx: t.intrinsics.fx,
+        fy: t.intrinsics.fy,
+        cx: t.intrinsics.cx,
+        cy: t.intrinsics.cy,
+        corridor_width_m: s.width_m,
+        corridor_height_m: s.height_m,
+        corridor_length_m: s.length_m,
+        cam_x_m: p.x_m,
+        cam_z_m: p.z_m,
+        cam_height_m: p.height_m,
+        yaw_rad: p.yaw_rad,
+        pitch_rad: p.pitch_rad,
+        roll_rad: p.roll_rad,
+        hfov_rad: p.hfov_rad,
+        vp_u: t.vp.u,
+        vp_v: t.vp.v,
+        median_u: t.median.u,
+        median_v: t.median.v,
+        x_v: t.features.x_v,
+        y_v: t.features.y_v,
+        theta_v: t.features.theta_v,
+        rho: t.features.rho,
+        omega: t.omega.0,
+        occluders: s.occluders.len() as u32,
+    }
+}
+
+/// Judgments for the unreliable images: three passes, each in its own seeded shuffle, choosing
+/// the true turn direction (the sign of the ground-truth ω).
+pub fn judgments(p: &SynthParams, rows: &[TruthRow]) -> Vec<JudgmentRow> {
+    let unreliable: Vec<&TruthRow> = rows.iter().filter(|r| !r.reliable).collect();
+    let mut out = Vec::with_capacity(unreliable.len() * 3);
+    for pass in 1..=3u8 {
+        let block_seed = mix64(p.seed ^ mix64(STREAM_JUDGE << 8 | u64::from(pass)));
+        let mut order = unreliable.clone();
+        order.shuffle(&mut ChaCha8Rng::seed_from_u64(block_seed));
+        for r in order {
+            out.push(JudgmentRow {
+                image: r.image.clone(),
+                annotator: ANNOTATOR.into(),
+                pass,
+                choice: if r.omega > 0.0 { Choice::Right } else { Choice::Left },
+                reaction_ms: 0,
+                block_seed,
+                time: SYNTH_TIME.into(),
+            });
+        }
+    }
+    out
+}
+
+/// Counts of what [`generate`] wrote.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SynthSummary {
+    pub reliable: u32,
+    pub unreliable: u32,
+    pub image_bytes: u64,
+}
+
+/// Refuse to write over another run or a human's journal unless asked to.
+fn check_out_dir(out: &Path, overwrite: bool) -> Result<()> {
+    if overwrite {
+        return Ok(());
+    }
+    for name in ["annotations.jsonl", "truth.csv", "judgments.csv", "synth.json"] {
+        let p = out.join(name);
+        if p.exists() {
+            bail!("{} already exists; choose an empty --out folder or pass --overwrite", p.display());
+        }
+    }
+    let images = out.join("images");
+    if images.is_dir() && std::fs::read_dir(&images).with_context(|| images.display().to_string())?.next().is_some() {
+        bail!("{} is not empty; choose an empty --out folder or pass --overwrite", images.display());
+    }
+    Ok(())
+}
+
+/// Generate `p.count` images and their ground truth into `out` (in the current rayon pool).
+pub fn generate(p: &SynthParams, out: &Path, overwrite: bool, progress: &ProgressBar) -> Result<SynthSummary> {
+    p.validate()?;
+    check_out_dir(out, overwrite)?;
+    let images = out.join("images");
+    std::fs::create_dir_all(&images).with_context(|| format!("creating {}", images.display()))?;
+    let unreliable = unreliable_indices(p);
+    let results: Vec<(AnnotationRecord, TruthRow, u64)> = (0..p.count)
+        .into_par_iter()
+        .map(|i| {
+            let it = item(p, i, !unreliable.contains(&i))?;
+            let bytes = encode(&it.image, p.format, p.jpeg_quality)?;
+            let path = out.join(&it.name);
+            write_atomic(&path, &bytes)?;
+            let sha = corridor_schema::image_io::sha256_file(&path)?;
+            progress.inc(1);
+            Ok((annotation(&it, sha), truth_row(&it), bytes.len() as u64))
+        })
+        .collect::<Result<_>>()?;
+    let mut journal = String::new();
+    for (rec, ..) in &results {
+        journal.push_str(&serde_json::to_string(rec)?);
+        journal.push('\n');
+    }
+    let rows: Vec<TruthRow> = results.iter().map(|(_, r, _)| r.clone()).collect();
+    let path = out.join("annotations.jsonl");
+    write_atomic(&path, journal.as_bytes()).with_context(|| format!("writing {}", path.display()))?;
+    let path = out.join("truth.csv");
+    write_csv_atomic(&path, &rows).with_context(|| format!("writing {}", path.display()))?;
+    let judged = judgments(p, &rows);
+    let path = out.join("judgments.csv");
+    if judged.is_empty() {
+        write_atomic(&path, format!("{}\n", JUDGMENT_COLUMNS.join(",")).as_bytes())
+    } else {
+        write_csv_atomic(&path, &judged)
+    }
+    .with_context(|| format!("writing {}", path.display()))?;
+    let path = out.join("synth.json");
+    let mut manifest = serde_json::to_string_pretty(&p.manifest())?;
+    manifest.push('\n');
+    write_atomic(&path, manifest.as_bytes()).with_context(|| format!("writing {}", path.display()))?;
+    let n_unreliable = unreliable.len() as u32;
+    Ok(SynthSummary {
+        reliable: p.count - n_unreliable,
+        unreliable: n_unreliable,
+        image_bytes: results.iter().map(|r| r.2).sum(),
+    })
+}

@@ -1,0 +1,69 @@
+//! `corridor bench tvs`: TVS throughput, decode excluded (the images are in memory before the
+//! clock starts), end to end otherwise (grey conversion, LSD, VP, median, ω). Measured on
+//! `synth` corridors (textured floors, doors, lights, people: many segments, like photographs)
+//! and, for comparison, on the plain drawn corridors of [`super::scene`] (feature `test-support`).
+
+use super::scene::Scene;
+use super::{TvsConfig, tvs};
+use anyhow::Result;
+use corridor_core::camera::Pixel;
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use std::time::{Duration, Instant};
+
+/// Drawn corridors of `w`×`h` with their VP spread over the frame's central part, some clutter.
+fn images(w: u32, h: u32, n: usize) -> Vec<image::RgbImage> {
+    let mut rng = ChaCha8Rng::seed_from_u64(0x7715);
+    (0..n)
+        .map(|_| {
+            let (fw, fh) = (f64::from(w), f64::from(h));
+            let vp = Pixel::new(rng.random_range(0.2 * fw..0.8 * fw), rng.random_range(0.35 * fh..0.6 * fh));
+            Scene::random(w, h, vp, 10, &mut rng).render()
+        })
+        .collect()
+}
+
+/// Images per second over at least `min_time`, processing the set with `each`.
+fn rate(imgs: &[image::RgbImage], min_time: Duration, each: impl Fn(&[image::RgbImage])) -> f64 {
+    each(imgs); // warm-up
+    let t = Instant::now();
+    let mut done = 0usize;
+    while t.elapsed() < min_time {
+        each(imgs);
+        done += imgs.len();
+    }
+    done as f64 / t.elapsed().as_secs_f64()
+}
+
+/// `(key, img/s)`: one core at 640×480 on synth images (the acceptance figure), one core at
+/// 320×240 and on drawn 640×480 corridors, and synth 640×480 across images in the caller's pool.
+/// `synth_images(w, h, n)` gives `n` reliable `synth` corridors of `w`×`h` (the caller renders
+/// them: corridor-tvs does not depend on the renderer).
+pub fn measure(synth_images: impl Fn(u32, u32, u32) -> Result<Vec<image::RgbImage>>) -> Result<Vec<(String, f64)>> {
+    let cfg = TvsConfig::default();
+    let single = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
+    let serial = |imgs: &[image::RgbImage]| {
+        for img in imgs {
+            std::hint::black_box(tvs(img, &cfg).is_ok());
+        }
+    };
+    let vga = synth_images(640, 480, 16)?;
+    let qvga = synth_images(320, 240, 16)?;
+    let drawn = images(640, 480, 16);
+    let t = Duration::from_millis(1500);
+    let one_vga = single.install(|| rate(&vga, t, serial));
+    let one_qvga = single.install(|| rate(&qvga, t, serial));
+    let one_drawn = single.install(|| rate(&drawn, t, serial));
+    let pool_vga = rate(&vga, t, |imgs| {
+        imgs.par_iter().for_each(|img| {
+            std::hint::black_box(tvs(img, &cfg).is_ok());
+        })
+    });
+    Ok(vec![
+        ("tvs_640x480_1thread".into(), one_vga),
+        ("tvs_320x240_1thread".into(), one_qvga),
+        ("tvs_640x480_drawn_1thread".into(), one_drawn),
+        ("tvs_640x480_pool".into(), pool_vga),
+    ])
+}

@@ -1,0 +1,450 @@
+//! corridor-tvs: the traditional visual-servoing baseline (TVS) the paper compares its CNN with:
+//! line segments (LSD) → the corridor's vanishing point x_v → the median line's angle θ_v → the
+//! control law (paper eq. 1–4). It answers NIL where the features cannot be found, as the paper's
+//! TVS does on noisy, occluded and unreliable (VP outside the frame) images.
+//!
+//! Stages, one file each: [`segments`] (LSD + orientation/length filters), [`vp`] (exhaustive
+//! RANSAC, least-squares refinement, the choice of the corridor's VP among candidates),
+//! [`median`] (the two floor–wall edges and the midpoint locus between them), [`overlay`]
+//! (drawing the result). With the `test-support` feature, `scene` draws simple corridors with
+//! known features (the fixture of the tests and of `corridor bench tvs`) and `bench` measures.
+//!
+//! Must never depend on: burn, plotters, clap, or the renderer (corridor-synth): the annotator
+//! links this crate for its proposals.
+//!
+//! ```
+//! # #[cfg(feature = "test-support")] {
+//! use corridor_tvs::{TvsConfig, scene::Scene, tvs};
+//! use rand::SeedableRng;
+//! let s = Scene::random(320, 240, corridor_core::Pixel::new(170.0, 110.0), 0, &mut rand_chacha::ChaCha8Rng::seed_from_u64(3));
+//! let f = tvs(&s.render(), &TvsConfig::default()).expect("a clean corridor is answered");
+//! assert!((f.vp.u - 170.0).abs() < 2.0 && (f.vp.v - 110.0).abs() < 2.0);
+//! # }
+//! ```
+
+#[cfg(any(test, feature = "test-support"))]
+pub mod bench;
+pub mod median;
+pub mod overlay;
+#[cfg(any(test, feature = "test-support"))]
+pub mod scene;
+pub mod segments;
+pub mod vp;
+
+use corridor_core::camera::{ImageSize, Pixel};
+use corridor_core::control::{ControlError, LabelProfile, OmegaCw, label_pixels};
+use image::RgbImage;
+use serde::Serialize;
+use std::fmt;
+
+pub use overlay::draw_overlay;
+
+/// Every knob of TVS. Defaults are chosen for real corridor photographs (any resolution: lengths
+/// are relative to the image diagonal, detection runs at a fixed working width).
+#[derive(Debug, Clone, PartialEq)]
+pub struct TvsConfig {
+    /// LSD runs on the image scaled to at most this width (and never above the article's 0.8
+    /// scale): speed at any resolution, and a guard against sensor noise and JPEG blocks.
+    pub detect_width: u32,
+    /// Coarser retries (half, quarter `detect_width`) when a pass finds no corridor.
+    pub coarse_levels: usize,
+    /// Segments shorter than this fraction of the image diagonal are dropped.
+    pub min_length_frac: f64,
+    /// Segments within this many degrees of vertical are dropped (door frames, people, corners).
+    pub vertical_reject_deg: f64,
+    /// Segments within this many degrees of horizontal are dropped (lateral edges, the end wall).
+    pub horizontal_reject_deg: f64,
+    /// At most this many segments (the longest) vote.
+    pub max_segments: usize,
+    /// A segment supports a VP when its angle to the line from its midpoint to the VP is below this.
+    pub inlier_deg: f64,
+    /// VP hypotheses are all pairs of this many longest segments.
+    pub hypothesis_segments: usize,
+    /// Candidate VPs found by sequential RANSAC before the corridor's is chosen.
+    pub max_candidates: usize,
+    /// A VP needs this many distinct supporting lines …
+    pub min_lines: usize,
+    /// … and this much supporting length, as a fraction of the image diagonal.
+    pub min_support_frac: f64,
+    /// Width (fraction of the image height, around its middle row) of the horizon prior.
+    pub horizon_sigma_frac: f64,
+    /// Half-width in degrees of the ray cluster that forms one floor–wall edge.
+    pub edge_cluster_deg: f64,
+    /// The profile ω is computed with (the paper's by default).
+    pub profile: LabelProfile,
+}
+
+impl Default for TvsConfig {
+    fn default() -> Self {
+        TvsConfig {
+            detect_width: 320,
+            coarse_levels: 2,
+            min_length_frac: 0.02,
+            vertical_reject_deg: 10.0,
+            horizontal_reject_deg: 8.0,
+            max_segments: 200,
+            inlier_deg: 2.0,
+            hypothesis_segments: 40,
+            max_candidates: 4,
+            min_lines: 3,
+            min_support_frac: 0.45,
+            horizon_sigma_frac: 0.35,
+            edge_cluster_deg: 2.0,
+            profile: LabelProfile::paper(),
+        }
+    }
+}
+
+/// The segments behind an answer, `[u1, v1, u2, v2]` in pixels, in the shape of an annotation's
+/// `segments` (DESIGN §4) plus the other inliers of the VP (ceiling–wall edges, door tops …).
+#[derive(Debug, Clone, PartialEq, Default, Serialize)]
+pub struct SupportSegments {
+    /// The left floor–wall edge (possibly several collinear pieces). Empty when that edge was
+    /// out of view and inferred from the ceiling–wall edges (see `median::infer_slope`).
+    pub left: Vec<[f64; 4]>,
+    /// The right floor–wall edge (empty when inferred, as for `left`).
+    pub right: Vec<[f64; 4]>,
+    /// Every other segment through the VP.
+    pub other: Vec<[f64; 4]>,
+}
+
+/// What TVS measured on an image.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TvsFeatures {
+    /// The corridor's vanishing point (inside the frame).
+    pub vp: Pixel,
+    /// A second point of the median line, on the bottom row of the image.
+    pub median_point: Pixel,
+    /// θ_v of the median line in the profile's units (paper units by default).
+    pub theta_v: f64,
+    /// ω from the control law, clockwise-positive.
+    pub omega: OmegaCw,
+    pub segments: SupportSegments,
+}
+
+/// Why TVS gave no answer.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NilReason {
+    /// Fewer oblique segments than a corridor needs.
+    TooFewSegments,
+    /// No point gathers enough distinct, long-enough segments.
+    NoConsistentVp,
+    /// The corridor's VP lies outside the frame (an unreliable image).
+    VpOutsideFrame,
+    /// No floor–wall edge on one side of the VP that is seen or can be inferred (or the pair
+    /// gives no median line).
+    NoFloorWallPair,
+}
+
+impl NilReason {
+    /// A stable snake_case key (the `reason` of `corridor tvs --json`).
+    pub fn key(self) -> &'static str {
+        match self {
+            NilReason::TooFewSegments => "too_few_segments",
+            NilReason::NoConsistentVp => "no_consistent_vp",
+            NilReason::VpOutsideFrame => "vp_outside_frame",
+            NilReason::NoFloorWallPair => "no_floor_wall_pair",
+        }
+    }
+}
+
+impl fmt::Display for NilReason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            NilReason::TooFewSegments => "too few segments",
+            NilReason::NoConsistentVp => "no consistent vanishing point",
+            NilReason::VpOutsideFrame => "vanishing point outside the frame",
+            NilReason::NoFloorWallPair => "no floor–wall edge pair",
+        })
+    }
+}
+
+/// TVS's NIL: no features on this image, and why.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Nil {
+    pub reason: NilReason,
+}
+
+impl fmt::Display for Nil {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "NIL: {}", self.reason)
+    }
+}
+
+impl std::error::Error for Nil {}
+
+impl From<NilReason> for Nil {
+    fn from(reason: NilReason) -> Self {
+        Nil { reason }
+    }
+}
+
+/// Everything TVS saw on an image, for the overlay and for diagnosis.
+#[derive(Debug, Clone)]
+pub struct Analysis {
+    /// Every LSD segment, `[u1, v1, u2, v2]`.
+    pub detected: Vec<[f64; 4]>,
+    /// The segments that passed the filters (the voters).
+    pub kept: Vec<segments::Seg>,
+    /// Candidate VPs.
+    pub candidates: Vec<vp::Candidate>,
+    /// The candidate chosen as the corridor's direction, refined over all segments.
+    pub chosen: Option<vp::Candidate>,
+    pub result: Result<TvsFeatures, Nil>,
+}
+
+/// Run TVS with all intermediate results kept.
+///
+/// If the working scale finds no corridor (too few segments, no consistent VP, no floor–wall
+/// pair), it retries at half and then a quarter of `detect_width` (at most `coarse_levels`
+/// retries): strong blur, motion blur and JPEG blocking break an oblique edge into pieces LSD
+/// rejects at fine scale but follows whole at a coarser one. A VP found outside the frame is a
+/// definite answer and is not retried (a coarser pass could only add clutter VPs inside).
+pub fn analyse(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
+    let mut first = analyse_at(img, cfg);
+    let mut level_cfg = cfg.clone();
+    for _ in 0..cfg.coarse_levels {
+        match &first.result {
+            Ok(_) => break,
+            Err(nil) if nil.reason == NilReason::VpOutsideFrame => break,
+            Err(_) => {}
+        }
+        level_cfg.detect_width /= 2;
+        if level_cfg.detect_width < 64 {
+            break;
+        }
+        let next = analyse_at(img, &level_cfg);
+        match &next.result {
+            Ok(_) => return next,
+            // A coarse pass that sees the VP outside the frame says so.
+            Err(nil) if nil.reason == NilReason::VpOutsideFrame => first = next,
+            Err(_) => {}
+        }
+    }
+    first
+}
+
+/// One pass of TVS at `cfg.detect_width`.
+fn analyse_at(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
+    let (w, h) = img.dimensions();
+    let detected = segments::detect(img, cfg);
+    let kept = segments::filter(&detected, w, h, cfg);
+    let mut a = Analysis {
+        detected,
+        kept,
+        candidates: Vec::new(),
+        chosen: None,
+        result: Err(NilReason::TooFewSegments.into()),
+    };
+    // A corridor needs two floor–wall edges and a third line to fix the VP.
+    if a.kept.len() < cfg.min_lines.max(3) {
+        return a;
+    }
+    a.candidates = vp::candidates(&a.kept, w, h, cfg);
+    a.chosen = vp::choose(&a.kept, &a.candidates, h, cfg);
+    a.result = features(&a, ImageSize::new(w, h), cfg);
+    a
+}
+
+fn features(a: &Analysis, size: ImageSize, cfg: &TvsConfig) -> Result<TvsFeatures, Nil> {
+    let chosen = a.chosen.as_ref().ok_or(NilReason::NoConsistentVp)?;
+    let vp0 = chosen.pixel().ok_or(NilReason::VpOutsideFrame)?;
+    if !size.contains(vp0) {
+        return Err(NilReason::VpOutsideFrame.into());
+    }
+    let pair = median::floor_wall_pair(vp0, &a.kept, &chosen.inliers, size, cfg).ok_or(NilReason::NoFloorWallPair)?;
+    let (vp, median_point) = median::median(&a.kept, &pair, size.height).map_err(|_| NilReason::NoFloorWallPair)?;
+    let (f, omega) = label_pixels(vp, median_point, size, None, &cfg.profile).map_err(|e| match e {
+        ControlError::VpOutsideFrame { .. } => NilReason::VpOutsideFrame,
+        ControlError::Geometry(_) => NilReason::NoFloorWallPair,
+        _ => NilReason::NoConsistentVp,
+    })?;
+    let ends = |idx: &[usize]| idx.iter().map(|&i| a.kept[i].ends).collect::<Vec<_>>();
+    Ok(TvsFeatures {
+        vp,
+        median_point,
+        theta_v: f.theta_v,
+        omega,
+        segments: SupportSegments { left: ends(&pair.left), right: ends(&pair.right), other: ends(&pair.other) },
+    })
+}
+
+/// The TVS features of an image, or NIL with the reason.
+pub fn tvs(img: &RgbImage, cfg: &TvsConfig) -> Result<TvsFeatures, Nil> {
+    analyse(img, cfg).result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{self, Scene};
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    fn run(s: &Scene) -> Result<TvsFeatures, Nil> {
+        tvs(&s.render(), &TvsConfig::default())
+    }
+
+    #[test]
+    fn clean_corridors_give_the_drawn_vp_and_median_line() {
+        let mut rng = ChaCha8Rng::seed_from_u64(42);
+        let mut errs = Vec::new();
+        for i in 0..12 {
+            let vp = Pixel::new(rng.random_range(60.0..260.0), rng.random_range(80.0..150.0));
+            let s = Scene::random(320, 240, vp, 4, &mut rng);
+            let f = run(&s).unwrap_or_else(|e| panic!("scene {i}: {e}"));
+            let err = (f.vp.u - vp.u).hypot(f.vp.v - vp.v);
+            errs.push(err);
+            // θ_v: compare with the drawn median line through the same features.
+            let (truth, w) =
+                label_pixels(vp, s.median_point(), ImageSize::new(320, 240), None, &LabelProfile::paper()).unwrap();
+            assert!((f.theta_v - truth.theta_v).abs() < 0.05, "scene {i}: θ {} vs {}", f.theta_v, truth.theta_v);
+            assert!((f.omega.0 - w.0).abs() < 0.1 + 0.05 * w.0.abs(), "scene {i}: ω {:?} vs {w:?}", f.omega);
+            assert!(!f.segments.left.is_empty() && !f.segments.right.is_empty());
+        }
+        errs.sort_by(f64::total_cmp);
+        assert!(errs[errs.len() / 2] < 1.0, "median VP error {errs:?}");
+        assert!(errs[errs.len() - 1] < 3.0, "worst VP error {errs:?}");
+    }
+
+    /// The issue's acceptance figures on 200 drawn corridors (160 reliable, 40 with the VP
+    /// outside the frame), until `corridor synth` provides the real test set.
+    #[test]
+    fn two_hundred_drawn_corridors_meet_the_acceptance_figures() {
+        let mut rng = ChaCha8Rng::seed_from_u64(2019);
+        let (mut errs, mut answered, mut nil_out, mut reasons) = (Vec::new(), 0, 0, Vec::new());
+        for i in 0..200 {
+            let reliable = i % 5 != 0;
+            // Reliable: VP at least 4 % of the width from the sides (as `synth` draws them).
+            // Nearest the sides, the end wall's corner on that side can leave the frame and
+            // with it that side's floor–wall edge: no median line to find, NIL (no pair).
+            let vp = if reliable {
+                Pixel::new(rng.random_range(13.0..307.0), rng.random_range(60.0..180.0))
+            } else {
+                let off = rng.random_range(30.0..300.0);
+                Pixel::new(if rng.random_bool(0.5) { -off } else { 320.0 + off }, rng.random_range(60.0..180.0))
+            };
+            let s = Scene::random(320, 240, vp, 6, &mut rng);
+            match (reliable, run(&s)) {
+                (true, Ok(f)) => {
+                    answered += 1;
+                    errs.push((f.vp.u - vp.u).hypot(f.vp.v - vp.v));
+                }
+                (true, Err(e)) => reasons.push((i, vp, e.reason)),
+                (false, Err(_)) => nil_out += 1,
+                (false, Ok(f)) => reasons.push((i, f.vp, NilReason::VpOutsideFrame)),
+            }
+        }
+        errs.sort_by(f64::total_cmp);
+        let median = errs[errs.len() / 2];
+        eprintln!("median VP error {median:.3} px, answered {answered}/160, NIL {nil_out}/40; misses {reasons:?}");
+        assert!(median <= 2.0, "median VP error {median}");
+        assert!(answered >= 144, "answered {answered}/160");
+        assert!(nil_out >= 38, "NIL {nil_out}/40");
+    }
+
+    /// The four noises of DESIGN §7 at their strongest settings, through the augment crate's
+    /// operators: Gaussian σ = 0.003·W and 0.009·W, motion blur over 0.035·W px, JPEG quality 8.
+    fn noisy(img: &RgbImage, kind: usize, angle: f64) -> RgbImage {
+        use corridor_augment::NoiseParams;
+        let w = f64::from(img.width());
+        let params = match kind {
+            0 => NoiseParams::GaussianMild { sigma_px: 0.003 * w },
+            1 => NoiseParams::GaussianStrong { sigma_px: 0.009 * w },
+            2 => NoiseParams::Motion { length_px: 0.035 * w, angle_deg: angle.to_degrees() },
+            _ => NoiseParams::Jpeg { quality: 8 },
+        };
+        params.apply(img).unwrap()
+    }
+
+    #[test]
+    fn noisy_corridors_are_still_answered() {
+        let names = ["mild gaussian", "strong gaussian", "motion blur", "jpeg q8"];
+        let mut report = Vec::new();
+        for (kind, name) in names.iter().enumerate() {
+            let mut rng = ChaCha8Rng::seed_from_u64(77);
+            let (mut errs, mut answered, mut nil_out, mut misses) = (Vec::new(), 0, 0, Vec::new());
+            for i in 0..50 {
+                let reliable = i % 5 != 0;
+                let vp = if reliable {
+                    Pixel::new(rng.random_range(13.0..307.0), rng.random_range(60.0..180.0))
+                } else {
+                    let off = rng.random_range(30.0..300.0);
+                    Pixel::new(if rng.random_bool(0.5) { -off } else { 320.0 + off }, rng.random_range(60.0..180.0))
+                };
+                let s = Scene::random(320, 240, vp, 6, &mut rng);
+                let img = noisy(&s.render(), kind, rng.random_range(0.0..std::f64::consts::PI));
+                match (reliable, tvs(&img, &TvsConfig::default())) {
+                    (true, Ok(f)) => {
+                        answered += 1;
+                        errs.push((f.vp.u - vp.u).hypot(f.vp.v - vp.v));
+                    }
+                    (false, Err(_)) => nil_out += 1,
+                    (true, Err(e)) => misses.push((vp.u.round(), e.reason.key())),
+                    _ => {}
+                }
+            }
+            eprintln!("{name}: missed (VP u, reason) {misses:?}");
+            errs.sort_by(f64::total_cmp);
+            let median = errs.get(errs.len() / 2).copied().unwrap_or(f64::INFINITY);
+            report.push(format!("{name}: median {median:.2} px, answered {answered}/40, NIL {nil_out}/10"));
+            assert!(median <= 2.0 && answered >= 32 && nil_out >= 9, "{report:?}");
+        }
+        eprintln!("{report:#?}");
+    }
+
+    #[test]
+    fn a_vp_outside_the_frame_is_nil() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut reasons = Vec::new();
+        for vp in [Pixel::new(-60.0, 110.0), Pixel::new(380.0, 130.0), Pixel::new(-30.0, 100.0)] {
+            let mut s = Scene::random(320, 240, vp, 4, &mut rng);
+            s.end_wall = [20.0, 20.0, 25.0, 20.0];
+            // Doors on both walls, 4–5.5 end-wall distances in (80–110 px from the VP), so the
+            // visible wall has more than its two edges.
+            let d = scene::Door { left_wall: true, far: 4.0, near: 5.5, height: 0.7, grey: 250 };
+            s.doors = vec![d.clone(), scene::Door { left_wall: false, ..d }];
+            reasons.push(run(&s).map(|f| f.vp).unwrap_err().reason);
+        }
+        // Where enough of the one visible wall shows, the reason is the VP's position; where
+        // too little shows, TVS finds no VP at all — NIL either way.
+        assert!(reasons.contains(&NilReason::VpOutsideFrame), "{reasons:?}");
+        assert!(
+            reasons.iter().all(|r| matches!(r, NilReason::VpOutsideFrame | NilReason::NoConsistentVp)),
+            "{reasons:?}"
+        );
+    }
+
+    #[test]
+    fn a_hidden_floor_edge_is_inferred_and_a_hidden_wall_is_nil() {
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let mut s = Scene::random(320, 240, Pixel::new(290.0, 115.0), 0, &mut rng);
+        s.doors.retain(|d| d.left_wall);
+        // VP near the right side, the right floor–wall edge leaving the frame after ~40 px, and
+        // the right wall painted like the floor so even that piece vanishes; its ceiling–wall
+        // edge and the left wall's two edges give the missing one (median.rs, infer_slope).
+        s.end_wall = [20.0, 8.0, 30.0, 12.0];
+        s.greys[3] = s.greys[0];
+        let f = run(&s).expect("inferred right edge");
+        assert!(f.segments.right.is_empty() && !f.segments.left.is_empty());
+        let (truth, _) =
+            label_pixels(s.vp, s.median_point(), ImageSize::new(320, 240), None, &LabelProfile::paper()).unwrap();
+        assert!((f.theta_v - truth.theta_v).abs() < 0.05, "θ {} vs {}", f.theta_v, truth.theta_v);
+        // The ceiling painted like them too: the right wall has no edge at all → NIL.
+        s.greys[1] = s.greys[0];
+        assert_eq!(run(&s).unwrap_err().reason, NilReason::NoFloorWallPair);
+    }
+
+    #[test]
+    fn a_blank_image_has_too_few_segments() {
+        let img = RgbImage::from_pixel(320, 240, image::Rgb([128, 128, 128]));
+        assert_eq!(tvs(&img, &TvsConfig::default()).unwrap_err().reason, NilReason::TooFewSegments);
+    }
+
+    #[test]
+    fn nil_displays_its_reason() {
+        assert_eq!(Nil::from(NilReason::VpOutsideFrame).to_string(), "NIL: vanishing point outside the frame");
+        assert_eq!(NilReason::NoFloorWallPair.key(), "no_floor_wall_pair");
+    }
+}
