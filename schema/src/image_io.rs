@@ -42,12 +42,7 @@ pub fn load_rgb(path: &Path) -> Result<RgbImage, SchemaError> {
 /// Lowercase hex sha256 of a byte string.
 pub fn sha256_hex(bytes: &[u8]) -> String {
     use sha2::{Digest, Sha256};
-    let digest = Sha256::digest(bytes);
-    let mut s = String::with_capacity(64);
-    for b in digest {
-        s.push_str(&format!("{b:02x}"));
-    }
-    s
+    hex::encode(Sha256::digest(bytes))
 }
 
 /// Lowercase hex sha256 of a file's contents.

@@ -97,11 +97,18 @@ pub fn read_versioned_json<T: DeserializeOwned>(path: &Path) -> Result<T, Schema
         serde_json::from_slice(&bytes).map_err(|e| SchemaError::at(path, Some(e.line() as u64), e.to_string()))?;
     match value.get("schema_version").and_then(|v| v.as_u64()) {
         Some(v) if v == u64::from(crate::SCHEMA_VERSION) => {}
-        other => {
+        Some(other) => {
             return Err(SchemaError::at(
                 path,
                 None,
-                format!("unsupported schema_version {other:?} (this build reads {})", crate::SCHEMA_VERSION),
+                format!("unsupported schema_version {other} (this build reads {})", crate::SCHEMA_VERSION),
+            ));
+        }
+        None => {
+            return Err(SchemaError::at(
+                path,
+                None,
+                format!("missing or non-integer schema_version (this build reads {})", crate::SCHEMA_VERSION),
             ));
         }
     }

@@ -21,12 +21,13 @@ pub struct LabelRow {
 
 pub const LABEL_COLUMNS: &[&str] = &["image", "x_v", "y_v", "theta_v", "rho", "omega", "profile", "form"];
 
-/// Read labels.csv; a non-finite number is an error naming its line.
+/// Read labels.csv; a non-finite number is an error naming its line and column.
 pub fn read_labels(path: &Path) -> Result<Vec<LabelRow>, SchemaError> {
     let rows: Vec<LabelRow> = crate::io::read_csv(path, LABEL_COLUMNS)?;
     for (i, r) in rows.iter().enumerate() {
-        if ![r.x_v, r.y_v, r.theta_v, r.rho, r.omega].iter().all(|v| v.is_finite()) {
-            return Err(SchemaError::at(path, Some(i as u64 + 2), "non-finite value"));
+        let values = [("x_v", r.x_v), ("y_v", r.y_v), ("theta_v", r.theta_v), ("rho", r.rho), ("omega", r.omega)];
+        if let Some((column, v)) = values.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(SchemaError::at(path, Some(i as u64 + 2), format!("non-finite value {v} in {column}")));
         }
     }
     Ok(rows)

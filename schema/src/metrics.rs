@@ -212,7 +212,7 @@ mod tests {
         assert_eq!(read_metrics(&p).unwrap(), m);
         let text = std::fs::read_to_string(&p).unwrap().replace("\"schema_version\": 1", "\"schema_version\": 9");
         std::fs::write(&p, text).unwrap();
-        assert!(read_metrics(&p).unwrap_err().to_string().contains("unsupported schema_version Some(9)"));
+        assert!(read_metrics(&p).unwrap_err().to_string().contains("unsupported schema_version 9 "));
     }
 
     /// The JSON Schema shipped in `schema/` names every field the Rust type writes.

@@ -89,37 +89,37 @@ pub const TRUTH_COLUMNS: &[&str] = &[
     "occluders",
 ];
 
-/// Read truth.csv; a non-finite number is an error naming its line.
+/// Read truth.csv; a non-finite number is an error naming its line and column.
 pub fn read_truth(path: &Path) -> Result<Vec<TruthRow>, SchemaError> {
     let rows: Vec<TruthRow> = crate::io::read_csv(path, TRUTH_COLUMNS)?;
     for (i, r) in rows.iter().enumerate() {
         let values = [
-            r.fx,
-            r.fy,
-            r.cx,
-            r.cy,
-            r.corridor_width_m,
-            r.corridor_height_m,
-            r.corridor_length_m,
-            r.cam_x_m,
-            r.cam_z_m,
-            r.cam_height_m,
-            r.yaw_rad,
-            r.pitch_rad,
-            r.roll_rad,
-            r.hfov_rad,
-            r.vp_u,
-            r.vp_v,
-            r.median_u,
-            r.median_v,
-            r.x_v,
-            r.y_v,
-            r.theta_v,
-            r.rho,
-            r.omega,
+            ("fx", r.fx),
+            ("fy", r.fy),
+            ("cx", r.cx),
+            ("cy", r.cy),
+            ("corridor_width_m", r.corridor_width_m),
+            ("corridor_height_m", r.corridor_height_m),
+            ("corridor_length_m", r.corridor_length_m),
+            ("cam_x_m", r.cam_x_m),
+            ("cam_z_m", r.cam_z_m),
+            ("cam_height_m", r.cam_height_m),
+            ("yaw_rad", r.yaw_rad),
+            ("pitch_rad", r.pitch_rad),
+            ("roll_rad", r.roll_rad),
+            ("hfov_rad", r.hfov_rad),
+            ("vp_u", r.vp_u),
+            ("vp_v", r.vp_v),
+            ("median_u", r.median_u),
+            ("median_v", r.median_v),
+            ("x_v", r.x_v),
+            ("y_v", r.y_v),
+            ("theta_v", r.theta_v),
+            ("rho", r.rho),
+            ("omega", r.omega),
         ];
-        if !values.iter().all(|v| v.is_finite()) {
-            return Err(SchemaError::at(path, Some(i as u64 + 2), "non-finite value"));
+        if let Some((column, v)) = values.iter().find(|(_, v)| !v.is_finite()) {
+            return Err(SchemaError::at(path, Some(i as u64 + 2), format!("non-finite value {v} in {column}")));
         }
     }
     Ok(rows)

@@ -3,6 +3,30 @@
 use corridor_core::control::{Form, LabelProfile, Units};
 use corridor_schema::Intrinsics;
 
+/// `--threads N`, one meaning in every command: N worker threads, 0 (or the flag left out) =
+/// one per core. Results never depend on it (every random stream is seeded per item).
+#[derive(Debug, Clone, Copy, clap::Args)]
+pub struct ThreadsArg {
+    /// Worker threads; 0 = one per core [default: one per core]
+    #[arg(long, value_name = "N")]
+    pub threads: Option<usize>,
+}
+
+impl ThreadsArg {
+    /// The number of workers this flag asks for.
+    pub fn count(self) -> usize {
+        match self.threads {
+            None | Some(0) => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
+            Some(n) => n,
+        }
+    }
+
+    /// A rayon pool of [`Self::count`] workers.
+    pub fn pool(self) -> anyhow::Result<rayon::ThreadPool> {
+        Ok(rayon::ThreadPoolBuilder::new().num_threads(self.count()).build()?)
+    }
+}
+
 /// Parse `U,V` (either may be negative or fractional: points may lie outside the frame).
 pub fn parse_point(s: &str) -> Result<[f64; 2], String> {
     let (a, b) = s.split_once(',').ok_or_else(|| format!("expected U,V (e.g. 150,100), got `{s}`"))?;

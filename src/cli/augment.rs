@@ -26,9 +26,8 @@ pub struct Args {
     /// Seed of every random choice
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Worker threads [default: all cores]
-    #[arg(long)]
-    pub threads: Option<usize>,
+    #[command(flatten)]
+    pub threads: super::args::ThreadsArg,
     /// All four noises per image instead of one random noise
     #[arg(long)]
     pub all_noises: bool,
@@ -76,21 +75,13 @@ impl NoiseArgs {
     }
 }
 
-/// A rayon pool of `threads` workers (all cores when `None`).
-pub fn pool(threads: Option<usize>) -> Result<rayon::ThreadPool> {
-    let mut b = rayon::ThreadPoolBuilder::new();
-    if let Some(n) = threads {
-        anyhow::ensure!(n > 0, "--threads must be at least 1");
-        b = b.num_threads(n);
-    }
-    Ok(b.build()?)
-}
-
 pub fn run(a: Args) -> Result<ExitCode> {
     let config = a.noise.config()?;
     let labels = corridor_schema::labels::read_labels(&a.labels)?;
     let opts = DirOptions { seed: a.seed, all_noises: a.all_noises, config, progress: true };
-    let report = pool(a.threads)?
+    let report = a
+        .threads
+        .pool()?
         .install(|| augment_dir(&a.images_dir, &labels, &a.out, &opts))
         .with_context(|| format!("augmenting into {}", a.out.display()))?;
     for (image, why) in &report.skipped {

@@ -22,9 +22,8 @@ pub struct Args {
     /// Which stage to measure
     #[arg(value_enum)]
     pub stage: Stage,
-    /// Worker threads [default: all cores]
-    #[arg(long)]
-    pub threads: Option<usize>,
+    #[command(flatten)]
+    pub threads: super::args::ThreadsArg,
     /// Print one JSON object of img/s figures instead of a table
     #[arg(long)]
     pub json: bool,
@@ -58,7 +57,7 @@ fn measure(stage: Stage) -> Result<Vec<Figure>> {
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
-    let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
+    let threads = a.threads.count();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     let figures = pool.install(|| measure(a.stage))?;
     if a.json {

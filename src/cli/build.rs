@@ -1,7 +1,7 @@
 //! `corridor build`: label + split + augment + export in one go.
 
 use super::args::ProfileArgs;
-use super::augment::{NoiseArgs, pool};
+use super::augment::NoiseArgs;
 use anyhow::Result;
 use corridor_dataset::build::{BuildOptions, build};
 use corridor_dataset::split::SplitConfig;
@@ -29,9 +29,8 @@ pub struct Args {
     /// Seed of the split and of every noise
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// Worker threads [default: all cores]
-    #[arg(long)]
-    pub threads: Option<usize>,
+    #[command(flatten)]
+    pub threads: super::args::ThreadsArg,
     /// Share of sources held out for test
     #[arg(long, default_value_t = 0.1)]
     pub test_share: f64,
@@ -60,7 +59,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         progress: true,
     };
     let t = Instant::now();
-    let summary = pool(a.threads)?.install(|| build(&a.source_dir, &a.out, &opts))?;
+    let summary = a.threads.pool()?.install(|| build(&a.source_dir, &a.out, &opts))?;
     eprint!("{}", summary.render());
     eprintln!("built in {:.1} s", t.elapsed().as_secs_f64());
     Ok(ExitCode::SUCCESS)

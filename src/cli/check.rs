@@ -1,6 +1,5 @@
 //! `corridor check`: verify a dataset's checksums, schema and split integrity.
 
-use super::augment::pool;
 use anyhow::Result;
 use corridor_dataset::check::check;
 use std::path::PathBuf;
@@ -14,13 +13,12 @@ otherwise.\n\nExample:\n  corridor check runs/dataset")]
 pub struct Args {
     /// The dataset folder (as written by `corridor build`)
     pub dataset: PathBuf,
-    /// Worker threads for hashing [default: all cores]
-    #[arg(long)]
-    pub threads: Option<usize>,
+    #[command(flatten)]
+    pub threads: super::args::ThreadsArg,
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
-    let report = pool(a.threads)?.install(|| check(&a.dataset));
+    let report = a.threads.pool()?.install(|| check(&a.dataset));
     if report.ok() {
         println!(
             "ok: {} files hashed, {} metadata rows checked in {}",

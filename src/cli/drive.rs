@@ -91,9 +91,8 @@ pub struct Args {
     /// Keep every K-th camera frame of run 0 and write frames.png
     #[arg(long, default_value_t = 0)]
     pub frames: usize,
-    /// Worker threads [default: all cores]
-    #[arg(long)]
-    pub threads: Option<usize>,
+    #[command(flatten)]
+    pub threads: super::args::ThreadsArg,
     /// Output folder
     #[arg(long)]
     pub out: PathBuf,
@@ -161,8 +160,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
             _ => bail!("unknown --controller `{other}` (use gt, tvs or model:RUN_DIR)"),
         },
     };
-    let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build()?;
+    let threads = a.threads.count();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     let out = pool.install(|| drive_all(&params, make.as_ref()))?;
     write_outputs(&a.out, &out)?;
     corridor_eval::report::trajectories::write_drive_plots(&a.out, &out, params.sim.goal_margin_m)?;

@@ -71,9 +71,8 @@ pub struct Args {
     /// Horizontal field-of-view range, degrees, LOW,HIGH
     #[arg(long, value_parser = parse_point, default_value = "55,75")]
     pub hfov: [f64; 2],
-    /// Worker threads [default: all cores]
-    #[arg(long)]
-    pub threads: Option<usize>,
+    #[command(flatten)]
+    pub threads: super::args::ThreadsArg,
     /// Write into a folder that already holds a run (its files are replaced)
     #[arg(long)]
     pub overwrite: bool,
@@ -101,8 +100,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
         },
     };
     params.validate()?;
-    let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1));
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.max(1)).build()?;
+    let threads = a.threads.count();
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     let bar = ProgressBar::new(u64::from(a.count));
     bar.set_style(
         ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} images ({per_sec}, eta {eta})")?
