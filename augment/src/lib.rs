@@ -11,6 +11,7 @@
 //!
 //! Depends on `corridor-schema` only (DESIGN §5).
 
+#[cfg(any(test, feature = "test-support"))]
 pub mod bench;
 mod border;
 pub mod gaussian;
@@ -22,8 +23,11 @@ pub mod pipeline;
 pub mod png;
 pub mod seed;
 mod simd;
+/// A corridor-like test image (feature `test-support`: the tests' and `corridor bench augment`'s input).
+#[cfg(any(test, feature = "test-support"))]
 pub mod testimg;
 
+#[cfg(any(test, feature = "test-support"))]
 pub use bench::bench;
 pub use gaussian::gaussian_blur;
 pub use jpeg::{jpeg_round_trip, psnr};
