@@ -148,7 +148,7 @@ fn build_is_leak_free_complete_deterministic_and_checkable() {
     assert!(log.contains("skipped 3 images"), "{log}");
     assert!(log.contains("images/corrupt.jpg") && log.contains("cannot decode image"), "{log}");
     assert!(log.contains("images/empty.png") && log.contains("empty file (0 bytes)"), "{log}");
-    assert!(log.contains("images/huge.png") && log.contains("30000x30000, over the 64000000-pixel limit"), "{log}");
+    assert!(log.contains("images/huge.png") && log.contains("30000x30000, over the 120000000-pixel limit"), "{log}");
 
     // Same seed at 2 threads: byte-identical, every file.
     let o = build(&source, &b, "2", &[]);

@@ -22,7 +22,31 @@ fn make_dataset(dir: &Path) {
         csv.push_str(&format!("images/i{i}.png,{},i{i},clean,{{}},{split},\n", (f64::from(u) - 15.5) / 10.0));
     }
     std::fs::write(dir.join("metadata.csv"), csv).unwrap();
-    std::fs::write(dir.join("dataset.json"), "{\"schema_version\":1}\n").unwrap();
+    write_manifest(dir, 18, 6);
+}
+
+/// A dataset.json that `corridor check` accepts: every file's sha256 and the counts.
+fn write_manifest(dir: &Path, n_train: usize, n_val: usize) {
+    use corridor_schema::image_io::sha256_file;
+    let mut files = std::collections::BTreeMap::new();
+    files.insert("metadata.csv".to_string(), sha256_file(&dir.join("metadata.csv")).unwrap());
+    for e in std::fs::read_dir(dir.join("images")).unwrap() {
+        let name = format!("images/{}", e.unwrap().file_name().to_string_lossy());
+        files.insert(name.clone(), sha256_file(&dir.join(&name)).unwrap());
+    }
+    let counts = [("train", n_train), ("val", n_val)]
+        .into_iter()
+        .map(|(s, n)| (s.to_string(), std::collections::BTreeMap::from([("clean".to_string(), n)])))
+        .collect();
+    let m = corridor_schema::DatasetManifest {
+        schema_version: corridor_schema::SCHEMA_VERSION,
+        seed: 0,
+        profile: "paper".into(),
+        tool_version: "test".into(),
+        counts,
+        files,
+    };
+    std::fs::write(dir.join("dataset.json"), serde_json::to_vec_pretty(&m).unwrap()).unwrap();
 }
 
 #[test]

@@ -23,13 +23,14 @@ use corridor_augment::seed::choose_noise;
 use corridor_augment::{NoiseConfig, NoiseParams, encode_png_fast};
 use corridor_core::control::LabelProfile;
 use corridor_core::label::label_journal;
-use corridor_schema::image_io::{load_rgb, sha256_hex};
+use corridor_schema::image_io::{decode_rgb, read_capped, sha256_hex};
 use corridor_schema::{DatasetManifest, Intrinsics, MetadataRow, Noise, SCHEMA_VERSION, Split, Status};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::collections::{BTreeMap, BTreeSet};
 use std::fs;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 /// Everything `corridor build` can be told.
 #[derive(Debug, Clone)]
@@ -67,6 +68,8 @@ struct Source {
     omega: Option<f64>,
     /// Size the journal recorded (the labels' pixel coordinates refer to it).
     size: (u32, u32),
+    /// The sha256 the journal recorded for the file (empty in hand-made journals: not checked).
+    sha256: Option<String>,
     assignment: Assignment,
 }
 
@@ -84,17 +87,197 @@ fn bar(show: bool, len: u64, what: &str) -> ProgressBar {
 
 /// The temporary build folder next to `out`.
 pub fn temp_dir_for(out: &Path) -> PathBuf {
-    let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "dataset".into());
-    out.with_file_name(format!("{name}.tmp-{}", std::process::id()))
+    out.with_file_name(format!("{}.tmp-{}", base_name(out), std::process::id()))
+}
+
+fn base_name(out: &Path) -> String {
+    out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "dataset".into())
+}
+
+/// Set by [`interrupt`] (the CLI's Ctrl-C handler); every stage and every image checks it, so an
+/// interrupted build stops within one image and removes its staging folder.
+static INTERRUPTED: AtomicBool = AtomicBool::new(false);
+
+/// Ask a running build to stop (safe to call from a signal handler's thread).
+pub fn interrupt() {
+    INTERRUPTED.store(true, Ordering::SeqCst);
+}
+
+fn check_interrupted() -> Result<()> {
+    if INTERRUPTED.load(Ordering::SeqCst) {
+        bail!("interrupted (Ctrl-C): nothing was written under the dataset's name");
+    }
+    Ok(())
 }
 
 /// Build the dataset of `source` into `out`. Runs on the current rayon pool.
+///
+/// The stages, each a function below: 0 [`check_output`] (never destroy the source or a folder
+/// that is not a dataset), 1 [`label_sources`], 2 [`decode_sources`] (clean copy + the seeded
+/// noise), 3 [`split_sources`], 4 [`add_test_noises`], 5 [`export_manifest`], 6 [`publish`].
 pub fn build(source: &Path, out: &Path, opts: &BuildOptions) -> Result<BuildSummary> {
     opts.split.validate().map_err(anyhow::Error::msg)?;
     opts.noise.validate().map_err(anyhow::Error::msg)?;
-    if out.exists() && !opts.force {
-        bail!("{} already exists; pass --force to replace it", out.display());
+    check_output(source, out, opts.force)?;
+    recover_stale(out)?;
+    let mut summary = BuildSummary { out: out.to_path_buf(), ..Default::default() };
+    let sources = label_sources(source, opts, &mut summary)?;
+    let staging = Staging::create(out)?;
+    let tmp = staging.path().to_path_buf();
+    let (mut rows, ok) = decode_sources(source, &tmp, &sources, opts, &mut summary)?;
+    let assignment = split_sources(&ok, &mut rows, opts)?;
+    add_test_noises(source, &tmp, &ok, &assignment, &mut rows, opts)?;
+    export_manifest(source, &tmp, rows, opts, &mut summary)?;
+    check_interrupted()?;
+    publish(staging, out)?;
+    summary.skipped.sort();
+    Ok(summary)
+}
+
+/// Stage 0: refuse an output that is the source folder, lies inside it or contains it (a
+/// `--force` there would delete the journal and the photos), and let `--force` replace only a
+/// folder that holds a corridor `dataset.json` — never an arbitrary folder.
+pub fn check_output(source: &Path, out: &Path, force: bool) -> Result<()> {
+    let src = source.canonicalize().with_context(|| format!("source folder {}", source.display()))?;
+    let dst = absolute_normalized(out)?;
+    if dst == src {
+        bail!("--out {} is the source folder itself; choose another folder", out.display());
     }
+    if dst.starts_with(&src) {
+        bail!("--out {} lies inside the source folder {}; choose a folder outside it", out.display(), source.display());
+    }
+    if src.starts_with(&dst) {
+        bail!(
+            "--out {} contains the source folder {}; replacing it would delete the source",
+            out.display(),
+            source.display()
+        );
+    }
+    if out.exists() || out.is_symlink() {
+        if !force {
+            bail!("{} already exists; pass --force to replace it", out.display());
+        }
+        let manifest = out.join("dataset.json");
+        if !out.is_dir() || out.is_symlink() || !manifest.is_file() {
+            bail!(
+                "{} is not a corridor dataset (no dataset.json in it): --force only replaces a dataset; \
+choose another --out",
+                out.display()
+            );
+        }
+        corridor_schema::dataset::read_manifest(&manifest)
+            .with_context(|| format!("{} is not a corridor dataset: --force only replaces a dataset", out.display()))?;
+    }
+    Ok(())
+}
+
+/// `path` made absolute with `.` and `..` resolved and symlinks of its existing part followed, for
+/// comparing with a canonical source folder.
+fn absolute_normalized(path: &Path) -> Result<PathBuf> {
+    let abs = std::path::absolute(path).with_context(|| format!("resolving {}", path.display()))?;
+    // Canonicalize the longest existing ancestor (following symlinks), then append the rest.
+    let mut existing = abs.as_path();
+    let mut rest = Vec::new();
+    while !existing.exists() {
+        match (existing.parent(), existing.file_name()) {
+            (Some(parent), Some(name)) => {
+                rest.push(name.to_os_string());
+                existing = parent;
+            }
+            _ => break,
+        }
+    }
+    let mut p = existing.canonicalize().unwrap_or_else(|_| existing.to_path_buf());
+    for name in rest.into_iter().rev() {
+        if name == ".." {
+            p.pop();
+        } else if name != "." {
+            p.push(name);
+        }
+    }
+    Ok(p)
+}
+
+/// The pid in a `NAME.tmp-PID` / `NAME.old-PID` folder name of this build's `out`.
+fn leftover_pid(name: &str, base: &str, kind: &str) -> Option<u32> {
+    name.strip_prefix(base)?.strip_prefix(kind)?.parse().ok()
+}
+
+fn pid_alive(pid: u32) -> bool {
+    pid == std::process::id() || Path::new(&format!("/proc/{pid}")).exists()
+}
+
+/// Leftovers of builds that died (SIGKILL, power loss) next to `out`: staging folders of dead
+/// builds are removed; a moved-aside previous dataset (`.old-PID`) is removed when `out` holds a
+/// dataset, and moved back under `out`'s name when the build died between its two renames.
+pub fn recover_stale(out: &Path) -> Result<()> {
+    let (Some(parent), base) = (out.parent(), base_name(out)) else { return Ok(()) };
+    let parent = if parent.as_os_str().is_empty() { Path::new(".") } else { parent };
+    let Ok(entries) = fs::read_dir(parent) else { return Ok(()) };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let path = e.path();
+        if !path.is_dir() || path.is_symlink() {
+            continue;
+        }
+        if leftover_pid(&name, &base, ".tmp-").is_some_and(|p| !pid_alive(p)) {
+            fs::remove_dir_all(&path).with_context(|| format!("removing the dead build's {}", path.display()))?;
+            eprintln!("removed {} (left by a build that was killed)", path.display());
+        } else if leftover_pid(&name, &base, ".old-").is_some_and(|p| !pid_alive(p)) {
+            if out.join("dataset.json").is_file() {
+                fs::remove_dir_all(&path).with_context(|| format!("removing {}", path.display()))?;
+                eprintln!("removed {} (the previous dataset a killed build had moved aside)", path.display());
+            } else if !out.exists() && path.join("dataset.json").is_file() {
+                fs::rename(&path, out).with_context(|| format!("restoring {}", out.display()))?;
+                eprintln!("restored {} from {} (a build was killed while replacing it)", out.display(), path.display());
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The staging folder a build writes into; removed on drop unless [`publish`]ed, so an error or
+/// Ctrl-C leaves nothing behind.
+pub struct Staging {
+    path: PathBuf,
+    published: bool,
+}
+
+impl Staging {
+    fn create(out: &Path) -> Result<Staging> {
+        let path = temp_dir_for(out);
+        if path.exists() {
+            fs::remove_dir_all(&path).with_context(|| format!("removing stale {}", path.display()))?;
+        }
+        fs::create_dir_all(path.join("images")).with_context(|| format!("creating {}", path.display()))?;
+        Ok(Staging { path, published: false })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl Drop for Staging {
+    fn drop(&mut self) {
+        if !self.published {
+            let _ = fs::remove_dir_all(&self.path);
+        }
+    }
+}
+
+/// A journal `image` path that stays inside the source folder: relative, no `..`, no root or
+/// drive prefix.
+fn inside_source(image: &str) -> bool {
+    let p = Path::new(image);
+    !image.is_empty()
+        && p.components().all(|c| matches!(c, std::path::Component::Normal(_) | std::path::Component::CurDir))
+}
+
+/// Stage 1: the journal through the control law ([`label_journal`]); reliable images get ω,
+/// `unreliable` ones none. Paths that leave the source folder and duplicate source ids are
+/// named and skipped.
+fn label_sources(source: &Path, opts: &BuildOptions, summary: &mut BuildSummary) -> Result<Vec<Source>> {
     let journal_path = source.join("annotations.jsonl");
     if !journal_path.is_file() {
         bail!(
@@ -102,18 +285,19 @@ pub fn build(source: &Path, out: &Path, opts: &BuildOptions) -> Result<BuildSumm
             journal_path.display()
         );
     }
-    let mut summary = BuildSummary { out: out.to_path_buf(), ..Default::default() };
-
-    // 1. Label.
     let label_bar = bar(opts.progress, 1, "label");
     let outcome = label_journal(&journal_path, &opts.profile, opts.intrinsics)?;
     let journal = corridor_schema::read_journal(&journal_path)?;
     label_bar.finish_and_clear();
     summary.journal_errors = outcome.errors.iter().map(|e| e.to_string()).collect();
     let mut sizes: BTreeMap<&str, (u32, u32)> = BTreeMap::new();
+    let mut hashes: BTreeMap<&str, String> = BTreeMap::new();
     let mut unreliable: BTreeSet<&str> = BTreeSet::new();
     for (_, r) in journal.latest().into_values() {
         sizes.insert(&r.image, (r.width, r.height));
+        if !r.sha256.is_empty() {
+            hashes.insert(&r.image, r.sha256.to_ascii_lowercase());
+        }
         if r.status == Status::Unreliable {
             unreliable.insert(&r.image);
         }
@@ -128,137 +312,189 @@ pub fn build(source: &Path, out: &Path, opts: &BuildOptions) -> Result<BuildSumm
         .map(|r| (r.image.as_str(), Some(r.omega)))
         .chain(unreliable.iter().filter(|i| !labeled.contains(*i)).map(|i| (*i, None)));
     for (image, omega) in candidates {
+        if !inside_source(image) {
+            summary.skipped.push((image.to_string(), "path leaves the source folder (absolute or with ..)".into()));
+            continue;
+        }
         let id = source_id_of(image);
         if let Some(prev) = by_id.insert(file_stem_of(&id), image.to_string()) {
             summary.skipped.push((image.to_string(), format!("same source id `{id}` as `{prev}`")));
             continue;
         }
         let split = if omega.is_some() { unassigned } else { Assignment { split: Split::Unreliable, fold: None } };
-        // (Reliable sources are assigned after decoding, below.)
+        // (Reliable sources are assigned after decoding, in stage 3.)
         let size = sizes.get(image).copied().unwrap_or((0, 0));
-        sources.push(Source { image: image.to_string(), id, omega, size, assignment: split });
+        let sha256 = hashes.get(image).cloned();
+        sources.push(Source { image: image.to_string(), id, omega, size, sha256, assignment: split });
     }
+    check_interrupted()?;
+    Ok(sources)
+}
 
-    // 2. Decode every source once; write its clean copy and, for a reliable source, the one seeded
-    //    noise it gets whatever its split (train/val keep just that; test adds the other three).
-    let tmp = temp_dir_for(out);
-    if tmp.exists() {
-        fs::remove_dir_all(&tmp).with_context(|| format!("removing stale {}", tmp.display()))?;
-    }
-    fs::create_dir_all(tmp.join("images")).with_context(|| format!("creating {}", tmp.display()))?;
-    let result = (|| -> Result<()> {
-        let image_bar = bar(opts.progress, sources.len() as u64, "images");
-        let results: Vec<Result<Written, String>> = sources
-            .par_iter()
-            .map(|s| {
-                let noises = if s.omega.is_some() { vec![choose_noise(opts.split.seed, &s.id)] } else { Vec::new() };
-                let r = write_copies(source, &tmp, s, &noises, true, opts);
-                image_bar.inc(1);
-                r
-            })
-            .collect();
-        image_bar.finish_and_clear();
-        let mut rows: Vec<(MetadataRow, String, u64)> = Vec::new();
-        let mut ok: Vec<&Source> = Vec::new();
-        for (s, r) in sources.iter().zip(results) {
-            match r {
-                Ok(w) => {
-                    rows.extend(w.rows);
-                    ok.push(s);
-                }
-                Err(why) => summary.skipped.push((s.image.clone(), why)),
+type Row = (MetadataRow, String, u64);
+
+/// Stage 2: decode every source once (checking it is the file that was annotated) and write its
+/// clean copy and, for a reliable source, the one seeded noise it gets whatever its split
+/// (train/val keep just that; test adds the other three in stage 4). Unreadable or changed
+/// images are named in the summary and skipped.
+fn decode_sources<'a>(
+    source: &Path,
+    tmp: &Path,
+    sources: &'a [Source],
+    opts: &BuildOptions,
+    summary: &mut BuildSummary,
+) -> Result<(Vec<Row>, Vec<&'a Source>)> {
+    let image_bar = bar(opts.progress, sources.len() as u64, "images");
+    let results: Vec<Result<Written, String>> = sources
+        .par_iter()
+        .map(|s| {
+            if INTERRUPTED.load(Ordering::SeqCst) {
+                return Err("interrupted".into());
             }
-        }
-
-        // 3. Split the readable reliable sources by ω; an unreadable image never takes a test slot.
-        let reliable: Vec<(String, f64)> = ok.iter().filter_map(|s| s.omega.map(|w| (s.id.clone(), w))).collect();
-        let assignment = assign(&reliable, &opts.split);
-        for (row, _, _) in &mut rows {
-            if let Some(a) = assignment.get(&row.source_id) {
-                row.split = a.split;
-                row.fold = a.fold;
+            let noises = if s.omega.is_some() { vec![choose_noise(opts.split.seed, &s.id)] } else { Vec::new() };
+            let r = write_copies(source, tmp, s, &noises, true, opts);
+            image_bar.inc(1);
+            r
+        })
+        .collect();
+    image_bar.finish_and_clear();
+    check_interrupted()?;
+    let mut rows: Vec<Row> = Vec::new();
+    let mut ok: Vec<&Source> = Vec::new();
+    for (s, r) in sources.iter().zip(results) {
+        match r {
+            Ok(w) => {
+                rows.extend(w.rows);
+                ok.push(s);
             }
+            Err(why) => summary.skipped.push((s.image.clone(), why)),
         }
-
-        // 4. Test sources: the other three noises, so each noise has a full test set.
-        let test: Vec<&Source> =
-            ok.iter().copied().filter(|s| assignment.get(&s.id).is_some_and(|a| a.split == Split::Test)).collect();
-        let test_bar = bar(opts.progress, test.len() as u64, "test set");
-        let results: Vec<Result<Written, String>> = test
-            .par_iter()
-            .map(|s| {
-                let chosen = choose_noise(opts.split.seed, &s.id);
-                let others: Vec<Noise> = Noise::NOISY.into_iter().filter(|n| *n != chosen).collect();
-                let s = Source { assignment: assignment[&s.id], ..(*s).clone() };
-                let r = write_copies(source, &tmp, &s, &others, false, opts);
-                test_bar.inc(1);
-                r
-            })
-            .collect();
-        test_bar.finish_and_clear();
-        for r in results {
-            // The image decoded a moment ago; failing now means the source changed under us.
-            rows.extend(r.map_err(anyhow::Error::msg)?.rows);
-        }
-        rows.sort_by(|a, b| a.0.file_name.cmp(&b.0.file_name));
-        let mut files: BTreeMap<String, String> = BTreeMap::new();
-        let mut counts: BTreeMap<String, BTreeMap<String, usize>> = BTreeMap::new();
-        for (row, sha, len) in &rows {
-            files.insert(row.file_name.clone(), sha.clone());
-            *summary.counts.entry(row.split).or_default().entry(row.noise).or_default() += 1;
-            *counts.entry(row.split.to_string()).or_default().entry(row.noise.to_string()).or_default() += 1;
-            summary.bytes += len;
-        }
-        let metadata: Vec<MetadataRow> = rows.into_iter().map(|r| r.0).collect();
-        let meta_bytes = corridor_schema::io::csv_bytes(&metadata)?;
-        write_file(&tmp.join("metadata.csv"), &meta_bytes)?;
-        files.insert("metadata.csv".into(), sha256_hex(&meta_bytes));
-        let judgments = source.join("judgments.csv");
-        if judgments.is_file() {
-            corridor_schema::judgment::read_judgments(&judgments)?;
-            let bytes = fs::read(&judgments).with_context(|| format!("reading {}", judgments.display()))?;
-            write_file(&tmp.join("judgments.csv"), &bytes)?;
-            files.insert("judgments.csv".into(), sha256_hex(&bytes));
-            summary.judgments_copied = true;
-        }
-        summary.files = files.len();
-        let manifest = DatasetManifest {
-            schema_version: SCHEMA_VERSION,
-            seed: opts.split.seed,
-            profile: opts.profile.name.clone(),
-            tool_version: corridor_core::TOOL_VERSION.to_string(),
-            counts,
-            files,
-        };
-        let mut json = serde_json::to_vec_pretty(&manifest)?;
-        json.push(b'\n');
-        write_file(&tmp.join("dataset.json"), &json)?;
-        sync_dir(&tmp.join("images"));
-        sync_dir(&tmp);
-        Ok(())
-    })();
-    if let Err(e) = result {
-        let _ = fs::remove_dir_all(&tmp);
-        return Err(e);
     }
-    // 5. Publish: the final name only ever points at a complete dataset.
+    Ok((rows, ok))
+}
+
+/// Stage 3: split the readable reliable sources by ω ([`assign`]); an unreadable image never
+/// takes a test slot.
+fn split_sources(ok: &[&Source], rows: &mut [Row], opts: &BuildOptions) -> Result<BTreeMap<String, Assignment>> {
+    let reliable: Vec<(String, f64)> = ok.iter().filter_map(|s| s.omega.map(|w| (s.id.clone(), w))).collect();
+    if let Some(k) = opts.split.folds {
+        let n_test = (reliable.len() as f64 * opts.split.test_share).round() as usize;
+        let n_rest = reliable.len() - n_test.min(reliable.len());
+        if k as usize > n_rest {
+            bail!("--folds {k} is more than the {n_rest} readable train + val sources: every fold needs one");
+        }
+    }
+    let assignment = assign(&reliable, &opts.split);
+    for (row, _, _) in rows.iter_mut() {
+        if let Some(a) = assignment.get(&row.source_id) {
+            row.split = a.split;
+            row.fold = a.fold;
+        }
+    }
+    Ok(assignment)
+}
+
+/// Stage 4: the test sources' other three noises, so each noise has a full test set.
+fn add_test_noises(
+    source: &Path,
+    tmp: &Path,
+    ok: &[&Source],
+    assignment: &BTreeMap<String, Assignment>,
+    rows: &mut Vec<Row>,
+    opts: &BuildOptions,
+) -> Result<()> {
+    let test: Vec<&Source> =
+        ok.iter().copied().filter(|s| assignment.get(&s.id).is_some_and(|a| a.split == Split::Test)).collect();
+    let test_bar = bar(opts.progress, test.len() as u64, "test set");
+    let results: Vec<Result<Written, String>> = test
+        .par_iter()
+        .map(|s| {
+            if INTERRUPTED.load(Ordering::SeqCst) {
+                return Err("interrupted".into());
+            }
+            let chosen = choose_noise(opts.split.seed, &s.id);
+            let others: Vec<Noise> = Noise::NOISY.into_iter().filter(|n| *n != chosen).collect();
+            let s = Source { assignment: assignment[&s.id], ..(*s).clone() };
+            let r = write_copies(source, tmp, &s, &others, false, opts);
+            test_bar.inc(1);
+            r
+        })
+        .collect();
+    test_bar.finish_and_clear();
+    check_interrupted()?;
+    for r in results {
+        // The image decoded a moment ago; failing now means the source changed under us.
+        rows.extend(r.map_err(anyhow::Error::msg)?.rows);
+    }
+    Ok(())
+}
+
+/// Stage 5: `metadata.csv` (sorted by file name), the source's `judgments.csv` (validated), and
+/// `dataset.json` with the counts and the sha256 of every file; everything flushed to disk.
+fn export_manifest(
+    source: &Path,
+    tmp: &Path,
+    mut rows: Vec<Row>,
+    opts: &BuildOptions,
+    summary: &mut BuildSummary,
+) -> Result<()> {
+    rows.sort_by(|a, b| a.0.file_name.cmp(&b.0.file_name));
+    let mut files: BTreeMap<String, String> = BTreeMap::new();
+    let mut counts: BTreeMap<String, BTreeMap<String, usize>> = BTreeMap::new();
+    for (row, sha, len) in &rows {
+        files.insert(row.file_name.clone(), sha.clone());
+        *summary.counts.entry(row.split).or_default().entry(row.noise).or_default() += 1;
+        *counts.entry(row.split.to_string()).or_default().entry(row.noise.to_string()).or_default() += 1;
+        summary.bytes += len;
+    }
+    let metadata: Vec<MetadataRow> = rows.into_iter().map(|r| r.0).collect();
+    let meta_bytes = corridor_schema::io::csv_bytes(&metadata)?;
+    write_file(&tmp.join("metadata.csv"), &meta_bytes)?;
+    files.insert("metadata.csv".into(), sha256_hex(&meta_bytes));
+    let judgments = source.join("judgments.csv");
+    if judgments.is_file() {
+        corridor_schema::judgment::read_judgments(&judgments)?;
+        let bytes = fs::read(&judgments).with_context(|| format!("reading {}", judgments.display()))?;
+        write_file(&tmp.join("judgments.csv"), &bytes)?;
+        files.insert("judgments.csv".into(), sha256_hex(&bytes));
+        summary.judgments_copied = true;
+    }
+    summary.files = files.len();
+    let manifest = DatasetManifest {
+        schema_version: SCHEMA_VERSION,
+        seed: opts.split.seed,
+        profile: opts.profile.name.clone(),
+        tool_version: corridor_core::TOOL_VERSION.to_string(),
+        counts,
+        files,
+    };
+    let mut json = serde_json::to_vec_pretty(&manifest)?;
+    json.push(b'\n');
+    write_file(&tmp.join("dataset.json"), &json)?;
+    sync_dir(&tmp.join("images"));
+    sync_dir(tmp);
+    Ok(())
+}
+
+/// Stage 6: publish — the final name only ever points at a complete dataset. An existing dataset
+/// is moved aside, the new one renamed in, then the old one removed ([`recover_stale`] finishes
+/// the job if the process dies in between).
+fn publish(mut staging: Staging, out: &Path) -> Result<()> {
+    let tmp = staging.path.clone();
     if out.exists() {
-        let old = out.with_file_name(format!(
-            "{}.old-{}",
-            out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default(),
-            std::process::id()
-        ));
+        let old = out.with_file_name(format!("{}.old-{}", base_name(out), std::process::id()));
         fs::rename(out, &old).with_context(|| format!("moving the old {} aside", out.display()))?;
         fs::rename(&tmp, out).with_context(|| format!("renaming {} to {}", tmp.display(), out.display()))?;
+        staging.published = true;
         fs::remove_dir_all(&old).with_context(|| format!("removing the old dataset {}", old.display()))?;
     } else {
         fs::rename(&tmp, out).with_context(|| format!("renaming {} to {}", tmp.display(), out.display()))?;
+        staging.published = true;
     }
     if let Some(parent) = out.parent() {
         sync_dir(parent);
     }
-    summary.skipped.sort();
-    Ok(summary)
+    Ok(())
 }
 
 /// Decode one source and write the copies for `noises` (and the clean image when `clean`); the
@@ -271,7 +507,17 @@ fn write_copies(
     clean: bool,
     opts: &BuildOptions,
 ) -> Result<Written, String> {
-    let img = load_rgb(&source_dir.join(&s.image)).map_err(|e| e.to_string())?;
+    let path = source_dir.join(&s.image);
+    let bytes = read_capped(&path).map_err(|e| e.to_string())?;
+    if let Some(want) = &s.sha256 {
+        let got = sha256_hex(&bytes);
+        if &got != want {
+            return Err(format!(
+                "the file changed since it was annotated (sha256 {got} on disk, {want} in the journal); annotate it again"
+            ));
+        }
+    }
+    let img = decode_rgb(&path, &bytes).map_err(|e| e.to_string())?;
     if s.size != (0, 0) && img.dimensions() != s.size {
         return Err(format!(
             "image is {}x{} but the journal says {}x{} (its marks would be misplaced)",

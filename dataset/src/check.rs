@@ -26,6 +26,13 @@ impl CheckReport {
 
 /// Check the dataset at `dir`. Runs on the current rayon pool (hashing is parallel).
 pub fn check(dir: &Path) -> CheckReport {
+    check_with(dir, true)
+}
+
+/// [`check`], optionally without hashing the images (`corridor train --no-verify` on huge sets):
+/// metadata.csv and judgments.csv are still hashed, every image must exist and be non-empty, and
+/// every split invariant is checked.
+pub fn check_with(dir: &Path, hash_images: bool) -> CheckReport {
     use rayon::prelude::*;
     let mut report = CheckReport::default();
     let manifest_path = dir.join("dataset.json");
@@ -40,9 +47,10 @@ pub fn check(dir: &Path) -> CheckReport {
     let listed: Vec<(&String, &String)> = manifest.files.iter().collect();
     let hashed: Vec<Option<String>> = listed
         .par_iter()
-        .map(|(rel, want)| match sha256_file(&dir.join(rel)) {
-            Ok(got) if &got == *want => None,
-            Ok(got) => Some(format!("{rel}: sha256 {got} does not match dataset.json ({want})")),
+        .map(|(rel, want)| match sha256_file_unless(hash_images || !rel.starts_with("images/"), &dir.join(rel)) {
+            Ok(None) => None,
+            Ok(Some(got)) if &got == *want => None,
+            Ok(Some(got)) => Some(format!("{rel}: sha256 {got} does not match dataset.json ({want})")),
             Err(e) => Some(format!("{rel}: listed in dataset.json but unreadable: {e}")),
         })
         .collect();
@@ -122,6 +130,18 @@ pub fn check(dir: &Path) -> CheckReport {
 }
 
 /// Every file under `dir`, as `/`-separated paths relative to `root`.
+/// The sha256 of `path` when `hash`, else only a check that it is a non-empty file.
+fn sha256_file_unless(hash: bool, path: &Path) -> Result<Option<String>, String> {
+    if hash {
+        return sha256_file(path).map(Some).map_err(|e| e.to_string());
+    }
+    match std::fs::metadata(path) {
+        Ok(m) if m.is_file() && m.len() > 0 => Ok(None),
+        Ok(_) => Err(format!("{}: empty or not a file", path.display())),
+        Err(e) => Err(format!("{}: {e}", path.display())),
+    }
+}
+
 fn walk(root: &Path, dir: &Path, out: &mut Vec<String>) {
     let Ok(entries) = std::fs::read_dir(dir) else { return };
     for e in entries.flatten() {

@@ -63,6 +63,13 @@ pub fn run(source_dir: &Path, out: &Path, cfg: &PipelineConfig) -> Result<Pipeli
 
     eprintln!("[2/3] train  {} epochs of {:?} at {} px → {}", cfg.epochs, cfg.model, cfg.input_size, run_dir.display());
     if cfg.force && run_dir.exists() {
+        // Only ever delete what a corridor training wrote.
+        if !run_dir.join("config.json").is_file() {
+            bail!(
+                "{} is not a corridor run (no config.json); remove it yourself or choose another --out",
+                run_dir.display()
+            );
+        }
         std::fs::remove_dir_all(&run_dir).with_context(|| format!("removing {}", run_dir.display()))?;
     }
     let tcfg = TrainConfig {

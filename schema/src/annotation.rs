@@ -187,12 +187,24 @@ pub fn read_journal(path: &Path) -> Result<Journal, SchemaError> {
 /// [`read_journal`] on bytes already in memory; `path` only names the source in errors.
 pub fn parse_journal(path: &Path, bytes: &[u8]) -> Journal {
     let mut journal = Journal::default();
-    let text = String::from_utf8_lossy(bytes);
-    let ends_with_newline = text.ends_with('\n');
-    let lines: Vec<&str> = text.split('\n').collect();
+    let ends_with_newline = bytes.ends_with(b"\n");
+    let lines: Vec<&[u8]> = bytes.split(|&b| b == b'\n').collect();
     let n = lines.len();
-    for (i, line) in lines.into_iter().enumerate() {
+    for (i, raw) in lines.into_iter().enumerate() {
         let line_no = i as u64 + 1;
+        let last = i + 1 == n && !ends_with_newline;
+        // Never decode lossily: a record with a replaced byte would silently name another file.
+        let line = match std::str::from_utf8(raw) {
+            Ok(l) => l,
+            Err(e) => {
+                if last {
+                    journal.torn_tail = true;
+                }
+                let msg = format!("invalid UTF-8 at byte {} of the line; line ignored", e.valid_up_to() + 1);
+                journal.errors.push(Located::new(path, Some(line_no), msg));
+                continue;
+            }
+        };
         let trimmed = line.trim();
         if trimmed.is_empty() {
             continue;
@@ -200,7 +212,6 @@ pub fn parse_journal(path: &Path, bytes: &[u8]) -> Journal {
         match parse_record(trimmed) {
             Ok(r) => journal.records.push((line_no, r)),
             Err(msg) => {
-                let last = i + 1 == n && !ends_with_newline;
                 if last {
                     journal.torn_tail = true;
                 }
@@ -215,6 +226,21 @@ pub fn parse_journal(path: &Path, bytes: &[u8]) -> Journal {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn invalid_utf8_is_named_not_decoded_lossily() {
+        let good = r#"{"schema_version":1,"image":"a.png","sha256":"00","width":224,"height":224,"annotator":"ann","time":"2026-01-01T00:00:00Z","status":"unreliable"}"#;
+        let mut bytes = format!("{good}\n").into_bytes();
+        bytes.extend(
+            good.replace("a.png", "b\u{e9}.png").into_bytes().iter().map(|&b| if b == 0xC3 { 0xFF } else { b }),
+        );
+        bytes.push(b'\n');
+        let j = parse_journal(Path::new("j.jsonl"), &bytes);
+        assert_eq!(j.records.len(), 1);
+        assert_eq!(j.errors.len(), 1);
+        let e = j.errors[0].to_string();
+        assert!(e.starts_with("j.jsonl:2: invalid UTF-8 at byte"), "{e}");
+    }
 
     fn line(extra: &str) -> String {
         format!(

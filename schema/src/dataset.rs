@@ -95,7 +95,11 @@ pub fn read_metadata(path: &Path) -> Result<Vec<MetadataRow>, SchemaError> {
             (Split::Unreliable, _) => {}
             (_, None) => return Err(SchemaError::at(path, line, format!("`{}` has no omega", r.file_name))),
             (_, Some(w)) if !w.is_finite() => {
-                return Err(SchemaError::at(path, line, format!("`{}` has non-finite omega", r.file_name)));
+                return Err(SchemaError::at(
+                    path,
+                    line,
+                    format!("`{}` has non-finite value {w} in omega", r.file_name),
+                ));
             }
             _ => {}
         }
@@ -117,6 +121,21 @@ pub struct AugmentRow {
 }
 
 pub const AUGMENT_COLUMNS: &[&str] = &["file_name", "source_id", "noise", "noise_params", "omega"];
+
+/// Read augment.csv: ω finite and noise_params a JSON object on every row.
+pub fn read_augment(path: &Path) -> Result<Vec<AugmentRow>, SchemaError> {
+    let rows: Vec<AugmentRow> = crate::io::read_csv(path, AUGMENT_COLUMNS)?;
+    for (i, r) in rows.iter().enumerate() {
+        let line = Some(i as u64 + 2);
+        if !r.omega.is_finite() {
+            return Err(SchemaError::at(path, line, format!("non-finite value {} in omega", r.omega)));
+        }
+        if serde_json::from_str::<serde_json::Map<String, serde_json::Value>>(&r.noise_params).is_err() {
+            return Err(SchemaError::at(path, line, format!("noise_params of `{}` is not a JSON object", r.file_name)));
+        }
+    }
+    Ok(rows)
+}
 
 /// `dataset.json`: what was built, from what, and the checksum of every file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -5,13 +5,22 @@ use crate::error::SchemaError;
 use image::{ImageDecoder, ImageReader, RgbImage};
 use std::path::Path;
 
-/// Refuse images above this many pixels (a 30000×30000 PNG header would ask for 2.7 GB).
-pub const MAX_PIXELS: u64 = 64_000_000;
+/// Refuse images above this many pixels before allocating any: a 30000×30000 PNG header would
+/// ask for 2.7 GB. 120 MP lets a genuine 108 MP phone photo (12000×9000) through; the memory
+/// budget is 3 bytes per pixel for the RGB8 result (≤ 360 MB) plus the decoder's own buffer of
+/// the same order, per image being decoded (one per worker thread).
+pub const MAX_PIXELS: u64 = 120_000_000;
 /// Refuse files above this size.
 pub const MAX_FILE_BYTES: u64 = 100 * 1024 * 1024;
 
 /// Read an image file as RGB8, upright (EXIF orientation applied), within the caps above.
 pub fn load_rgb(path: &Path) -> Result<RgbImage, SchemaError> {
+    let bytes = read_capped(path)?;
+    decode_rgb(path, &bytes)
+}
+
+/// A file's bytes, refusing empty files and files over [`MAX_FILE_BYTES`] before reading them.
+pub fn read_capped(path: &Path) -> Result<Vec<u8>, SchemaError> {
     let meta = std::fs::metadata(path).map_err(|e| SchemaError::io(path, e))?;
     if meta.len() == 0 {
         return Err(SchemaError::at(path, None, "empty file (0 bytes)"));
@@ -23,11 +32,35 @@ pub fn load_rgb(path: &Path) -> Result<RgbImage, SchemaError> {
             format!("file is {} bytes, over the {MAX_FILE_BYTES}-byte limit", meta.len()),
         ));
     }
+    std::fs::read(path).map_err(|e| SchemaError::io(path, e))
+}
+
+/// Whether JPEG bytes end with the end-of-image marker (FF D9), allowing trailing padding. The
+/// decoder fills whatever a truncated file lacks with grey and reports success, so a photo cut
+/// short by a failed copy would otherwise be trained on as ~95 % grey with its label.
+fn jpeg_is_complete(bytes: &[u8]) -> bool {
+    let end = bytes.iter().rposition(|&b| b != 0 && b != b'\n' && b != b'\r' && b != b' ').map_or(0, |i| i + 1);
+    let body = &bytes[..end];
+    // A trailer after EOI (some cameras append one) is fine as long as a marker closes the image
+    // near the end; a file whose last EOI is an embedded thumbnail's is not.
+    match body.windows(2).rposition(|w| w == [0xFF, 0xD9]) {
+        Some(i) => i + 2 == body.len() || i > body.len() / 2,
+        None => false,
+    }
+}
+
+/// Decode `bytes` (the contents of `path`, named in errors) as RGB8, upright, within the caps.
+pub fn decode_rgb(path: &Path, bytes: &[u8]) -> Result<RgbImage, SchemaError> {
     let bad = |e: image::ImageError| SchemaError::at(path, None, format!("cannot decode image: {e}"));
-    let reader = ImageReader::open(path)
-        .map_err(|e| SchemaError::io(path, e))?
-        .with_guessed_format()
-        .map_err(|e| SchemaError::io(path, e))?;
+    let reader =
+        ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format().map_err(|e| SchemaError::io(path, e))?;
+    if reader.format() == Some(image::ImageFormat::Jpeg) && !jpeg_is_complete(bytes) {
+        return Err(SchemaError::at(
+            path,
+            None,
+            "cannot decode image: JPEG data ends prematurely (no end-of-image marker: the file is truncated)",
+        ));
+    }
     let mut decoder = reader.into_decoder().map_err(bad)?;
     let (w, h) = decoder.dimensions();
     if u64::from(w) * u64::from(h) > MAX_PIXELS {
@@ -89,7 +122,27 @@ mod tests {
         }
         std::fs::write(&huge, &png).unwrap();
         let e = load_rgb(&huge).unwrap_err().to_string();
-        assert!(e.contains("30000x30000, over the 64000000-pixel limit"), "{e}");
+        assert!(e.contains("30000x30000, over the 120000000-pixel limit"), "{e}");
+    }
+
+    /// A JPEG cut short decodes "successfully" as mostly grey in the decoder; we refuse it.
+    #[test]
+    fn a_truncated_jpeg_is_an_error_naming_the_file() {
+        let dir = tempfile::tempdir().unwrap();
+        let img = image::RgbImage::from_fn(64, 48, |x, y| image::Rgb([(x * 4) as u8, (y * 5) as u8, 90]));
+        let mut bytes = Vec::new();
+        img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Jpeg).unwrap();
+        let full = dir.path().join("full.jpg");
+        std::fs::write(&full, &bytes).unwrap();
+        assert_eq!(load_rgb(&full).unwrap().dimensions(), (64, 48));
+        // Trailing padding after the end-of-image marker is fine.
+        let padded = dir.path().join("padded.jpg");
+        std::fs::write(&padded, [&bytes[..], &[0u8; 16]].concat()).unwrap();
+        assert!(load_rgb(&padded).is_ok());
+        let cut = dir.path().join("cut.jpg");
+        std::fs::write(&cut, &bytes[..bytes.len() * 2 / 3]).unwrap();
+        let e = load_rgb(&cut).unwrap_err().to_string();
+        assert!(e.contains("cut.jpg") && e.contains("ends prematurely"), "{e}");
     }
 
     #[test]

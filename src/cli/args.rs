@@ -27,6 +27,13 @@ impl ThreadsArg {
     }
 }
 
+/// On Ctrl-C, ask a running `build` to stop: it finishes the image in hand, removes its staging
+/// folder and exits 1 — nothing half-written is left under the dataset's name.
+pub fn stop_builds_on_ctrl_c() {
+    // A second handler (pipeline → build) is refused by ctrlc; the first one already does this.
+    let _ = ctrlc::set_handler(corridor_dataset::build::interrupt);
+}
+
 /// Parse `U,V` (either may be negative or fractional: points may lie outside the frame).
 pub fn parse_point(s: &str) -> Result<[f64; 2], String> {
     let (a, b) = s.split_once(',').ok_or_else(|| format!("expected U,V (e.g. 150,100), got `{s}`"))?;

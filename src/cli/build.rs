@@ -59,6 +59,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         progress: true,
     };
     let t = Instant::now();
+    super::args::stop_builds_on_ctrl_c();
     let summary = a.threads.pool()?.install(|| build(&a.source_dir, &a.out, &opts))?;
     eprint!("{}", summary.render());
     eprintln!("built in {:.1} s", t.elapsed().as_secs_f64());

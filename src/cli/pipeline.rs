@@ -52,6 +52,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         seed: a.seed,
         force: a.force,
     };
+    super::args::stop_builds_on_ctrl_c();
     let outcome = corridor_pipeline::run(&a.source_dir, &a.out, &cfg)?;
     println!("report: {}", outcome.report_html.display());
     for line in &outcome.summary {

@@ -34,6 +34,10 @@ cargo run --release --features cuda -- train dataset --out runs/gpu --device cud
 pub struct Args {
     /// The dataset folder (metadata.csv, dataset.json, images/), as `corridor build` writes it
     pub dataset: PathBuf,
+    /// Skip hashing the images before training (metadata, splits and file presence are still
+    /// checked): for huge datasets already verified with `corridor check`
+    #[arg(long)]
+    pub no_verify: bool,
     /// The run folder to create (or to continue with --resume)
     #[arg(long)]
     pub out: PathBuf,
@@ -80,6 +84,20 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
+    // Never train on a dataset that `corridor check` rejects (a leak, a changed file).
+    let report = corridor_dataset::check::check_with(&a.dataset, !a.no_verify);
+    if !report.ok() {
+        let n = report.problems.len();
+        let shown: Vec<&str> = report.problems.iter().take(10).map(String::as_str).collect();
+        anyhow::bail!(
+            "{} fails its check ({n} problem{}), not training on it:\n  {}{}\nrebuild it with `corridor build`, or see `corridor check {}`",
+            a.dataset.display(),
+            if n == 1 { "" } else { "s" },
+            shown.join("\n  "),
+            if n > 10 { "\n  …" } else { "" },
+            a.dataset.display()
+        );
+    }
     let cfg = TrainConfig {
         model: match a.model {
             ModelArg::Resnet18 => ModelKind::Resnet18,

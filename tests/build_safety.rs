@@ -1,0 +1,220 @@
+//! Issue 17: `corridor build` never destroys a user's work and never builds data that is not
+//! what the journal says. Each test here failed before the fix (the build deleted its own source
+//! with `--out SRC --force`, trusted the journal's paths and hashes, decoded truncated JPEGs as
+//! grey, accepted `--folds` larger than the set, and left the staging folders of killed builds).
+
+use std::collections::BTreeMap;
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::Duration;
+
+fn corridor(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_corridor")).args(args).output().expect("run corridor")
+}
+
+fn err(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn p(path: &Path) -> &str {
+    path.to_str().unwrap()
+}
+
+/// A small synthetic source (images/ + annotations.jsonl with real sha256s + judgments.csv).
+fn source(dir: &Path, count: u32) -> PathBuf {
+    let src = dir.join("src");
+    let o = corridor(&["synth", "--out", p(&src), "--count", &count.to_string(), "--seed", "4", "--size", "64x48"]);
+    assert!(o.status.success(), "{}", err(&o));
+    src
+}
+
+/// Every file under `dir` with its bytes.
+fn tree(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
+    fn walk(dir: &Path, out: &mut BTreeMap<PathBuf, Vec<u8>>) {
+        for e in fs::read_dir(dir).unwrap().flatten() {
+            let path = e.path();
+            if path.is_dir() {
+                walk(&path, out);
+            } else {
+                out.insert(path.clone(), fs::read(&path).unwrap());
+            }
+        }
+    }
+    let mut out = BTreeMap::new();
+    walk(dir, &mut out);
+    out
+}
+
+fn leftovers(parent: &Path) -> Vec<String> {
+    fs::read_dir(parent)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .filter(|n| n.contains(".tmp-") || n.contains(".old-"))
+        .collect()
+}
+
+#[test]
+fn out_equal_to_inside_or_around_the_source_is_refused_and_the_source_survives() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = source(dir.path(), 6);
+    let before = tree(&src);
+    let inside = src.join("images").join("ds");
+    let dotted = src.join("images").join("..");
+    for out in [src.clone(), dotted, inside, dir.path().to_path_buf()] {
+        let o = corridor(&["build", p(&src), "--out", p(&out), "--force"]);
+        assert_eq!(o.status.code(), Some(1), "--out {}: {}", out.display(), err(&o));
+        let e = err(&o);
+        assert!(e.contains("source folder") || e.contains("contains the source"), "{e}");
+        assert_eq!(tree(&src), before, "the source changed after --out {}", out.display());
+    }
+}
+
+#[test]
+fn force_replaces_only_a_corridor_dataset() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = source(dir.path(), 8);
+    let thesis = dir.path().join("thesis");
+    fs::create_dir_all(&thesis).unwrap();
+    fs::write(thesis.join("chapter1.tex"), "years of work").unwrap();
+    let o = corridor(&["build", p(&src), "--out", p(&thesis), "--force"]);
+    assert_eq!(o.status.code(), Some(1), "{}", err(&o));
+    assert!(err(&o).contains("not a corridor dataset"), "{}", err(&o));
+    assert_eq!(fs::read_to_string(thesis.join("chapter1.tex")).unwrap(), "years of work");
+
+    // A real dataset is replaced.
+    let ds = dir.path().join("ds");
+    assert!(corridor(&["build", p(&src), "--out", p(&ds)]).status.success());
+    let o = corridor(&["build", p(&src), "--out", p(&ds), "--force", "--seed", "3"]);
+    assert!(o.status.success(), "{}", err(&o));
+    assert!(corridor(&["check", p(&ds)]).status.success());
+    assert!(leftovers(dir.path()).is_empty(), "{:?}", leftovers(dir.path()));
+}
+
+#[test]
+fn a_replaced_photo_and_paths_outside_the_folder_are_named_and_skipped() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = source(dir.path(), 8);
+    // A file outside the source folder, and journal records pointing at it both ways.
+    let secret = dir.path().join("secret.png");
+    image::RgbImage::from_pixel(64, 48, image::Rgb([200, 10, 10])).save(&secret).unwrap();
+    let journal = src.join("annotations.jsonl");
+    let text = fs::read_to_string(&journal).unwrap();
+    let first = text.lines().find(|l| l.contains("\"status\":\"annotated\"")).unwrap().to_string();
+    let rec: serde_json::Value = serde_json::from_str(&first).unwrap();
+    let image = rec["image"].as_str().unwrap().to_string();
+    let mut extra = String::new();
+    for (i, path) in ["../secret.png".to_string(), p(&secret).to_string()].iter().enumerate() {
+        let mut r = rec.clone();
+        r["image"] = serde_json::json!(path);
+        r["annotator"] = serde_json::json!(format!("evil{i}"));
+        extra += &format!("{r}\n");
+    }
+    fs::write(&journal, text + &extra).unwrap();
+    // Replace an annotated photo after annotation (same size, other content).
+    image::RgbImage::from_pixel(64, 48, image::Rgb([1, 2, 3])).save(src.join(&image)).unwrap();
+
+    let ds = dir.path().join("ds");
+    let o = corridor(&["build", p(&src), "--out", p(&ds)]);
+    assert!(o.status.success(), "{}", err(&o));
+    let e = err(&o);
+    assert!(e.contains(&format!("{image}: the file changed since it was annotated")), "{e}");
+    assert!(e.contains("../secret.png: path leaves the source folder"), "{e}");
+    assert!(e.contains(&format!("{}: path leaves the source folder", p(&secret))), "{e}");
+    let meta = fs::read_to_string(ds.join("metadata.csv")).unwrap();
+    let id = Path::new(&image).file_stem().unwrap().to_string_lossy().into_owned();
+    assert!(!meta.contains(&format!("images/{id}__")), "the changed photo was built:\n{meta}");
+    assert!(!meta.contains("secret"), "{meta}");
+}
+
+#[test]
+fn a_truncated_jpeg_is_skipped_by_name_not_built_as_grey() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = dir.path().join("src");
+    let o = corridor(&["synth", "--out", p(&src), "--count", "6", "--seed", "4", "--size", "64x48", "--format", "jpg"]);
+    assert!(o.status.success(), "{}", err(&o));
+    // Cut one annotated JPEG at 2/3 and record the cut file's hash (the annotator saw it so).
+    let journal = src.join("annotations.jsonl");
+    let text = fs::read_to_string(&journal).unwrap();
+    let line = text.lines().find(|l| l.contains("\"status\":\"annotated\"")).unwrap();
+    let rec: serde_json::Value = serde_json::from_str(line).unwrap();
+    let image = rec["image"].as_str().unwrap();
+    let bytes = fs::read(src.join(image)).unwrap();
+    let cut = &bytes[..bytes.len() * 2 / 3];
+    fs::write(src.join(image), cut).unwrap();
+    let sha = corridor_schema::image_io::sha256_hex(cut);
+    fs::write(&journal, text.replace(rec["sha256"].as_str().unwrap(), &sha)).unwrap();
+    let ds = dir.path().join("ds");
+    let o = corridor(&["build", p(&src), "--out", p(&ds)]);
+    assert!(o.status.success(), "{}", err(&o));
+    assert!(err(&o).contains(image) && err(&o).contains("ends prematurely"), "{}", err(&o));
+    // `corridor tvs` names it too, exit 1.
+    let o = corridor(&["tvs", p(&src.join(image))]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(err(&o).contains("ends prematurely"), "{}", err(&o));
+}
+
+#[test]
+fn more_folds_than_sources_is_an_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = source(dir.path(), 6);
+    let o = corridor(&["build", p(&src), "--out", p(&dir.path().join("ds")), "--folds", "50"]);
+    assert_eq!(o.status.code(), Some(1), "{}", err(&o));
+    assert!(err(&o).contains("--folds 50 is more than"), "{}", err(&o));
+    assert!(!dir.path().join("ds").exists());
+}
+
+/// SIGKILL (and SIGINT) a build at random moments: nothing but a complete dataset ever sits
+/// under the final name, and the rerun removes whatever the killed build left.
+#[test]
+fn killed_and_interrupted_builds_leave_nothing_half_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = source(dir.path(), 60);
+    let ds = dir.path().join("ds");
+    // How long one build takes here, to spread the kills over it.
+    let t = std::time::Instant::now();
+    assert!(corridor(&["build", p(&src), "--out", p(&ds), "--threads", "1"]).status.success());
+    let full = t.elapsed().as_millis().max(20) as u64;
+    fs::remove_dir_all(&ds).unwrap();
+    let mut rng = 0x2545_f491_4f6c_dd1du64;
+    let mut next = || {
+        rng ^= rng << 13;
+        rng ^= rng >> 7;
+        rng ^= rng << 17;
+        rng
+    };
+    for round in 0..12 {
+        let signal = if round % 2 == 0 { "-KILL" } else { "-INT" };
+        let mut args = vec!["build", p(&src), "--out", p(&ds), "--threads", "1"];
+        if ds.exists() {
+            args.push("--force");
+        }
+        let mut child = Command::new(env!("CARGO_BIN_EXE_corridor"))
+            .args(&args)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(next() % full));
+        let _ = Command::new("kill").arg(signal).arg(child.id().to_string()).status();
+        let status = child.wait().unwrap();
+        if signal == "-INT" && !status.success() {
+            // An interrupted build cleans up after itself at once.
+            assert!(leftovers(dir.path()).is_empty(), "round {round}: {:?}", leftovers(dir.path()));
+        }
+        if ds.exists() {
+            let o = corridor(&["check", p(&ds)]);
+            assert!(o.status.success(), "round {round} ({signal}): a half dataset under the final name: {}", err(&o));
+        }
+    }
+    // The rerun cleans what the SIGKILLed builds left and publishes a complete dataset.
+    let mut args = vec!["build", p(&src), "--out", p(&ds)];
+    if ds.exists() {
+        args.push("--force");
+    }
+    let o = corridor(&args);
+    assert!(o.status.success(), "{}", err(&o));
+    assert!(leftovers(dir.path()).is_empty(), "{:?}", leftovers(dir.path()));
+    assert!(corridor(&["check", p(&ds)]).status.success());
+}
