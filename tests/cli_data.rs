@@ -38,6 +38,8 @@ fn record(image: &str, status: Status, vp: Option<[f64; 2]>) -> String {
         median: vp.map(|[u, _]| [u - 6.0, f64::from(H)]),
         segments: None,
         intrinsics: None,
+        origin: None,
+        elapsed_ms: None,
         op: Default::default(),
     };
     serde_json::to_string(&r).unwrap()

@@ -21,9 +21,14 @@ pub struct LabelOutcome {
 /// The VP and median point of an annotated record, in pixels. Segment marks go through the
 /// least-squares construction; the median point is one image height below the VP.
 pub fn marks_to_pixels(r: &AnnotationRecord) -> Result<(Pixel, Pixel), String> {
-    match r.marks()? {
+    marks_pixels(&r.marks()?, r.height)
+}
+
+/// [`marks_to_pixels`] of marks on an image `height` pixels high.
+pub fn marks_pixels(marks: &Marks, height: u32) -> Result<(Pixel, Pixel), String> {
+    match marks {
         Marks::Points { vp, median } => Ok((Pixel::new(vp[0], vp[1]), Pixel::new(median[0], median[1]))),
-        Marks::Segments(s) => features_from_segments(&s.left, &s.right, &s.ceiling, f64::from(r.height))
+        Marks::Segments(s) => features_from_segments(&s.left, &s.right, &s.ceiling, f64::from(height))
             .map_err(|e| format!("segments: {e}")),
     }
 }

@@ -35,6 +35,35 @@ pub enum Op {
     Redo,
 }
 
+/// How the marks of an `annotated` record came about (DESIGN §4). Absent means `human`, so
+/// journals written before proposals existed read unchanged.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Origin {
+    /// The annotator's own clicks.
+    #[default]
+    Human,
+    /// A proposal (`proposals.jsonl`, TVS) accepted unchanged.
+    Proposal,
+    /// A proposal whose handles the annotator dragged before it was saved.
+    ProposalEdited,
+}
+
+impl Origin {
+    /// The JSON spelling (`human`, `proposal`, `proposal_edited`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Origin::Human => "human",
+            Origin::Proposal => "proposal",
+            Origin::ProposalEdited => "proposal_edited",
+        }
+    }
+}
+
+/// File name of the proposals inside a source folder (`corridor propose`): records in the
+/// journal's format with `annotator: "tvs"`. Never read as labels.
+pub const PROPOSALS_FILE: &str = "proposals.jsonl";
+
 /// Camera intrinsics in pixels (for the `normalized` labeling profile).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Intrinsics {
@@ -82,6 +111,13 @@ pub struct AnnotationRecord {
     pub intrinsics: Option<Intrinsics>,
     #[serde(default, skip_serializing_if = "is_set")]
     pub op: Op,
+    /// How the marks came about; `None` (absent) reads as [`Origin::Human`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub origin: Option<Origin>,
+    /// Active time (ms) the annotator had spent on the image when this record was written:
+    /// throughput and QA (`corridor stats`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub elapsed_ms: Option<u64>,
 }
 
 fn is_set(op: &Op) -> bool {
@@ -266,6 +302,24 @@ mod tests {
         assert_eq!(j.records.len(), 1);
         assert!(j.torn_tail);
         assert!(j.errors[0].to_string().contains("torn last line"));
+    }
+
+    #[test]
+    fn origin_and_elapsed_are_optional_and_round_trip() {
+        // An old record (no origin, no elapsed_ms) reads as human with no time.
+        let old = parse_record(&line(r#","status":"annotated","vp":[1,2],"median":[3,4]"#)).unwrap();
+        assert_eq!((old.origin, old.elapsed_ms), (None, None));
+        assert!(!serde_json::to_string(&old).unwrap().contains("origin"));
+        let new = parse_record(&line(
+            r#","status":"annotated","vp":[1,2],"median":[3,4],"origin":"proposal_edited","elapsed_ms":1520"#,
+        ))
+        .unwrap();
+        assert_eq!((new.origin, new.elapsed_ms), (Some(Origin::ProposalEdited), Some(1520)));
+        let text = serde_json::to_string(&new).unwrap();
+        assert!(text.contains(r#""origin":"proposal_edited""#) && text.contains(r#""elapsed_ms":1520"#), "{text}");
+        assert_eq!(parse_record(&text).unwrap(), new);
+        let bad = parse_record(&line(r#","status":"skipped","origin":"robot""#)).unwrap_err();
+        assert!(bad.contains("unknown variant `robot`"), "{bad}");
     }
 
     #[test]

@@ -8,6 +8,7 @@
 pub mod annotation;
 pub mod dataset;
 pub mod error;
+pub mod folder;
 pub mod image_io;
 pub mod io;
 pub mod judgment;
@@ -15,7 +16,7 @@ pub mod labels;
 pub mod metrics;
 pub mod truth;
 
-pub use annotation::{AnnotationRecord, Intrinsics, Marks, Op, Segments, Status, read_journal};
+pub use annotation::{AnnotationRecord, Intrinsics, Marks, Op, Origin, PROPOSALS_FILE, Segments, Status, read_journal};
 pub use dataset::{AugmentRow, DatasetManifest, MetadataRow, Noise, Split};
 pub use error::{Located, SchemaError};
 pub use judgment::{Choice, JudgmentRow};

@@ -211,6 +211,8 @@ pub fn annotation(it: &Item, sha256: String) -> AnnotationRecord {
         median,
         segments,
         intrinsics: Some(t.intrinsics),
+        origin: None,
+        elapsed_ms: None,
         op: Op::Set,
     }
 }
