@@ -7,7 +7,7 @@
 //! its exact inverse from the press position (f32 screen points → f64 pixels), so a click at 4×
 //! lands within 1/4 screen point / scale of where the cursor was.
 
-use crate::session::{Draft, Handle, MarkMode, Side};
+use crate::draft::{Draft, Handle, MarkMode, Side};
 use corridor_core::camera::Pixel;
 use egui::{Align2, Color32, FontId, Pos2, Rect, Sense, Shape, Stroke, Vec2, pos2, vec2};
 
@@ -145,6 +145,16 @@ pub struct CanvasInput<'a> {
     /// Marks the canvas may be clicked for (false in judge mode).
     pub editable: bool,
     pub placeholder: &'a str,
+    /// The draft is a proposal on offer: drawn dashed, labelled, with the edges it came from.
+    pub proposal: Option<ProposalOverlay<'a>>,
+}
+
+/// How a proposal on offer is drawn.
+pub struct ProposalOverlay<'a> {
+    /// Shown by the VP, e.g. "proposal (tvs) ω +0.82 · Enter accepts".
+    pub label: String,
+    /// The floor–wall edges TVS used.
+    pub edges: Option<&'a corridor_schema::Segments>,
 }
 
 pub struct CanvasOutput {
@@ -168,13 +178,14 @@ pub fn show(ui: &mut egui::Ui, view: &mut View, inter: &mut Interaction, input: 
     painter.rect_filled(rect, 0.0, Color32::from_gray(28));
     let mut out = CanvasOutput { events: Vec::new(), hover_image: None, rect, mapping: None };
     let Some(size) = input.size else {
-        painter.text(
-            rect.center(),
-            Align2::CENTER_CENTER,
-            input.placeholder,
+        // Wrapped: a decode error names a path and can be long.
+        let galley = painter.layout(
+            input.placeholder.to_string(),
             FontId::proportional(18.0),
             Color32::GRAY,
+            (rect.width() - 40.0).max(100.0),
         );
+        painter.galley(rect.center() - galley.size() / 2.0, galley, Color32::GRAY);
         return out;
     };
 
@@ -363,6 +374,29 @@ fn extended(a: Pos2, b: Pos2, rect: Rect) -> Option<[Pos2; 2]> {
     Some([a - u * reach, a + u * reach])
 }
 
+/// The part of segment `a`–`b` inside `rect` (Liang–Barsky), `None` when it misses it.
+pub fn clip_segment(a: Pos2, b: Pos2, rect: Rect) -> Option<[Pos2; 2]> {
+    let d = b - a;
+    let (mut t0, mut t1) = (0.0f32, 1.0f32);
+    for (p, q) in [
+        (-d.x, a.x - rect.left()),
+        (d.x, rect.right() - a.x),
+        (-d.y, a.y - rect.top()),
+        (d.y, rect.bottom() - a.y),
+    ] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return None;
+            }
+        } else if p < 0.0 {
+            t0 = t0.max(q / p);
+        } else {
+            t1 = t1.min(q / p);
+        }
+    }
+    (t0 <= t1).then(|| [a + d * t0, a + d * t1])
+}
+
 fn handle_dot(painter: &egui::Painter, p: Pos2, color: Color32) {
     painter.circle_stroke(p, 6.0, Stroke::new(2.0, Color32::BLACK));
     painter.circle_stroke(p, 6.0, Stroke::new(1.5, color));
@@ -401,13 +435,39 @@ fn draw_marks(
             offscreen_marker(p, r, at, c, l);
         }
     };
+    if let Some(p) = &input.proposal
+        && let Some(edges) = p.edges
+    {
+        let faint = |c: Color32| Stroke::new(1.5, Color32::from_rgba_unmultiplied(c.r(), c.g(), c.b(), 150));
+        for (segs, color) in [(&edges.left, LEFT_COLOR), (&edges.right, RIGHT_COLOR)] {
+            for s in segs.iter() {
+                painter.line_segment([m.to_screen([s[0], s[1]]), m.to_screen([s[2], s[3]])], faint(color));
+            }
+        }
+    }
     if let Some((vp, med)) = input.live {
         let a = m.to_screen([vp.u, vp.v]);
         let b = m.to_screen([med.u, med.v]);
         if let Some([p, q]) = extended(a, b, rect) {
-            painter.line_segment([p, q], Stroke::new(2.0, LINE_COLOR));
+            if input.proposal.is_some() {
+                // Clipped to the canvas: thousands of dashes off-screen would cost frames.
+                if let Some(pq) = clip_segment(p, q, rect) {
+                    painter.add(Shape::dashed_line(&pq, Stroke::new(2.0, LINE_COLOR), 10.0, 6.0));
+                }
+            } else {
+                painter.line_segment([p, q], Stroke::new(2.0, LINE_COLOR));
+            }
         }
         painter.circle_stroke(a, 9.0, Stroke::new(2.0, LINE_COLOR));
+        if let (Some(p), true) = (&input.proposal, edge_markers) {
+            painter.text(
+                a + vec2(12.0, -12.0),
+                Align2::LEFT_BOTTOM,
+                &p.label,
+                FontId::proportional(14.0),
+                LINE_COLOR,
+            );
+        }
         offscreen_marker(painter, rect, a, LINE_COLOR, "VP");
         // Edge extensions toward the VP, so a user sees how well the edges agree.
         if let Some(d) = input.draft
@@ -504,6 +564,14 @@ mod tests {
 
     fn rect() -> Rect {
         Rect::from_min_size(pos2(10.0, 20.0), vec2(400.0, 300.0))
+    }
+
+    #[test]
+    fn clipping_keeps_the_part_inside_the_canvas() {
+        let r = rect(); // x 10..410, y 20..320
+        let [p, q] = clip_segment(pos2(-1000.0, 100.0), pos2(1000.0, 100.0), r).unwrap();
+        assert_eq!((p, q), (pos2(10.0, 100.0), pos2(410.0, 100.0)));
+        assert!(clip_segment(pos2(0.0, 0.0), pos2(5.0, 500.0), r).is_none());
     }
 
     #[test]

@@ -21,6 +21,10 @@ pub enum Action {
     ZoomIn,
     ZoomOut,
     Help,
+    /// Accept the proposal unchanged and go to the next image without a decision.
+    Accept,
+    /// Show / hide the review grid.
+    ReviewGrid,
     Left,
     Right,
     Unsure,
@@ -61,6 +65,18 @@ pub const ANNOTATE_KEYS: &[Binding] = &[
         keys: &[(NONE, Key::ArrowLeft), (NONE, Key::A), (NONE, Key::PageUp)],
         label: "Left / A / PgUp",
         text: "previous image",
+    },
+    Binding {
+        action: Action::Accept,
+        keys: &[(NONE, Key::Enter)],
+        label: "Enter",
+        text: "accept the dashed proposal as it is and go to the next image without a decision",
+    },
+    Binding {
+        action: Action::ReviewGrid,
+        keys: &[(NONE, Key::G)],
+        label: "G",
+        text: "review grid: every image with its marks and ω, sortable by disagreement",
     },
     Binding {
         action: Action::NextUnannotated,
@@ -122,8 +138,8 @@ pub const ANNOTATE_KEYS: &[Binding] = &[
 
 /// Mouse actions, listed in the overlay under the keys.
 pub const ANNOTATE_MOUSE: &[(&str, &str)] = &[
-    ("click", "place the VP, then a median-line point below it (or an edge end)"),
-    ("drag a handle", "move a point; saved when released"),
+    ("click", "place the VP, then a median-line point below it (or an edge end); replaces a proposal"),
+    ("drag a handle", "move a point (also a proposal's); saved when released"),
     ("drag empty canvas / right / middle drag", "pan"),
     ("wheel", "zoom around the cursor"),
 ];

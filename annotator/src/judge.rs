@@ -38,6 +38,8 @@ pub struct JudgeSession {
     /// A torn last row found (and cut off) on open, for the UI to report.
     pub repaired: Option<String>,
     pub save_error: Option<String>,
+    /// One window per (folder, judge): held until the session is dropped.
+    _lock: crate::lock::FolderLock,
 }
 
 /// The pass and position of the next image to judge.
@@ -102,6 +104,7 @@ fn repair_torn_tail(path: &Path) -> Result<Option<String>> {
 
 impl JudgeSession {
     pub fn open(dir: &Path, annotator: &str, base_seed: Option<u64>) -> Result<JudgeSession> {
+        let lock = crate::lock::lock_folder(dir, annotator)?;
         let images = unreliable_images(dir)?;
         let path = dir.join(JUDGMENTS_FILE);
         let mut repaired = None;
@@ -122,6 +125,7 @@ impl JudgeSession {
             base_seed,
             repaired,
             save_error: None,
+            _lock: lock,
         };
         s.plan_passes();
         Ok(s)

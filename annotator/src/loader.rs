@@ -36,13 +36,31 @@ pub struct Decoded {
     pub decode_ms: f64,
 }
 
+/// Why an image could not be shown, and what its file still tells.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoadFailure {
+    /// The decoder's error, naming the file.
+    pub message: String,
+    /// Size from the file's header and hash of its bytes, when both can be read (a truncated
+    /// JPEG keeps its header): enough to journal the image as unreliable or skipped.
+    pub meta: Option<ImageMeta>,
+}
+
+impl std::fmt::Display for LoadFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.message)
+    }
+}
+
 /// One finished job: the image index and what came out.
-pub type LoadResult = (usize, Result<Decoded, String>);
+pub type LoadResult = (usize, Result<Decoded, LoadFailure>);
 
 struct Job {
     index: usize,
     path: PathBuf,
     max_side: usize,
+    /// Cut full-resolution tiles (the canvas) or only the overview (the review grid's thumbnails).
+    tiles: bool,
 }
 
 #[derive(Default)]
@@ -59,6 +77,7 @@ struct Shared {
 /// The decoding service. Dropping it stops the workers after their current job.
 pub struct Loader {
     paths: Vec<PathBuf>,
+    tiles: bool,
     shared: Arc<Shared>,
     results: Receiver<LoadResult>,
     in_flight: HashSet<usize>,
@@ -68,6 +87,15 @@ impl Loader {
     /// Start `threads` workers for the images at `paths`; `notify` is called after every finished
     /// job (the UI passes `ctx.request_repaint`).
     pub fn new(paths: Vec<PathBuf>, threads: usize, notify: Arc<dyn Fn() + Send + Sync>) -> Loader {
+        Loader::start(paths, threads, notify, true)
+    }
+
+    /// A loader of thumbnails: each image only as its overview within `max_side` (no tiles).
+    pub fn thumbnails(paths: Vec<PathBuf>, threads: usize, notify: Arc<dyn Fn() + Send + Sync>) -> Loader {
+        Loader::start(paths, threads, notify, false)
+    }
+
+    fn start(paths: Vec<PathBuf>, threads: usize, notify: Arc<dyn Fn() + Send + Sync>, tiles: bool) -> Loader {
         let shared = Arc::new(Shared { queue: Mutex::new(Queue::default()), wake: Condvar::new() });
         let (tx, rx) = channel();
         for _ in 0..threads.max(1) {
@@ -76,7 +104,7 @@ impl Loader {
             let notify = Arc::clone(&notify);
             std::thread::spawn(move || worker(&shared, &tx, notify.as_ref()));
         }
-        Loader { paths, shared, results: rx, in_flight: HashSet::new() }
+        Loader { paths, tiles, shared, results: rx, in_flight: HashSet::new() }
     }
 
     /// Ask for these images, most urgent first, skipping `have` (already cached). Replaces any
@@ -90,7 +118,7 @@ impl Loader {
         let mut queued = HashSet::new();
         for &i in order {
             if i < self.paths.len() && !have(i) && !self.in_flight.contains(&i) && queued.insert(i) {
-                q.jobs.push_back(Job { index: i, path: self.paths[i].clone(), max_side });
+                q.jobs.push_back(Job { index: i, path: self.paths[i].clone(), max_side, tiles: self.tiles });
             }
         }
         // Queued or running: in flight until its result is polled.
@@ -157,10 +185,11 @@ fn color_image(img: &image::RgbImage) -> egui::ColorImage {
 
 /// Decode one image: overview, tiles (each within the GPU's `max_side`) and the journal's
 /// metadata. The marks always stay in the original pixel frame, `meta.width × meta.height`.
-fn decode(job: &Job) -> Result<Decoded, String> {
+fn decode(job: &Job) -> Result<Decoded, LoadFailure> {
     let t0 = Instant::now();
-    let rgb = load_rgb(&job.path).map_err(|e| e.to_string())?;
-    let sha256 = sha256_file(&job.path).map_err(|e| e.to_string())?;
+    let fail = |message: String| LoadFailure { message, meta: header_meta(&job.path) };
+    let rgb = load_rgb(&job.path).map_err(|e| fail(e.to_string()))?;
+    let sha256 = sha256_file(&job.path).map_err(|e| fail(e.to_string()))?;
     let (width, height) = rgb.dimensions();
     let limit = u32::try_from(job.max_side).unwrap_or(u32::MAX).max(1);
     let (ov_side, tile) = (OVERVIEW_SIDE.min(limit), TILE_SIDE.min(limit));
@@ -171,7 +200,7 @@ fn decode(job: &Job) -> Result<Decoded, String> {
         let (w, h) = ((f64::from(width) * k).round().max(1.0) as u32, (f64::from(height) * k).round().max(1.0) as u32);
         let small = image::imageops::resize(&rgb, w, h, image::imageops::FilterType::Triangle);
         let mut tiles = Vec::new();
-        for v0 in (0..height).step_by(tile as usize) {
+        for v0 in (0..height).step_by(tile as usize).filter(|_| job.tiles) {
             for u0 in (0..width).step_by(tile as usize) {
                 let (u1, v1) = ((u0 + tile).min(width), (v0 + tile).min(height));
                 let part = image::imageops::crop_imm(&rgb, u0, v0, u1 - u0, v1 - v0).to_image();
@@ -186,6 +215,13 @@ fn decode(job: &Job) -> Result<Decoded, String> {
         meta: ImageMeta { sha256, width, height },
         decode_ms: t0.elapsed().as_secs_f64() * 1e3,
     })
+}
+
+/// Size (from the header) and hash of a file that did not decode, if both can be read.
+fn header_meta(path: &std::path::Path) -> Option<ImageMeta> {
+    let (width, height) = image::ImageReader::open(path).ok()?.with_guessed_format().ok()?.into_dimensions().ok()?;
+    let sha256 = sha256_file(path).ok()?;
+    (width > 0 && height > 0).then_some(ImageMeta { sha256, width, height })
 }
 
 /// The order to load in around image `current` of `n`: it, the next two, then the previous one.
@@ -283,7 +319,7 @@ impl TextureCache {
                 Some(d.meta)
             }
             Err(e) => {
-                self.errors.insert(index, e);
+                self.errors.insert(index, e.message);
                 None
             }
         }
@@ -349,8 +385,24 @@ mod tests {
         assert_eq!(px.size, [8, 4]);
         assert_eq!(px.pixels[0], egui::Color32::from_rgb(r[0] as u8, r[1] as u8, 30));
         let err = got[1].1.as_ref().err().unwrap();
-        assert!(err.contains("b.png"), "{err}");
+        assert!(err.message.contains("b.png"), "{err}");
+        assert_eq!(err.meta, None, "no header, no size");
         assert!(!l.is_pending(0) && !l.is_pending(1));
+    }
+
+    #[test]
+    fn a_truncated_png_fails_naming_the_file_but_keeps_its_header_size() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("cut.png");
+        let img = image::RgbImage::from_fn(64, 48, |u, v| image::Rgb([(u * 4) as u8, (v * 5) as u8, (u ^ v) as u8]));
+        img.save(&p).unwrap();
+        let bytes = std::fs::read(&p).unwrap();
+        std::fs::write(&p, &bytes[..bytes.len() / 2]).unwrap();
+        let f = decode(&Job { index: 0, path: p.clone(), max_side: 4096, tiles: true }).err().expect("a cut PNG must not decode");
+        assert!(f.message.contains("cut.png"), "{}", f.message);
+        let meta = f.meta.expect("the header survives");
+        assert_eq!((meta.width, meta.height), (64, 48));
+        assert_eq!(meta.sha256, corridor_schema::image_io::sha256_file(&p).unwrap());
     }
 
     #[test]
@@ -358,7 +410,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("a.png");
         image::RgbImage::from_pixel(30, 10, image::Rgb([1, 2, 3])).save(&p).unwrap();
-        let d = decode(&Job { index: 0, path: p, max_side: 4096 }).unwrap();
+        let d = decode(&Job { index: 0, path: p, max_side: 4096, tiles: true }).unwrap();
         assert_eq!(d.overview.size, [30, 10]);
         assert!(d.tiles.is_empty());
     }

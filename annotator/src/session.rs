@@ -1,26 +1,28 @@
-//! The annotate-mode state, apart from any drawing: the images of the folder, the saved state
-//! and undo/redo history of each, the marks in progress, and the journal every confirmed change
-//! goes through. Tests drive this state through the UI; nothing here knows about egui.
+//! The annotate-mode state, apart from any drawing: one [`Entry`] per image of the folder (its
+//! saved state and undo/redo [`History`], what the loader found, its proposal, the other
+//! annotators' marks, the active time spent on it), the [`Draft`] in progress, and the journal
+//! every confirmed change goes through. Tests drive this state through the UI; nothing here
+//! knows about egui.
 
+pub use crate::draft::{Draft, Handle, MarkMode, Side};
+pub use crate::history::{History, ImageState, Saved};
 use crate::journal::{JournalWriter, OpenReport, now_rfc3339};
+use crate::lock::{FolderLock, Holder, lock_folder};
+use crate::proposal::{Proposal, read_proposals};
 use anyhow::{Result, bail};
 use corridor_core::camera::{ImageSize, Pixel};
 use corridor_core::control::{ControlError, Features, LabelProfile, OmegaCw, label_pixels};
-use corridor_core::geometry::features_from_segments;
-use corridor_schema::{AnnotationRecord, Marks, Op, SCHEMA_VERSION, Segments, Status};
-use std::collections::HashMap;
+use corridor_core::label::marks_pixels;
+use corridor_schema::{AnnotationRecord, Marks, Op, Origin, SCHEMA_VERSION};
+use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
-/// Image file extensions the annotator lists (case-insensitive).
-pub const IMAGE_EXTENSIONS: &[&str] = &["jpg", "jpeg", "png"];
+pub use corridor_schema::folder::{FolderImage as ImageItem, IMAGE_EXTENSIONS, list_images};
 
-/// One image of the folder.
-#[derive(Debug, Clone)]
-pub struct ImageItem {
-    /// Path relative to the folder, `/`-separated: the journal's `image` field.
-    pub rel: String,
-    pub path: PathBuf,
-}
+/// A pause between two inputs longer than this counts as this much active time: a coffee break
+/// with the window open does not inflate `elapsed_ms`.
+pub const IDLE_CAP: Duration = Duration::from_secs(30);
 
 /// What the journal needs to know about an image's file, filled in by the loader.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -30,245 +32,70 @@ pub struct ImageMeta {
     pub height: u32,
 }
 
-/// The saved state of one image for this annotator (what its last journal record says).
-#[derive(Debug, Clone, PartialEq)]
-pub enum ImageState {
-    /// Never annotated, or back to that by an undo.
-    Cleared,
-    Annotated(Marks),
-    Unreliable,
-    Skipped,
+/// One image of the folder and everything the session knows about it.
+#[derive(Debug, Clone)]
+pub struct Entry {
+    image: ImageItem,
+    history: History,
+    meta: Option<ImageMeta>,
+    load_error: Option<String>,
+    proposal: Option<Proposal>,
+    /// The current state of every other annotator's marks of this image (the review grid).
+    others: BTreeMap<String, ImageState>,
+    /// Active time this annotator spent on the image, over every visit and session.
+    active: Duration,
 }
 
-impl ImageState {
-    pub fn from_record(r: &AnnotationRecord) -> Self {
-        match r.status {
-            Status::Cleared => ImageState::Cleared,
-            Status::Unreliable => ImageState::Unreliable,
-            Status::Skipped => ImageState::Skipped,
-            // The reader validated that annotated records carry marks.
-            Status::Annotated => r.marks().map(ImageState::Annotated).unwrap_or(ImageState::Cleared),
+impl Entry {
+    fn new(image: ImageItem) -> Entry {
+        Entry {
+            image,
+            history: History::default(),
+            meta: None,
+            load_error: None,
+            proposal: None,
+            others: BTreeMap::new(),
+            active: Duration::ZERO,
         }
     }
-
-    pub fn status(&self) -> Status {
-        match self {
-            ImageState::Cleared => Status::Cleared,
-            ImageState::Annotated(_) => Status::Annotated,
-            ImageState::Unreliable => Status::Unreliable,
-            ImageState::Skipped => Status::Skipped,
+    /// Path relative to the folder, as the journal stores it.
+    pub fn rel(&self) -> &str {
+        &self.image.rel
+    }
+    pub fn path(&self) -> &Path {
+        &self.image.path
+    }
+    pub fn history(&self) -> &History {
+        &self.history
+    }
+    pub fn state(&self) -> &ImageState {
+        self.history.state()
+    }
+    pub fn meta(&self) -> Option<&ImageMeta> {
+        self.meta.as_ref()
+    }
+    /// Why the image could not be decoded, naming the file.
+    pub fn load_error(&self) -> Option<&str> {
+        self.load_error.as_deref()
+    }
+    /// The proposal, if one was made for this very file (or the file's hash is not known yet).
+    pub fn proposal(&self) -> Option<&Proposal> {
+        let p = self.proposal.as_ref()?;
+        match &self.meta {
+            Some(m) if !p.matches(&m.sha256) => None,
+            _ => Some(p),
         }
     }
-}
-
-/// Saved state of an image plus its unlimited undo/redo stacks.
-#[derive(Debug, Clone, PartialEq)]
-pub struct History {
-    pub current: ImageState,
-    undo: Vec<ImageState>,
-    redo: Vec<ImageState>,
-}
-
-impl Default for History {
-    fn default() -> Self {
-        History { current: ImageState::Cleared, undo: Vec::new(), redo: Vec::new() }
+    /// A proposal computed on another version of the file (the photo was replaced since).
+    pub fn stale_proposal(&self) -> bool {
+        matches!((&self.proposal, &self.meta), (Some(p), Some(m)) if !p.matches(&m.sha256))
     }
-}
-
-impl History {
-    /// Apply one journaled action. Replaying the journal's records through this in file order
-    /// rebuilds exactly the stacks the session had when it wrote them: a `set` pushes the old
-    /// state for undo and forgets redo; an `undo` record holds the state it returned to; a
-    /// `redo` record the state it restored.
-    pub fn apply(&mut self, op: Op, state: ImageState) {
-        let old = std::mem::replace(&mut self.current, state);
-        match op {
-            Op::Set => {
-                self.undo.push(old);
-                self.redo.clear();
-            }
-            Op::Undo => {
-                self.undo.pop();
-                self.redo.push(old);
-            }
-            Op::Redo => {
-                self.redo.pop();
-                self.undo.push(old);
-            }
-        }
+    pub fn others(&self) -> &BTreeMap<String, ImageState> {
+        &self.others
     }
-
-    pub fn can_undo(&self) -> bool {
-        !self.undo.is_empty()
-    }
-    pub fn can_redo(&self) -> bool {
-        !self.redo.is_empty()
-    }
-    pub fn undo_target(&self) -> Option<&ImageState> {
-        self.undo.last()
-    }
-    pub fn redo_target(&self) -> Option<&ImageState> {
-        self.redo.last()
-    }
-    pub fn undo_depth(&self) -> usize {
-        self.undo.len()
-    }
-    pub fn redo_depth(&self) -> usize {
-        self.redo.len()
-    }
-}
-
-/// Which way of marking the canvas clicks feed.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum MarkMode {
-    /// Click the VP, then a second point of the median line below it.
-    Points,
-    /// Click the two ends of each floor–wall edge, left and right.
-    Segments,
-}
-
-/// Which floor–wall edge the next segment belongs to.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Side {
-    Left,
-    Right,
-}
-
-impl Side {
-    pub fn other(self) -> Side {
-        match self {
-            Side::Left => Side::Right,
-            Side::Right => Side::Left,
-        }
-    }
-}
-
-/// A draggable point of the marks in progress.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Handle {
-    Vp,
-    Median,
-    /// Segment `index` of a side, end 0 or 1.
-    SegmentEnd {
-        side: Side,
-        index: usize,
-        end: usize,
-    },
-    /// The first end of a segment whose second end is not placed yet.
-    Pending,
-}
-
-/// The marks in progress: what the canvas shows and edits. It becomes a journal record as soon
-/// as it is complete (VP + median point, or ≥ 1 left and ≥ 1 right edge).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Draft {
-    pub vp: Option<[f64; 2]>,
-    pub median: Option<[f64; 2]>,
-    pub left: Vec<[f64; 4]>,
-    pub right: Vec<[f64; 4]>,
-    pub pending: Option<[f64; 2]>,
-    pub side: Side,
-}
-
-impl Default for Draft {
-    fn default() -> Self {
-        Draft { vp: None, median: None, left: Vec::new(), right: Vec::new(), pending: None, side: Side::Left }
-    }
-}
-
-impl Draft {
-    /// The draft that shows a saved state (so its handles can be dragged).
-    pub fn from_state(state: &ImageState) -> Draft {
-        match state {
-            ImageState::Annotated(Marks::Points { vp, median }) => {
-                Draft { vp: Some(*vp), median: Some(*median), ..Draft::default() }
-            }
-            ImageState::Annotated(Marks::Segments(s)) => {
-                Draft { left: s.left.clone(), right: s.right.clone(), ..Draft::default() }
-            }
-            _ => Draft::default(),
-        }
-    }
-
-    /// The complete marks of this draft in `mode`, if any.
-    pub fn marks(&self, mode: MarkMode) -> Option<Marks> {
-        match mode {
-            MarkMode::Points => Some(Marks::Points { vp: self.vp?, median: self.median? }),
-            MarkMode::Segments if !self.left.is_empty() && !self.right.is_empty() => Some(Marks::Segments(Segments {
-                left: self.left.clone(),
-                right: self.right.clone(),
-                ceiling: Vec::new(),
-            })),
-            MarkMode::Segments => None,
-        }
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.vp.is_none()
-            && self.median.is_none()
-            && self.left.is_empty()
-            && self.right.is_empty()
-            && self.pending.is_none()
-    }
-
-    /// Where a handle currently is.
-    pub fn handle_pos(&self, h: Handle) -> Option<[f64; 2]> {
-        match h {
-            Handle::Vp => self.vp,
-            Handle::Median => self.median,
-            Handle::Pending => self.pending,
-            Handle::SegmentEnd { side, index, end } => {
-                let segs = if side == Side::Left { &self.left } else { &self.right };
-                segs.get(index).map(|s| [s[2 * end], s[2 * end + 1]])
-            }
-        }
-    }
-
-    /// Every handle of the draft in `mode`.
-    pub fn handles(&self, mode: MarkMode) -> Vec<Handle> {
-        let mut out = Vec::new();
-        match mode {
-            MarkMode::Points => {
-                out.extend(self.vp.map(|_| Handle::Vp));
-                out.extend(self.median.map(|_| Handle::Median));
-            }
-            MarkMode::Segments => {
-                for (side, segs) in [(Side::Left, &self.left), (Side::Right, &self.right)] {
-                    for index in 0..segs.len() {
-                        for end in 0..2 {
-                            out.push(Handle::SegmentEnd { side, index, end });
-                        }
-                    }
-                }
-                out.extend(self.pending.map(|_| Handle::Pending));
-            }
-        }
-        out
-    }
-
-    fn move_handle(&mut self, h: Handle, p: [f64; 2]) {
-        match h {
-            Handle::Vp => self.vp = Some(p),
-            Handle::Median => self.median = Some(p),
-            Handle::Pending => self.pending = Some(p),
-            Handle::SegmentEnd { side, index, end } => {
-                let segs = if side == Side::Left { &mut self.left } else { &mut self.right };
-                if let Some(s) = segs.get_mut(index) {
-                    s[2 * end] = p[0];
-                    s[2 * end + 1] = p[1];
-                }
-            }
-        }
-    }
-}
-
-/// The VP and a median-line point of some marks, in pixels (segments: least squares, DESIGN §4).
-pub fn marks_points(marks: &Marks, height: u32) -> Result<(Pixel, Pixel), String> {
-    match marks {
-        Marks::Points { vp, median } => Ok((Pixel::new(vp[0], vp[1]), Pixel::new(median[0], median[1]))),
-        Marks::Segments(s) => {
-            features_from_segments(&s.left, &s.right, &s.ceiling, f64::from(height)).map_err(|e| e.to_string())
-        }
+    /// Active milliseconds so far, rounded up (any time spent counts as at least 1 ms).
+    pub fn active_ms(&self) -> u64 {
+        u64::try_from(self.active.as_micros().div_ceil(1000)).unwrap_or(u64::MAX)
     }
 }
 
@@ -280,6 +107,11 @@ pub fn features_of(
     profile: &LabelProfile,
 ) -> Result<(Features, OmegaCw), ControlError> {
     label_pixels(vp, median, ImageSize::new(meta.width, meta.height), None, profile)
+}
+
+/// The VP and a median-line point of some marks, in pixels (segments: least squares, DESIGN §4).
+pub fn marks_points(marks: &Marks, height: u32) -> Result<(Pixel, Pixel), String> {
+    marks_pixels(marks, height)
 }
 
 /// Counts for the progress bar.
@@ -305,85 +137,70 @@ impl Progress {
 /// Annotate-mode session state.
 #[derive(Debug)]
 pub struct Session {
-    pub dir: PathBuf,
-    pub annotator: String,
-    pub images: Vec<ImageItem>,
-    pub histories: Vec<History>,
-    pub meta: Vec<Option<ImageMeta>>,
-    pub index: usize,
-    pub mode: MarkMode,
-    pub draft: Draft,
+    dir: PathBuf,
+    annotator: String,
+    entries: Vec<Entry>,
+    index: usize,
+    mode: MarkMode,
+    draft: Draft,
     /// Earlier drafts of the current image, for undoing clicks that are not journaled yet.
     draft_undo: Vec<Draft>,
     journal: JournalWriter,
-    pub open_report: OpenReport,
+    open_report: OpenReport,
     /// Journal records of images that are not in the folder (kept, not touched).
-    pub foreign_records: usize,
+    foreign_records: usize,
     /// The last failure to save, shown until the next successful save.
-    pub save_error: Option<String>,
+    save_error: Option<String>,
+    /// A hint for the last key that could do nothing (e.g. Enter with nothing to accept).
+    notice: Option<String>,
     /// Number of lines this session appended (the "saved" indicator).
-    pub saved_count: usize,
-    pub profile: LabelProfile,
-}
-
-/// List the images under `dir` (recursively, hidden entries skipped), sorted by relative path.
-pub fn list_images(dir: &Path) -> Result<Vec<ImageItem>> {
-    fn walk(root: &Path, dir: &Path, depth: usize, out: &mut Vec<ImageItem>) -> Result<()> {
-        let entries = std::fs::read_dir(dir).map_err(|e| anyhow::anyhow!("{}: {e}", dir.display()))?;
-        for entry in entries {
-            let entry = entry?;
-            let name = entry.file_name().to_string_lossy().into_owned();
-            if name.starts_with('.') {
-                continue;
-            }
-            let path = entry.path();
-            let ft = entry.file_type()?;
-            if ft.is_dir() && depth < 8 {
-                walk(root, &path, depth + 1, out)?;
-            } else if ft.is_file() {
-                let ext = path.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
-                if IMAGE_EXTENSIONS.contains(&ext.as_str()) {
-                    let rel = path.strip_prefix(root).unwrap_or(&path);
-                    let rel = rel.components().map(|c| c.as_os_str().to_string_lossy()).collect::<Vec<_>>().join("/");
-                    out.push(ImageItem { rel, path });
-                }
-            }
-        }
-        Ok(())
-    }
-    let mut out = Vec::new();
-    walk(dir, dir, 0, &mut out)?;
-    out.sort_by(|a, b| a.rel.cmp(&b.rel));
-    Ok(out)
+    saved_count: usize,
+    profile: LabelProfile,
+    proposal_problems: Vec<String>,
+    /// Last moment active time was counted up to; `None` while paused (window unfocused).
+    clock: Option<Instant>,
+    lock: FolderLock,
 }
 
 impl Session {
-    /// Open a folder: list its images and replay this annotator's journal records.
+    /// Open a folder: take the (folder, annotator) lock, list the images, replay the journal
+    /// and read the proposals.
     pub fn open(dir: &Path, annotator: &str) -> Result<Session> {
         if !dir.is_dir() {
             bail!("{}: not a folder", dir.display());
         }
-        let images = list_images(dir)?;
+        let lock = lock_folder(dir, annotator)?;
+        let mut entries: Vec<Entry> = list_images(dir)?.into_iter().map(Entry::new).collect();
         let (journal, records, open_report) = JournalWriter::open(dir)?;
-        let by_rel: HashMap<&str, usize> = images.iter().enumerate().map(|(i, im)| (im.rel.as_str(), i)).collect();
-        let mut histories = vec![History::default(); images.len()];
-        let meta: Vec<Option<ImageMeta>> = vec![None; images.len()];
+        let by_rel: HashMap<String, usize> = entries.iter().enumerate().map(|(i, e)| (e.image.rel.clone(), i)).collect();
         let mut foreign_records = 0;
         for r in &records {
-            if r.annotator != annotator {
+            let Some(&i) = by_rel.get(r.image.as_str()) else {
+                if r.annotator == annotator {
+                    foreign_records += 1;
+                }
                 continue;
+            };
+            let e = &mut entries[i];
+            if r.annotator == annotator {
+                e.history.apply_record(r);
+                if let Some(ms) = r.elapsed_ms {
+                    e.active = Duration::from_millis(ms);
+                }
+            } else {
+                e.others.insert(r.annotator.clone(), ImageState::from_record(r));
             }
-            match by_rel.get(r.image.as_str()) {
-                Some(&i) => histories[i].apply(r.op, ImageState::from_record(r)),
-                None => foreign_records += 1,
+        }
+        let proposals = read_proposals(dir);
+        for (rel, p) in proposals.by_image {
+            if let Some(&i) = by_rel.get(&rel) {
+                entries[i].proposal = Some(p);
             }
         }
         let mut s = Session {
             dir: dir.to_path_buf(),
             annotator: annotator.to_string(),
-            images,
-            histories,
-            meta,
+            entries,
             index: 0,
             mode: MarkMode::Points,
             draft: Draft::default(),
@@ -392,8 +209,12 @@ impl Session {
             open_report,
             foreign_records,
             save_error: None,
+            notice: None,
             saved_count: 0,
             profile: LabelProfile::paper(),
+            proposal_problems: proposals.problems,
+            clock: Some(Instant::now()),
+            lock,
         };
         // Start where the work is: the first image without a decision.
         if let Some(i) = s.next_unannotated_from(0) {
@@ -403,47 +224,163 @@ impl Session {
         Ok(s)
     }
 
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+    pub fn annotator(&self) -> &str {
+        &self.annotator
+    }
     pub fn journal_path(&self) -> &Path {
         self.journal.path()
     }
-
-    pub fn current(&self) -> &History {
-        &self.histories[self.index]
+    pub fn len(&self) -> usize {
+        self.entries.len()
     }
-
-    pub fn current_meta(&self) -> Option<&ImageMeta> {
-        self.meta.get(self.index).and_then(|m| m.as_ref())
-    }
-
     pub fn is_empty(&self) -> bool {
-        self.images.is_empty()
+        self.entries.is_empty()
+    }
+    pub fn entries(&self) -> &[Entry] {
+        &self.entries
+    }
+    pub fn entry(&self, i: usize) -> &Entry {
+        &self.entries[i]
+    }
+    /// Index of the image on screen.
+    pub fn index(&self) -> usize {
+        self.index
+    }
+    pub fn current_entry(&self) -> &Entry {
+        &self.entries[self.index]
+    }
+    pub fn current(&self) -> &History {
+        &self.entries[self.index].history
+    }
+    pub fn current_meta(&self) -> Option<&ImageMeta> {
+        self.entries.get(self.index).and_then(|e| e.meta.as_ref())
+    }
+    pub fn mode(&self) -> MarkMode {
+        self.mode
+    }
+    pub fn draft(&self) -> &Draft {
+        &self.draft
+    }
+    pub fn open_report(&self) -> &OpenReport {
+        &self.open_report
+    }
+    pub fn foreign_records(&self) -> usize {
+        self.foreign_records
+    }
+    pub fn save_error(&self) -> Option<&str> {
+        self.save_error.as_deref()
+    }
+    pub fn notice(&self) -> Option<&str> {
+        self.notice.as_deref()
+    }
+    pub fn saved_count(&self) -> usize {
+        self.saved_count
+    }
+    pub fn profile(&self) -> &LabelProfile {
+        &self.profile
+    }
+    pub fn proposal_problems(&self) -> &[String] {
+        &self.proposal_problems
+    }
+    /// The earlier window whose dead lock this session took over, if any.
+    pub fn took_over_lock(&self) -> Option<&Holder> {
+        self.lock.took_over.as_ref()
     }
 
-    /// Rebuild the draft from the saved state of the current image.
+    /// The loader decoded image `i`.
+    pub fn set_meta(&mut self, i: usize, meta: ImageMeta) {
+        let Some(e) = self.entries.get_mut(i) else { return };
+        e.meta = Some(meta);
+        e.load_error = None;
+        if i == self.index && self.draft.is_empty() && self.draft_undo.is_empty() {
+            self.offer_proposal(true);
+        }
+    }
+
+    /// The loader could not decode image `i`: `error` names the file; `meta` is what its header
+    /// and bytes still tell (size, hash), enough to journal it as unreliable or skipped.
+    pub fn set_load_error(&mut self, i: usize, error: String, meta: Option<ImageMeta>) {
+        let Some(e) = self.entries.get_mut(i) else { return };
+        e.load_error = Some(error);
+        e.meta = meta;
+    }
+
+    /// Count active time on the current image up to `now` (called every frame and before
+    /// every record).
+    pub fn tick(&mut self, now: Instant) {
+        if let (Some(last), Some(e)) = (self.clock, self.entries.get_mut(self.index)) {
+            e.active += now.saturating_duration_since(last).min(IDLE_CAP);
+        }
+        self.clock = Some(now);
+    }
+
+    /// Stop counting (the window lost focus); the next [`Session::tick`] starts again.
+    pub fn pause_clock(&mut self) {
+        self.clock = None;
+    }
+
+    /// Rebuild the draft from the saved state of the current image, offering its proposal.
     fn reset_draft(&mut self) {
-        if self.images.is_empty() {
+        if self.entries.is_empty() {
             return;
         }
-        let cur = &self.histories[self.index].current;
-        if let ImageState::Annotated(m) = cur {
-            self.mode = match m {
-                Marks::Points { .. } => MarkMode::Points,
-                Marks::Segments(_) => MarkMode::Segments,
-            };
+        let h = &self.entries[self.index].history;
+        if let ImageState::Annotated(m) = h.state() {
+            self.mode = MarkMode::of(m);
         }
-        self.draft = Draft::from_state(cur);
+        self.draft = Draft::from_state(h.state(), h.origin());
         self.draft_undo.clear();
+        self.offer_proposal(true);
+    }
+
+    /// Show the proposal as the draft of an undecided image (dashed on the canvas); `switch`
+    /// lets it turn edge marking back to points.
+    fn offer_proposal(&mut self, switch: bool) {
+        let e = &self.entries[self.index];
+        if e.state().is_decided() || !self.draft.is_empty() || e.meta.is_none() {
+            return;
+        }
+        if let Some(Proposal { state: ImageState::Annotated(m), .. }) = e.proposal()
+            && (switch || self.mode == MarkMode::Points)
+        {
+            self.mode = MarkMode::Points;
+            self.draft = Draft::from_marks(m, Origin::Proposal);
+        }
+    }
+
+    /// The proposal on offer: the image is undecided, the proposal is for this file, and the
+    /// annotator has not started own marks or moved a handle.
+    pub fn offered_proposal(&self) -> Option<&Proposal> {
+        let e = self.entries.get(self.index)?;
+        e.meta.as_ref()?;
+        let p = e.proposal()?;
+        if e.state().is_decided() {
+            return None;
+        }
+        match &p.state {
+            ImageState::Annotated(m) => {
+                (self.draft.origin == Origin::Proposal && self.draft.marks(MarkMode::Points).as_ref() == Some(m))
+                    .then_some(p)
+            }
+            ImageState::Unreliable => self.draft.is_empty().then_some(p),
+            _ => None,
+        }
     }
 
     pub fn go_to(&mut self, index: usize) {
-        if index < self.images.len() && index != self.index {
+        if index < self.entries.len() && index != self.index {
+            self.tick(Instant::now());
             self.index = index;
+            self.notice = None;
             self.reset_draft();
         }
     }
 
     pub fn next(&mut self) {
-        if self.index + 1 < self.images.len() {
+        if self.index + 1 < self.entries.len() {
             self.go_to(self.index + 1);
         }
     }
@@ -456,15 +393,13 @@ impl Session {
 
     /// First image at or after `from` (wrapping) that is neither annotated nor unreliable.
     pub fn next_unannotated_from(&self, from: usize) -> Option<usize> {
-        let n = self.images.len();
-        (0..n)
-            .map(|k| (from + k) % n)
-            .find(|&i| matches!(self.histories[i].current, ImageState::Cleared | ImageState::Skipped))
+        let n = self.entries.len();
+        (0..n).map(|k| (from + k) % n).find(|&i| !self.entries[i].state().is_decided())
     }
 
     /// Jump to the next image after this one still waiting for a decision.
     pub fn jump_next_unannotated(&mut self) {
-        if self.images.is_empty() {
+        if self.entries.is_empty() {
             return;
         }
         if let Some(i) = self.next_unannotated_from(self.index + 1) {
@@ -474,8 +409,8 @@ impl Session {
 
     pub fn progress(&self) -> Progress {
         let mut p = Progress::default();
-        for h in &self.histories {
-            match h.current {
+        for e in &self.entries {
+            match e.state() {
                 ImageState::Annotated(_) => p.annotated += 1,
                 ImageState::Unreliable => p.unreliable += 1,
                 ImageState::Skipped => p.skipped += 1,
@@ -489,10 +424,12 @@ impl Session {
         if mode != self.mode {
             self.mode = mode;
             self.draft_undo.clear();
-            self.draft = match &self.current().current {
-                ImageState::Annotated(m) if mode_of(m) == mode => Draft::from_state(&self.current().current),
+            let h = self.current();
+            self.draft = match h.state() {
+                ImageState::Annotated(m) if MarkMode::of(m) == mode => Draft::from_state(h.state(), h.origin()),
                 _ => Draft::default(),
             };
+            self.offer_proposal(false);
         }
     }
 
@@ -507,43 +444,14 @@ impl Session {
         self.draft.side = self.draft.side.other();
     }
 
-    /// A click on the canvas at image pixel `p` (sub-pixel, may lie outside the frame).
+    /// A click on the canvas at image pixel `p` (sub-pixel, may lie outside the frame). A click
+    /// always starts or continues the annotator's own marks (a shown proposal gives way).
     pub fn click(&mut self, p: [f64; 2]) {
-        if self.images.is_empty() {
+        if self.entries.is_empty() {
             return;
         }
         self.draft_undo.push(self.draft.clone());
-        match self.mode {
-            MarkMode::Points => match (self.draft.vp, self.draft.median) {
-                (None, _) => self.draft.vp = Some(p),
-                (Some(_), None) => self.draft.median = Some(p),
-                // Both placed: a click elsewhere starts a fresh pair; the saved one stays until
-                // the new pair is complete.
-                (Some(_), Some(_)) => {
-                    self.draft.vp = Some(p);
-                    self.draft.median = None;
-                }
-            },
-            MarkMode::Segments => match self.draft.pending.take() {
-                None => self.draft.pending = Some(p),
-                Some(a) => {
-                    let seg = [a[0], a[1], p[0], p[1]];
-                    let side = self.draft.side;
-                    if side == Side::Left {
-                        self.draft.left.push(seg)
-                    } else {
-                        self.draft.right.push(seg)
-                    }
-                    let other_empty = match side {
-                        Side::Left => self.draft.right.is_empty(),
-                        Side::Right => self.draft.left.is_empty(),
-                    };
-                    if other_empty {
-                        self.draft.side = side.other();
-                    }
-                }
-            },
-        }
+        self.draft.click(self.mode, p);
         self.commit_if_complete();
     }
 
@@ -565,39 +473,69 @@ impl Session {
         self.commit_if_complete();
     }
 
-    /// Throw away the marks in progress (back to the saved state).
+    /// Throw away the marks in progress (back to the saved state, or the proposal).
     pub fn cancel_draft(&mut self) {
         self.reset_draft();
     }
 
     fn commit_if_complete(&mut self) {
-        if let Some(marks) = self.draft.marks(self.mode) {
-            let state = ImageState::Annotated(marks);
-            if state != self.current().current && self.journal_and_apply(Op::Set, state.clone()) {
-                // The draft now equals the saved state: further undo goes through the journal.
-                self.draft_undo.clear();
-                let side = self.draft.side;
-                self.draft = Draft::from_state(&state);
-                self.draft.side = side;
-            }
+        let Some(marks) = self.draft.marks(self.mode) else { return };
+        // A proposal shown unchanged is saved only by accepting it (Enter).
+        if self.draft.origin == Origin::Proposal {
+            return;
+        }
+        let saved = Saved::new(ImageState::Annotated(marks), self.draft.origin);
+        if &saved.state != self.current().state() && self.journal_and_apply(Op::Set, saved.clone()) {
+            // The draft now equals the saved state: further undo goes through the journal.
+            self.draft_undo.clear();
+            let side = self.draft.side;
+            self.draft = Draft::from_state(&saved.state, saved.origin);
+            self.draft.side = side;
         }
     }
 
     /// Mark the current image unreliable / skipped / cleared (journaled at once).
     pub fn set_status(&mut self, state: ImageState) -> bool {
-        if self.images.is_empty() || state == self.current().current {
+        if self.entries.is_empty() || &state == self.current().state() {
             return false;
         }
-        let ok = self.journal_and_apply(Op::Set, state);
+        let ok = self.journal_and_apply(Op::Set, Saved::new(state, Origin::Human));
         if ok {
             self.reset_draft();
         }
         ok
     }
 
+    /// Enter: accept the proposal on offer unchanged (`origin: "proposal"`) and go to the next
+    /// image without a decision; on an image already decided, just go on. Returns whether
+    /// anything happened.
+    pub fn accept(&mut self) -> bool {
+        if self.entries.is_empty() {
+            return false;
+        }
+        if let Some(p) = self.offered_proposal().cloned() {
+            if !self.journal_and_apply(Op::Set, Saved::new(p.state, Origin::Proposal)) {
+                return false;
+            }
+            self.reset_draft();
+            self.jump_next_unannotated();
+            return true;
+        }
+        if self.current().state().is_decided() {
+            self.jump_next_unannotated();
+            return true;
+        }
+        self.notice = Some(if self.current_entry().stale_proposal() {
+            "the proposal is for an older version of this file (rerun `corridor propose`): click the VP yourself".into()
+        } else {
+            "nothing to accept: no proposal for this image; click the VP, or press U / S".into()
+        });
+        false
+    }
+
     /// Undo: first the unsaved clicks of the draft, then the journaled history of the image.
     pub fn undo(&mut self) {
-        if self.images.is_empty() {
+        if self.entries.is_empty() {
             return;
         }
         if let Some(d) = self.draft_undo.pop() {
@@ -613,7 +551,7 @@ impl Session {
 
     /// Redo the last undone journaled change of the image (discards unsaved clicks).
     pub fn redo(&mut self) {
-        if self.images.is_empty() {
+        if self.entries.is_empty() {
             return;
         }
         if let Some(target) = self.current().redo_target().cloned()
@@ -623,41 +561,53 @@ impl Session {
         }
     }
 
-    /// The journal record that saves `state` for the current image.
-    pub fn record_for(&self, state: &ImageState, op: Op) -> Option<AnnotationRecord> {
-        let meta = self.current_meta()?;
-        let (vp, median, segments) = match state {
+    /// The journal record that saves `saved` for the current image.
+    pub fn record_for(&self, saved: &Saved, op: Op) -> Option<AnnotationRecord> {
+        let e = &self.entries[self.index];
+        let meta = e.meta.as_ref()?;
+        let (vp, median, segments) = match &saved.state {
             ImageState::Annotated(Marks::Points { vp, median }) => (Some(*vp), Some(*median), None),
             ImageState::Annotated(Marks::Segments(s)) => (None, None, Some(s.clone())),
             _ => (None, None, None),
         };
+        // Own marks say `human`; an own status needs no origin; an accepted proposal always says so.
+        let annotated = matches!(saved.state, ImageState::Annotated(_));
+        let origin = (annotated || saved.origin != Origin::Human).then_some(saved.origin);
         Some(AnnotationRecord {
             schema_version: SCHEMA_VERSION,
-            image: self.images[self.index].rel.clone(),
+            image: e.image.rel.clone(),
             sha256: meta.sha256.clone(),
             width: meta.width,
             height: meta.height,
             annotator: self.annotator.clone(),
             time: now_rfc3339(),
-            status: state.status(),
+            status: saved.state.status(),
             vp,
             median,
             segments,
             intrinsics: None,
             op,
+            origin,
+            elapsed_ms: Some(e.active_ms()),
         })
     }
 
     /// Append + fsync the record, and only then change the in-memory state: what the UI shows
     /// as saved is on disk.
-    fn journal_and_apply(&mut self, op: Op, state: ImageState) -> bool {
-        let Some(record) = self.record_for(&state, op) else {
-            self.save_error = Some("the image is still loading; try again in a moment".into());
+    fn journal_and_apply(&mut self, op: Op, saved: Saved) -> bool {
+        self.tick(Instant::now());
+        self.notice = None;
+        let Some(record) = self.record_for(&saved, op) else {
+            let e = self.current_entry();
+            self.save_error = Some(match e.load_error() {
+                Some(err) => format!("NOT SAVED: the image's size is unknown ({err}); remove or replace the file"),
+                None => "the image is still loading; try again in a moment".into(),
+            });
             return false;
         };
         match self.journal.append(&record) {
             Ok(()) => {
-                self.histories[self.index].apply(op, state);
+                self.entries[self.index].history.apply(op, saved);
                 self.save_error = None;
                 self.saved_count += 1;
                 true
@@ -672,71 +622,27 @@ impl Session {
     /// VP + median point (pixels) of the draft, or of the draft completed by a hovered point.
     pub fn live_points(&self, hover: Option<[f64; 2]>) -> Option<(Pixel, Pixel)> {
         let meta = self.current_meta()?;
-        match self.mode {
-            MarkMode::Points => {
-                let vp = self.draft.vp?;
-                let m = self.draft.median.or(hover)?;
-                Some((Pixel::new(vp[0], vp[1]), Pixel::new(m[0], m[1])))
-            }
-            MarkMode::Segments => {
-                let mut d = self.draft.clone();
-                if let (Some(a), Some(h)) = (d.pending, hover) {
-                    let seg = [a[0], a[1], h[0], h[1]];
-                    if d.side == Side::Left { d.left.push(seg) } else { d.right.push(seg) }
-                }
-                let marks = d.marks(MarkMode::Segments)?;
-                marks_points(&marks, meta.height).ok()
+        let d = match hover {
+            Some(h) => self.draft.with_hover(self.mode, h),
+            None => self.draft.clone(),
+        };
+        marks_points(&d.marks(self.mode)?, meta.height).ok()
+    }
+
+    /// Re-read the other annotators' marks from the journal (they may be working right now).
+    pub fn reload_others(&mut self) {
+        let Ok(j) = corridor_schema::read_journal(self.journal.path()) else { return };
+        let by_rel: HashMap<&str, usize> = self.entries.iter().enumerate().map(|(i, e)| (e.rel(), i)).collect();
+        let mut others: Vec<BTreeMap<String, ImageState>> = vec![BTreeMap::new(); self.entries.len()];
+        for (_, r) in &j.records {
+            if r.annotator != self.annotator
+                && let Some(&i) = by_rel.get(r.image.as_str())
+            {
+                others[i].insert(r.annotator.clone(), ImageState::from_record(r));
             }
         }
-    }
-}
-
-fn mode_of(m: &Marks) -> MarkMode {
-    match m {
-        Marks::Points { .. } => MarkMode::Points,
-        Marks::Segments(_) => MarkMode::Segments,
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn pts(a: f64) -> ImageState {
-        ImageState::Annotated(Marks::Points { vp: [a, 1.0], median: [a, 9.0] })
-    }
-
-    #[test]
-    fn history_replay_rebuilds_undo_and_redo_stacks() {
-        // Live: set A, set B, undo (→A), undo (→Cleared), redo (→A).
-        let mut h = History::default();
-        h.apply(Op::Set, pts(1.0));
-        h.apply(Op::Set, pts(2.0));
-        h.apply(Op::Undo, pts(1.0));
-        h.apply(Op::Undo, ImageState::Cleared);
-        h.apply(Op::Redo, pts(1.0));
-        assert_eq!(h.current, pts(1.0));
-        assert_eq!(h.undo_target(), Some(&ImageState::Cleared));
-        assert_eq!(h.redo_target(), Some(&pts(2.0)));
-        assert_eq!((h.undo_depth(), h.redo_depth()), (1, 1));
-        // A new set forgets the redo branch.
-        h.apply(Op::Set, pts(3.0));
-        assert!(!h.can_redo());
-        assert_eq!(h.undo_target(), Some(&pts(1.0)));
-    }
-
-    #[test]
-    fn draft_completes_after_two_points_or_one_edge_each_side() {
-        let mut d = Draft::default();
-        assert!(d.marks(MarkMode::Points).is_none());
-        d.vp = Some([1.0, 2.0]);
-        assert!(d.marks(MarkMode::Points).is_none());
-        d.median = Some([1.0, 5.0]);
-        assert_eq!(d.marks(MarkMode::Points), Some(Marks::Points { vp: [1.0, 2.0], median: [1.0, 5.0] }));
-        let mut s = Draft::default();
-        s.left.push([0.0, 10.0, 5.0, 5.0]);
-        assert!(s.marks(MarkMode::Segments).is_none());
-        s.right.push([20.0, 10.0, 15.0, 5.0]);
-        assert!(s.marks(MarkMode::Segments).is_some());
+        for (e, o) in self.entries.iter_mut().zip(others) {
+            e.others = o;
+        }
     }
 }

@@ -162,10 +162,12 @@ impl JudgeView {
                 image: texture.as_ref(),
                 size: texture.as_ref().map(|t| t.size),
                 draft: None,
-                mode: crate::session::MarkMode::Points,
+                mode: crate::draft::MarkMode::Points,
                 live: None,
                 editable: false,
                 placeholder: &placeholder,
+                // Judges are never shown proposals or model output: they must not be primed.
+                proposal: None,
             };
             canvas::show(ui, &mut self.view, &mut self.inter, &input);
         });

@@ -194,7 +194,7 @@ fn undo_then_redo_restores_the_record_also_after_reopening() {
     let recs = journal(dir.path());
     assert_eq!(recs.len(), 2);
     assert_eq!((recs[1].status, recs[1].op), (Status::Cleared, Op::Undo));
-    assert_eq!(h.state().annotate().unwrap().session.current().current, ImageState::Cleared);
+    assert_eq!(h.state().annotate().unwrap().session.current().state(), &ImageState::Cleared);
     // Close and reopen: the redo history survives.
     drop(h);
     let mut h = open(dir.path(), Mode::Annotate);
@@ -206,7 +206,7 @@ fn undo_then_redo_restores_the_record_also_after_reopening() {
     assert_eq!(recs[2].op, Op::Redo);
     assert_eq!((recs[2].status, recs[2].vp, recs[2].median), (first.status, first.vp, first.median));
     let s = &h.state().annotate().unwrap().session;
-    assert!(matches!(s.current().current, ImageState::Annotated(_)));
+    assert!(matches!(s.current().state(), ImageState::Annotated(_)));
     assert_eq!((s.current().undo_depth(), s.current().redo_depth()), (1, 0));
     // The labeler sees the redone record as the current one.
     let row = corridor_core::label::label_journal(&dir.path().join("annotations.jsonl"), &LabelProfile::paper(), None)
@@ -226,7 +226,7 @@ fn dragging_a_handle_saves_the_moved_point_and_undo_of_a_click_is_not_journaled(
     // A stray first click, undone before it was ever saved.
     click(&mut h, fitted(r, sz, [10.0, 10.0]));
     key(&mut h, Key::Z);
-    assert!(h.state().annotate().unwrap().session.draft.vp.is_none());
+    assert!(h.state().annotate().unwrap().session.draft().vp.is_none());
     click(&mut h, fitted(r, sz, [150.0, 100.0]));
     click(&mut h, fitted(r, sz, [60.0, 224.0]));
     // Drag the VP handle to (160, 90).
@@ -289,14 +289,14 @@ fn keys_mark_unreliable_skip_jump_and_count_progress() {
     wait_image(&mut h);
     key(&mut h, Key::U);
     wait_image(&mut h);
-    assert_eq!(h.state().annotate().unwrap().session.index, 1);
+    assert_eq!(h.state().annotate().unwrap().session.index(), 1);
     key(&mut h, Key::S);
     wait_image(&mut h);
     let p = h.state().annotate().unwrap().session.progress();
     assert_eq!((p.annotated, p.unreliable, p.skipped, p.remaining), (0, 1, 1, 1));
     // From c, "next unannotated" wraps to b (skipped images still wait for a decision).
     key(&mut h, Key::N);
-    assert_eq!(h.state().annotate().unwrap().session.index, 1);
+    assert_eq!(h.state().annotate().unwrap().session.index(), 1);
     let recs = journal(dir.path());
     assert_eq!(
         recs.iter().map(|r| (r.image.as_str(), r.status)).collect::<Vec<_>>(),
@@ -320,9 +320,9 @@ fn a_torn_last_line_is_reported_ignored_and_not_glued_to_the_next_record() {
     let mut h = open(dir.path(), Mode::Annotate);
     {
         let s = &h.state().annotate().unwrap().session;
-        assert!(s.open_report.torn_tail);
-        assert_eq!(s.histories[0].current, ImageState::Unreliable);
-        assert_eq!(s.index, 1, "opens at the first image without a decision");
+        assert!(s.open_report().torn_tail);
+        assert_eq!(s.entry(0).state(), &ImageState::Unreliable);
+        assert_eq!(s.index(), 1, "opens at the first image without a decision");
     }
     wait_image(&mut h);
     h.get_by_label_contains("torn by a crash");
@@ -447,7 +447,7 @@ fn crash_child() {
     let r = canvas(&h);
     click(&mut h, fitted(r, [224.0, 224.0], [220.0, 105.0]));
     click(&mut h, fitted(r, [224.0, 224.0], [180.0, 224.0]));
-    assert!(h.state().annotate().unwrap().session.saved_count == 1);
+    assert!(h.state().annotate().unwrap().session.saved_count() == 1);
     println!("CONFIRMED");
     use std::io::Write;
     std::io::stdout().flush().unwrap();
@@ -486,7 +486,235 @@ fn sigkill_right_after_a_confirmed_click_loses_nothing() {
     assert_eq!(recs.len(), 1);
     assert!(close(recs[0].vp.unwrap(), [220.0, 105.0], 1e-3));
     assert!(close(recs[0].median.unwrap(), [180.0, 224.0], 1e-3));
-    assert!(matches!(s.histories[0].current, ImageState::Annotated(_)));
+    assert!(matches!(s.entry(0).state(), ImageState::Annotated(_)));
     let row = corridor_core::label::label_record(&recs[0], &LabelProfile::paper(), None).unwrap();
     assert!((row.omega - 2.084474).abs() < 2e-5, "{}", row.omega);
+}
+
+/// A proposals.jsonl as `corridor propose` writes it (annotator "tvs", the file's own hash).
+fn write_proposals(dir: &Path, marks: &[(&str, [f64; 2], [f64; 2])]) {
+    let mut text = String::new();
+    for (name, vp, median) in marks {
+        let sha = corridor_schema::image_io::sha256_file(&dir.join(name)).unwrap();
+        let r = AnnotationRecord {
+            schema_version: corridor_schema::SCHEMA_VERSION,
+            image: name.to_string(),
+            sha256: sha,
+            width: 224,
+            height: 224,
+            annotator: "tvs".into(),
+            time: "2026-01-01T00:00:00Z".into(),
+            status: Status::Annotated,
+            vp: Some(*vp),
+            median: Some(*median),
+            segments: None,
+            intrinsics: None,
+            op: Op::Set,
+            origin: None,
+            elapsed_ms: None,
+        };
+        text.push_str(&serde_json::to_string(&r).unwrap());
+        text.push('\n');
+    }
+    std::fs::write(dir.join(corridor_schema::PROPOSALS_FILE), text).unwrap();
+}
+
+fn drag(h: &mut Harness<'_, AnnotatorApp>, from: Pos2, to: Pos2) {
+    h.hover_at(from);
+    h.step();
+    button(h, from, PointerButton::Primary, true);
+    h.hover_at(to);
+    h.step();
+    button(h, to, PointerButton::Primary, false);
+}
+
+#[test]
+fn a_proposal_is_accepted_with_enter_edited_by_a_drag_and_replaced_by_clicks() {
+    use corridor_schema::Origin;
+    let dir = tempfile::tempdir().unwrap();
+    for n in ["a.png", "b.png", "c.png"] {
+        make_image(dir.path(), n, 224, 224);
+    }
+    // DESIGN §2's worked examples 1–3 as the proposals.
+    let ex = [
+        ("a.png", [150.0, 100.0], [60.0, 224.0]),
+        ("b.png", [70.0, 110.0], [70.0, 224.0]),
+        ("c.png", [220.0, 105.0], [180.0, 224.0]),
+    ];
+    write_proposals(dir.path(), &ex);
+    let sz = [224.0, 224.0];
+    let mut h = open(dir.path(), Mode::Annotate);
+    wait_image(&mut h);
+    // Shown with its ω (example 1: ω = 0.823595) and on offer.
+    h.get_by_label_contains("Proposal (tvs): ω +0.824");
+    assert!(h.state().annotate().unwrap().session.offered_proposal().is_some());
+    assert!(journal(dir.path()).is_empty(), "a proposal on screen is not a record");
+
+    // Accept: Enter saves the proposal unchanged and goes to the next undecided image.
+    key(&mut h, Key::Enter);
+    let recs = journal(dir.path());
+    assert_eq!(recs.len(), 1);
+    let r = &recs[0];
+    assert_eq!((r.image.as_str(), r.status, r.origin, r.annotator.as_str()), ("a.png", Status::Annotated, Some(Origin::Proposal), "ann"));
+    assert!(close(r.vp.unwrap(), ex[0].1, 1e-6) && close(r.median.unwrap(), ex[0].2, 1e-6), "{r:?}");
+    assert!(r.elapsed_ms.unwrap() > 0, "{r:?}");
+    assert_eq!(h.state().annotate().unwrap().session.index(), 1);
+
+    // Edit: dragging the proposal's VP handle saves it as proposal_edited.
+    wait_image(&mut h);
+    let r_c = canvas(&h);
+    drag(&mut h, fitted(r_c, sz, [70.0, 110.0]), fitted(r_c, sz, [80.0, 100.0]));
+    let recs = journal(dir.path());
+    assert_eq!(recs.len(), 2, "{recs:?}");
+    let r = &recs[1];
+    assert_eq!((r.image.as_str(), r.origin), ("b.png", Some(Origin::ProposalEdited)));
+    assert!(close(r.vp.unwrap(), [80.0, 100.0], 1e-3), "{:?}", r.vp);
+    assert!(close(r.median.unwrap(), [70.0, 224.0], 1e-9), "the median handle did not move");
+    assert!(r.elapsed_ms.unwrap() > 0);
+    // Enter on a decided image just goes on.
+    key(&mut h, Key::Enter);
+    assert_eq!(h.state().annotate().unwrap().session.index(), 2);
+
+    // Replace: clicks start own marks; the proposal gives way.
+    wait_image(&mut h);
+    click(&mut h, fitted(r_c, sz, [100.0, 90.0]));
+    assert!(h.state().annotate().unwrap().session.offered_proposal().is_none());
+    click(&mut h, fitted(r_c, sz, [110.0, 224.0]));
+    let recs = journal(dir.path());
+    assert_eq!(recs.len(), 3);
+    let r = &recs[2];
+    assert_eq!((r.image.as_str(), r.origin), ("c.png", Some(Origin::Human)));
+    assert!(close(r.vp.unwrap(), [100.0, 90.0], 1e-3) && close(r.median.unwrap(), [110.0, 224.0], 1e-3));
+    assert!(r.elapsed_ms.unwrap() > 0);
+    // Undo back to "not annotated": the proposal is on offer again.
+    key(&mut h, Key::Z);
+    assert!(h.state().annotate().unwrap().session.offered_proposal().is_some());
+    // Every image saved once, and the labeler reads them as usual.
+    let rows = corridor_core::label::label_journal(&dir.path().join("annotations.jsonl"), &LabelProfile::paper(), None)
+        .unwrap();
+    assert_eq!(rows.rows.len(), 2, "a.png and b.png; c.png was undone");
+    assert!((rows.rows[0].omega - 0.823595).abs() < 2e-6, "{}", rows.rows[0].omega);
+}
+
+#[test]
+fn a_proposal_for_another_version_of_the_file_is_not_offered() {
+    let dir = tempfile::tempdir().unwrap();
+    make_image(dir.path(), "a.png", 224, 224);
+    write_proposals(dir.path(), &[("a.png", [150.0, 100.0], [60.0, 224.0])]);
+    // The photo is replaced after proposing.
+    make_image(dir.path(), "a.png", 224, 200);
+    let mut h = open(dir.path(), Mode::Annotate);
+    wait_image(&mut h);
+    h.get_by_label_contains("for an older version of this file");
+    key(&mut h, Key::Enter);
+    assert!(journal(dir.path()).is_empty());
+    h.get_by_label_contains("rerun `corridor propose`");
+}
+
+#[test]
+fn judge_mode_never_shows_a_proposal() {
+    let dir = tempfile::tempdir().unwrap();
+    unreliable_set(dir.path(), &["u1.png", "u2.png"]);
+    let sha = corridor_schema::image_io::sha256_file(&dir.path().join("u1.png")).unwrap();
+    std::fs::write(
+        dir.path().join(corridor_schema::PROPOSALS_FILE),
+        format!(
+            r#"{{"schema_version":1,"image":"u1.png","sha256":"{sha}","width":48,"height":32,"annotator":"tvs","time":"2026-01-01T00:00:00Z","status":"annotated","vp":[30,10],"median":[20,32]}}"#
+        ) + "\n",
+    )
+    .unwrap();
+    let mut h = open(dir.path(), Mode::Judge);
+    for _ in 0..2 {
+        wait_until(&mut h, |a| a.judge().unwrap().ready());
+        assert!(h.query_by_label_contains("roposal").is_none());
+        assert!(h.query_by_label_contains("ω").is_none());
+        key(&mut h, Key::ArrowLeft);
+    }
+}
+
+#[test]
+fn an_undecodable_image_shows_its_error_and_can_be_marked_unreliable_or_skipped() {
+    let dir = tempfile::tempdir().unwrap();
+    make_image(dir.path(), "a_cut.png", 64, 48);
+    make_image(dir.path(), "b_cut.png", 64, 48);
+    make_image(dir.path(), "c.png", 64, 48);
+    for n in ["a_cut.png", "b_cut.png"] {
+        let p = dir.path().join(n);
+        let bytes = std::fs::read(&p).unwrap();
+        std::fs::write(&p, &bytes[..bytes.len() / 2]).unwrap();
+    }
+    let mut h = open(dir.path(), Mode::Annotate);
+    wait_until(&mut h, |a| a.annotate().unwrap().session.current_entry().load_error().is_some());
+    h.step();
+    // The side panel names the file and the decoder's problem.
+    h.get_by_label_contains("a_cut.png: cannot decode image");
+    key(&mut h, Key::U);
+    wait_until(&mut h, |a| a.annotate().unwrap().session.current_entry().load_error().is_some());
+    key(&mut h, Key::S);
+    let recs = journal(dir.path());
+    assert_eq!(
+        recs.iter().map(|r| (r.image.as_str(), r.status, r.width, r.height)).collect::<Vec<_>>(),
+        vec![("a_cut.png", Status::Unreliable, 64, 48), ("b_cut.png", Status::Skipped, 64, 48)]
+    );
+    assert_eq!(recs[0].sha256, corridor_schema::image_io::sha256_file(&dir.path().join("a_cut.png")).unwrap());
+    assert!(h.state().annotate().unwrap().session.save_error().is_none());
+    assert_eq!(h.state().annotate().unwrap().session.index(), 2);
+}
+
+#[test]
+fn the_side_panel_zoom_is_the_real_scale_of_the_fit() {
+    let dir = tempfile::tempdir().unwrap();
+    make_image(dir.path(), "a.png", 224, 224);
+    let mut h = open(dir.path(), Mode::Annotate);
+    wait_image(&mut h);
+    let r = canvas(&h);
+    // Fit: 0.9 · min(canvas w / 224, canvas h / 224) screen pixels per image pixel (1 pt = 1 px here).
+    let fit = 0.9 * (f64::from(r.width()) / 224.0).min(f64::from(r.height()) / 224.0);
+    assert!((fit - 1.0).abs() > 0.2, "the test needs a fit far from 100% ({fit})");
+    h.get_by_label_contains(&format!("zoom {:.0}% (1.00× fit)", fit * 100.0));
+}
+
+#[test]
+fn the_review_grid_sorts_by_disagreement_and_opens_the_clicked_image() {
+    let dir = tempfile::tempdir().unwrap();
+    for n in ["a.png", "b.png", "c.png"] {
+        make_image(dir.path(), n, 224, 224);
+    }
+    // Proposals: a = example 1, b = example 2, c = example 3.
+    write_proposals(
+        dir.path(),
+        &[
+            ("a.png", [150.0, 100.0], [60.0, 224.0]),
+            ("b.png", [70.0, 110.0], [70.0, 224.0]),
+            ("c.png", [220.0, 105.0], [180.0, 224.0]),
+        ],
+    );
+    // Our annotator accepts a, marks b as example 1 (|Δω| = 0.823595 + 0.740048 = 1.563643 vs
+    // its proposal) and c as example 1 too (|Δω| = 2.084474 − 0.823595 = 1.260879).
+    let mut h = open(dir.path(), Mode::Annotate);
+    wait_image(&mut h);
+    key(&mut h, Key::Enter);
+    let sz = [224.0, 224.0];
+    for _ in 0..2 {
+        wait_image(&mut h);
+        let r = canvas(&h);
+        click(&mut h, fitted(r, sz, [150.0, 100.0]));
+        click(&mut h, fitted(r, sz, [60.0, 224.0]));
+        key(&mut h, Key::Enter);
+    }
+    assert_eq!(journal(dir.path()).len(), 3);
+    key(&mut h, Key::G);
+    assert!(h.state().annotate().unwrap().grid.is_some());
+    h.get_by_label("disagreement with the proposal").click();
+    h.step();
+    h.step();
+    let order = h.state().annotate().unwrap().grid.as_ref().unwrap().order.clone();
+    assert_eq!(order, vec![1, 2, 0], "b (1.56), c (1.26), a (0)");
+    // Open the most suspicious one.
+    let (i, rect) = h.state().annotate().unwrap().grid.as_ref().unwrap().cells[0];
+    assert_eq!(i, 1);
+    click(&mut h, rect.center());
+    let v = h.state().annotate().unwrap();
+    assert!(v.grid.is_none());
+    assert_eq!(v.session.index(), 1);
 }

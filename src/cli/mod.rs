@@ -18,6 +18,8 @@ mod label;
 mod omega;
 mod pipeline;
 mod predict;
+mod propose;
+mod stats;
 mod synth;
 mod train;
 mod tvs;
@@ -69,6 +71,10 @@ pub enum Command {
     Eval(eval::Args),
     /// The main job: build → train → eval a source folder in one command
     Pipeline(pipeline::Args),
+    /// TVS proposals for the annotator: SOURCE_DIR/proposals.jsonl (never labels)
+    Propose(propose::Args),
+    /// Per annotator throughput and agreement (between annotators and with the proposals)
+    Stats(stats::Args),
 }
 
 /// Parse the command line, run the command, map errors to exit code 1.
@@ -89,6 +95,8 @@ pub fn main() -> ExitCode {
         Command::Tvs(a) => tvs::run(a),
         Command::Eval(a) => eval::run(a),
         Command::Pipeline(a) => pipeline::run(a),
+        Command::Propose(a) => propose::run(a),
+        Command::Stats(a) => stats::run(a),
     };
     match result {
         Ok(code) => code,
