@@ -13,7 +13,13 @@ fn corridor(args: &[&str]) -> Output {
 }
 
 fn ok(o: &Output) -> String {
-    assert!(o.status.success(), "exit {:?}\nstdout {}\nstderr {}", o.status, String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "exit {:?}\nstdout {}\nstderr {}",
+        o.status,
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
@@ -31,7 +37,19 @@ fn proposals(dir: &Path) -> Vec<AnnotationRecord> {
 fn propose_writes_tvs_answers_as_journal_records_the_same_at_any_thread_count() {
     let tmp = tempfile::tempdir().unwrap();
     let src = tmp.path().join("src");
-    ok(&corridor(&["synth", "--out", p(&src), "--count", "8", "--seed", "3", "--size", "320x240", "--unreliable-share", "0.25"]));
+    ok(&corridor(&[
+        "synth",
+        "--out",
+        p(&src),
+        "--count",
+        "8",
+        "--seed",
+        "3",
+        "--size",
+        "320x240",
+        "--unreliable-share",
+        "0.25",
+    ]));
     ok(&corridor(&["propose", p(&src), "--threads", "1"]));
     let one = proposals(&src);
     ok(&corridor(&["propose", p(&src), "--threads", "2", "--intrinsics", "300,300,160,120"]));
@@ -41,8 +59,10 @@ fn propose_writes_tvs_answers_as_journal_records_the_same_at_any_thread_count() 
     assert!(two.iter().all(|r| r.intrinsics.map(|k| (k.fx, k.cy)) == Some((300.0, 120.0))));
 
     // Each image as `corridor tvs --json` answers it.
-    let mut images: Vec<String> =
-        fs::read_dir(src.join("images")).unwrap().map(|e| e.unwrap().file_name().to_string_lossy().into_owned()).collect();
+    let mut images: Vec<String> = fs::read_dir(src.join("images"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
     images.sort();
     let mut expected = Vec::new();
     for name in &images {
@@ -50,7 +70,12 @@ fn propose_writes_tvs_answers_as_journal_records_the_same_at_any_thread_count() 
         let v: serde_json::Value = serde_json::from_str(ok(&corridor(&["tvs", p(&path), "--json"])).trim()).unwrap();
         let rel = format!("images/{name}");
         match (v["status"].as_str().unwrap(), v["reason"].as_str()) {
-            ("ok", _) => expected.push((rel, Status::Annotated, Some([v["vp"][0].as_f64().unwrap(), v["vp"][1].as_f64().unwrap()]), Some([v["median"][0].as_f64().unwrap(), v["median"][1].as_f64().unwrap()]))),
+            ("ok", _) => expected.push((
+                rel,
+                Status::Annotated,
+                Some([v["vp"][0].as_f64().unwrap(), v["vp"][1].as_f64().unwrap()]),
+                Some([v["median"][0].as_f64().unwrap(), v["median"][1].as_f64().unwrap()]),
+            )),
             ("nil", Some("vp_outside_frame")) => expected.push((rel, Status::Unreliable, None, None)),
             _ => {}
         }
@@ -97,7 +122,11 @@ fn label_and_build_ignore_proposals() {
         ok(&corridor(&["label", p(&src.join("annotations.jsonl")), "--out", p(&labels)]));
         let ds = tmp.path().join(format!("ds-{tag}"));
         ok(&corridor(&["build", p(&src), "--out", p(&ds), "--seed", "1"]));
-        (fs::read(labels).unwrap(), fs::read(ds.join("metadata.csv")).unwrap(), fs::read(ds.join("dataset.json")).unwrap())
+        (
+            fs::read(labels).unwrap(),
+            fs::read(ds.join("metadata.csv")).unwrap(),
+            fs::read(ds.join("dataset.json")).unwrap(),
+        )
     };
     let before = run("before");
     // Proposals that disagree with every annotation: none of it may reach a label.
@@ -116,7 +145,14 @@ fn label_and_build_ignore_proposals() {
 }
 
 /// A journal line with optional marks, origin and active time.
-fn line(image: &str, who: &str, status: &str, marks: Option<([f64; 2], [f64; 2])>, origin: Option<&str>, ms: Option<u64>) -> String {
+fn line(
+    image: &str,
+    who: &str,
+    status: &str,
+    marks: Option<([f64; 2], [f64; 2])>,
+    origin: Option<&str>,
+    ms: Option<u64>,
+) -> String {
     let mut v = serde_json::json!({
         "schema_version": 1, "image": image, "sha256": "", "width": 224, "height": 224,
         "annotator": who, "time": "2026-01-01T00:00:00Z", "status": status,
@@ -161,9 +197,13 @@ fn stats_of_two_annotators_match_the_figures_worked_out_by_hand() {
     ]
     .concat();
     fs::write(d.join("annotations.jsonl"), journal).unwrap();
-    let props =
-        [line("a.png", "tvs", "annotated", e1, None, None), line("b.png", "tvs", "annotated", e2, None, None), line("c.png", "tvs", "unreliable", None, None, None), line("f.png", "tvs", "annotated", e3, None, None)]
-            .concat();
+    let props = [
+        line("a.png", "tvs", "annotated", e1, None, None),
+        line("b.png", "tvs", "annotated", e2, None, None),
+        line("c.png", "tvs", "unreliable", None, None, None),
+        line("f.png", "tvs", "annotated", e3, None, None),
+    ]
+    .concat();
     fs::write(d.join(PROPOSALS_FILE), props).unwrap();
 
     let v: serde_json::Value = serde_json::from_str(&ok(&corridor(&["stats", p(d), "--json"]))).unwrap();
@@ -175,7 +215,10 @@ fn stats_of_two_annotators_match_the_figures_worked_out_by_hand() {
     let (alice, bob) = (&v["annotators"][0], &v["annotators"][1]);
     assert_eq!(alice["annotator"], "alice");
     for (a, done, ann, unr, skip) in [(alice, 4, 3, 1, 1), (bob, 4, 2, 2, 0)] {
-        assert_eq!([&a["done"], &a["annotated"], &a["unreliable"], &a["skipped"]].map(|x| x.as_u64().unwrap()), [done, ann, unr, skip]);
+        assert_eq!(
+            [&a["done"], &a["annotated"], &a["unreliable"], &a["skipped"]].map(|x| x.as_u64().unwrap()),
+            [done, ann, unr, skip]
+        );
     }
     // alice: done images 4, 6, 10, 12 s → median 8 s; active 4+6+10+12+2 = 34 s → 4/(34/3600) per hour.
     close(&alice["median_active_s"], 8.0, 1e-12);
@@ -218,7 +261,8 @@ fn stats_of_two_annotators_match_the_figures_worked_out_by_hand() {
     let text = ok(&corridor(&["stats", p(d)]));
     assert!(text.contains("alice – bob") && text.contains("alice – proposals"), "{text}");
     // A bad line is named, and the rest still counts; exit 1.
-    fs::write(d.join("annotations.jsonl"), fs::read_to_string(d.join("annotations.jsonl")).unwrap() + "{oops\n").unwrap();
+    fs::write(d.join("annotations.jsonl"), fs::read_to_string(d.join("annotations.jsonl")).unwrap() + "{oops\n")
+        .unwrap();
     let o = corridor(&["stats", p(d), "--json"]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("annotations.jsonl:11: malformed JSON"));

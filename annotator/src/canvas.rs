@@ -378,12 +378,9 @@ fn extended(a: Pos2, b: Pos2, rect: Rect) -> Option<[Pos2; 2]> {
 pub fn clip_segment(a: Pos2, b: Pos2, rect: Rect) -> Option<[Pos2; 2]> {
     let d = b - a;
     let (mut t0, mut t1) = (0.0f32, 1.0f32);
-    for (p, q) in [
-        (-d.x, a.x - rect.left()),
-        (d.x, rect.right() - a.x),
-        (-d.y, a.y - rect.top()),
-        (d.y, rect.bottom() - a.y),
-    ] {
+    for (p, q) in
+        [(-d.x, a.x - rect.left()), (d.x, rect.right() - a.x), (-d.y, a.y - rect.top()), (d.y, rect.bottom() - a.y)]
+    {
         if p == 0.0 {
             if q < 0.0 {
                 return None;
@@ -460,13 +457,7 @@ fn draw_marks(
         }
         painter.circle_stroke(a, 9.0, Stroke::new(2.0, LINE_COLOR));
         if let (Some(p), true) = (&input.proposal, edge_markers) {
-            painter.text(
-                a + vec2(12.0, -12.0),
-                Align2::LEFT_BOTTOM,
-                &p.label,
-                FontId::proportional(14.0),
-                LINE_COLOR,
-            );
+            painter.text(a + vec2(12.0, -12.0), Align2::LEFT_BOTTOM, &p.label, FontId::proportional(14.0), LINE_COLOR);
         }
         offscreen_marker(painter, rect, a, LINE_COLOR, "VP");
         // Edge extensions toward the VP, so a user sees how well the edges agree.

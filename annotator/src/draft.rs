@@ -179,7 +179,11 @@ impl Draft {
                 Some(a) => {
                     let seg = [a[0], a[1], p[0], p[1]];
                     let side = self.side;
-                    if side == Side::Left { self.left.push(seg) } else { self.right.push(seg) }
+                    if side == Side::Left {
+                        self.left.push(seg)
+                    } else {
+                        self.right.push(seg)
+                    }
                     let other_empty = match side {
                         Side::Left => self.right.is_empty(),
                         Side::Right => self.left.is_empty(),

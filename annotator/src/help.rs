@@ -25,6 +25,8 @@ pub enum Action {
     Accept,
     /// Show / hide the review grid.
     ReviewGrid,
+    /// The review grid's next sort order.
+    GridSort,
     Left,
     Right,
     Unsure,
@@ -77,6 +79,12 @@ pub const ANNOTATE_KEYS: &[Binding] = &[
         keys: &[(NONE, Key::G)],
         label: "G",
         text: "review grid: every image with its marks and ω, sortable by disagreement",
+    },
+    Binding {
+        action: Action::GridSort,
+        keys: &[(NONE, Key::O)],
+        label: "O",
+        text: "review grid: next sort order (folder, between annotators, with the proposal)",
     },
     Binding {
         action: Action::NextUnannotated,

@@ -398,7 +398,9 @@ mod tests {
         img.save(&p).unwrap();
         let bytes = std::fs::read(&p).unwrap();
         std::fs::write(&p, &bytes[..bytes.len() / 2]).unwrap();
-        let f = decode(&Job { index: 0, path: p.clone(), max_side: 4096, tiles: true }).err().expect("a cut PNG must not decode");
+        let f = decode(&Job { index: 0, path: p.clone(), max_side: 4096, tiles: true })
+            .err()
+            .expect("a cut PNG must not decode");
         assert!(f.message.contains("cut.png"), "{}", f.message);
         let meta = f.meta.expect("the header survives");
         assert_eq!((meta.width, meta.height), (64, 48));

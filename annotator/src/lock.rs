@@ -81,7 +81,11 @@ impl Holder {
 #[derive(Debug)]
 pub enum LockError {
     /// Another live window holds it.
-    Held { path: PathBuf, annotator: String, holder: Option<Holder> },
+    Held {
+        path: PathBuf,
+        annotator: String,
+        holder: Option<Holder>,
+    },
     Io(anyhow::Error),
 }
 

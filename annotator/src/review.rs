@@ -68,11 +68,8 @@ pub struct Disagreement {
 pub fn disagreement(e: &Entry, profile: &LabelProfile) -> Disagreement {
     let Some(meta) = e.meta() else { return Disagreement::default() };
     let size = ImageSize::new(meta.width, meta.height);
-    let annotators = e
-        .others()
-        .values()
-        .filter_map(|o| state_disagreement(e.state(), o, size, profile))
-        .reduce(f64::max);
+    let annotators =
+        e.others().values().filter_map(|o| state_disagreement(e.state(), o, size, profile)).reduce(f64::max);
     let proposal = e.proposal().and_then(|p| state_disagreement(e.state(), &p.state, size, profile));
     Disagreement { annotators, proposal }
 }

@@ -172,7 +172,8 @@ impl Session {
         let lock = lock_folder(dir, annotator)?;
         let mut entries: Vec<Entry> = list_images(dir)?.into_iter().map(Entry::new).collect();
         let (journal, records, open_report) = JournalWriter::open(dir)?;
-        let by_rel: HashMap<String, usize> = entries.iter().enumerate().map(|(i, e)| (e.image.rel.clone(), i)).collect();
+        let by_rel: HashMap<String, usize> =
+            entries.iter().enumerate().map(|(i, e)| (e.image.rel.clone(), i)).collect();
         let mut foreign_records = 0;
         for r in &records {
             let Some(&i) = by_rel.get(r.image.as_str()) else {
@@ -361,10 +362,9 @@ impl Session {
             return None;
         }
         match &p.state {
-            ImageState::Annotated(m) => {
-                (self.draft.origin == Origin::Proposal && self.draft.marks(MarkMode::Points).as_ref() == Some(m))
-                    .then_some(p)
-            }
+            ImageState::Annotated(m) => (self.draft.origin == Origin::Proposal
+                && self.draft.marks(MarkMode::Points).as_ref() == Some(m))
+            .then_some(p),
             ImageState::Unreliable => self.draft.is_empty().then_some(p),
             _ => None,
         }

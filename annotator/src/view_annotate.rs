@@ -116,10 +116,11 @@ impl AnnotateView {
     }
 
     fn apply(&mut self, action: Action, help_open: &mut bool) {
-        if self.grid.is_some() {
+        if let Some(grid) = &mut self.grid {
             // The grid takes only its own keys; marks are made on the canvas.
             match action {
                 Action::ReviewGrid | Action::CancelDraft => self.grid = None,
+                Action::GridSort => grid.next_sort(),
                 Action::Help => *help_open = !*help_open,
                 _ => {}
             }
@@ -170,7 +171,7 @@ impl AnnotateView {
                 s.reload_others();
                 self.grid = Some(GridView::default());
             }
-            Action::Left | Action::Right | Action::Unsure => {}
+            Action::GridSort | Action::Left | Action::Right | Action::Unsure => {}
         }
     }
 
@@ -178,9 +179,8 @@ impl AnnotateView {
         let ctx = ui.ctx().clone();
         // Active time: every frame counts the time since the last one (capped), except across
         // a spell without focus.
-        let (focused, refocused) = ctx.input(|i| {
-            (i.focused, i.events.iter().any(|e| matches!(e, egui::Event::WindowFocused(true))))
-        });
+        let (focused, refocused) =
+            ctx.input(|i| (i.focused, i.events.iter().any(|e| matches!(e, egui::Event::WindowFocused(true)))));
         if refocused || !focused {
             self.session.pause_clock();
         }
@@ -448,7 +448,8 @@ impl AnnotateView {
         let offered = s.offered_proposal().is_some();
         match (&p.state, s.current_meta()) {
             (ImageState::Annotated(m), Some(meta)) => {
-                let law = marks_points(m, meta.height).ok().and_then(|(vp, md)| features_of(vp, md, meta, s.profile()).ok());
+                let law =
+                    marks_points(m, meta.height).ok().and_then(|(vp, md)| features_of(vp, md, meta, s.profile()).ok());
                 match law {
                     Some((f, w)) => ui.label(format!("Proposal ({}): ω {:+.3}, θ_v {:+.3}", p.by, w.0, f.theta_v)),
                     None => ui.label(format!("Proposal ({}): no ω (VP outside the frame)", p.by)),

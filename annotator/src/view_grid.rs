@@ -75,6 +75,12 @@ fn draw_marks(painter: &egui::Painter, m: &Mapping, marks: &Marks, height: u32, 
 }
 
 impl GridView {
+    /// Key O: the next sort order.
+    pub fn next_sort(&mut self) {
+        let k = SortBy::ALL.iter().position(|s| *s == self.sort).unwrap_or(0);
+        self.sort = SortBy::ALL[(k + 1) % SortBy::ALL.len()];
+    }
+
     /// Draw the grid; returns the image the user clicked.
     pub fn ui(&mut self, ui: &mut egui::Ui, session: &mut Session) -> Option<usize> {
         let ctx = ui.ctx().clone();
@@ -86,7 +92,7 @@ impl GridView {
                 ui.radio_value(&mut self.sort, by, by.label());
             }
             ui.separator();
-            ui.label("click an image to open it · G / Esc: back");
+            ui.label("O: next order · click an image to open it · G / Esc: back");
         });
         ui.horizontal(|ui| {
             ui.colored_label(OWN, "solid: your marks");

@@ -64,18 +64,24 @@ fn crash_child() {
             0..=3 => {
                 // Sub-pixel clicks on a 1/1024 px grid: their JSON is exact both ways (serde_json
                 // without `float_roundtrip` may read an arbitrary f64 back one ulp off).
-                let q = |lo: u32, hi: u32, rng: &mut ChaCha8Rng| f64::from(rng.random_range(lo * 1024..hi * 1024)) / 1024.0;
+                let q =
+                    |lo: u32, hi: u32, rng: &mut ChaCha8Rng| f64::from(rng.random_range(lo * 1024..hi * 1024)) / 1024.0;
                 let vp = [q(10, 54, &mut rng), q(5, 20, &mut rng)];
                 let median = [q(0, 64, &mut rng), 48.0];
                 let state = ImageState::Annotated(Marks::Points { vp, median });
                 Some((format!("{:?}|Human|{}|0", state, undo + 1), Some((vp, median)), None))
             }
             4..=5 => {
-                let state = [ImageState::Unreliable, ImageState::Skipped, ImageState::Cleared][rng.random_range(0..3)].clone();
+                let state =
+                    [ImageState::Unreliable, ImageState::Skipped, ImageState::Cleared][rng.random_range(0..3)].clone();
                 (&state != h.state()).then(|| (format!("{:?}|Human|{}|0", state, undo + 1), None, Some(state)))
             }
-            6..=7 => h.undo_target().map(|t| (format!("{:?}|{:?}|{}|{}", t.state, t.origin, undo - 1, redo + 1), None, None)),
-            _ => h.redo_target().map(|t| (format!("{:?}|{:?}|{}|{}", t.state, t.origin, undo + 1, redo - 1), None, None)),
+            6..=7 => {
+                h.undo_target().map(|t| (format!("{:?}|{:?}|{}|{}", t.state, t.origin, undo - 1, redo + 1), None, None))
+            }
+            _ => {
+                h.redo_target().map(|t| (format!("{:?}|{:?}|{}|{}", t.state, t.origin, undo + 1, redo - 1), None, None))
+            }
         };
         let Some((want, points, status)) = predicted else { continue };
         writeln!(out, "WILL {i} {want}").unwrap();
@@ -176,7 +182,10 @@ fn sigkill_at_100_random_points_never_loses_a_confirmed_change() {
                 }
                 Some((p, _)) if *p == i => {
                     in_flight_lost += 1;
-                    assert_eq!(got, model[&i], "kill {kill}: image {i} is neither before nor after the change in flight");
+                    assert_eq!(
+                        got, model[&i],
+                        "kill {kill}: image {i} is neither before nor after the change in flight"
+                    );
                 }
                 _ => assert_eq!(got, model[&i], "kill {kill}: image {i} lost a confirmed change or changed by itself"),
             }

@@ -38,3 +38,65 @@ fn a_real_window_saves_the_clicks_xdotool_makes_and_a_screenshot_is_taken() {
     let png = image::open(&shot).unwrap();
     assert_eq!((png.width(), png.height()), (1280, 820));
 }
+
+/// Issue 16's acceptance in a real window: `corridor propose DIR`, the annotator on DIR, Enter
+/// five times (`scripts/propose_accept.sh`) gives five records with origin "proposal", marks
+/// equal to the proposals, and active time > 0. Needs the `corridor` binary next to this
+/// package's (as `cargo test --workspace` builds it); skips with a note where it or the X tools
+/// are missing.
+#[test]
+fn propose_then_enter_five_times_saves_the_proposals_unchanged() {
+    use corridor_schema::{Origin, read_journal};
+    let missing: Vec<&str> = ["Xvfb", "xdotool", "import"].into_iter().filter(|t| !have(t)).collect();
+    let corridor = std::path::Path::new(env!("CARGO_BIN_EXE_corridor-annotator"))
+        .with_file_name(format!("corridor{}", std::env::consts::EXE_SUFFIX));
+    if !missing.is_empty() || !corridor.exists() {
+        eprintln!("skipping the propose + Enter test: {missing:?} not installed or {} not built", corridor.display());
+        return;
+    }
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("src");
+    let synth = Command::new(&corridor)
+        .args(["synth", "--out", dir.to_str().unwrap(), "--count", "5", "--seed", "4", "--size", "640x480"])
+        .args(["--unreliable-share", "0"])
+        .output()
+        .unwrap();
+    assert!(synth.status.success(), "{}", String::from_utf8_lossy(&synth.stderr));
+    // An unannotated folder: only the images.
+    std::fs::remove_file(dir.join("annotations.jsonl")).unwrap();
+    let out = Command::new("bash")
+        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/propose_accept.sh"))
+        .args([dir.to_str().unwrap(), "5"])
+        .env("ANNOTATOR_BIN", env!("CARGO_BIN_EXE_corridor-annotator"))
+        .env("CORRIDOR_BIN", &corridor)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "propose_accept.sh failed:\n{}\n{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let read = |name: &str| -> Vec<AnnotationRecord> {
+        let j = read_journal(&dir.join(name)).unwrap();
+        assert!(j.errors.is_empty(), "{:?}", j.errors);
+        j.records.into_iter().map(|(_, r)| r).collect()
+    };
+    let proposals = read("proposals.jsonl");
+    let recs = read("annotations.jsonl");
+    assert_eq!(proposals.len(), 5);
+    assert!(proposals.iter().all(|p| p.status == Status::Annotated), "TVS answers every one of these corridors");
+    assert_eq!(recs.len(), 5, "{recs:?}");
+    for (r, p) in recs.iter().zip(&proposals) {
+        assert_eq!(
+            (r.image.as_str(), r.status, r.origin, r.annotator.as_str()),
+            (p.image.as_str(), Status::Annotated, Some(Origin::Proposal), "demo")
+        );
+        let (a, b) = (r.vp.unwrap(), p.vp.unwrap());
+        assert!((a[0] - b[0]).abs() <= 1e-6 && (a[1] - b[1]).abs() <= 1e-6, "{a:?} vs {b:?}");
+        let (a, b) = (r.median.unwrap(), p.median.unwrap());
+        assert!((a[0] - b[0]).abs() <= 1e-6 && (a[1] - b[1]).abs() <= 1e-6, "{a:?} vs {b:?}");
+        assert!(r.elapsed_ms.unwrap() > 0, "{r:?}");
+        assert_eq!((r.sha256.as_str(), r.width, r.height), (p.sha256.as_str(), p.width, p.height));
+    }
+}

@@ -555,7 +555,10 @@ fn a_proposal_is_accepted_with_enter_edited_by_a_drag_and_replaced_by_clicks() {
     let recs = journal(dir.path());
     assert_eq!(recs.len(), 1);
     let r = &recs[0];
-    assert_eq!((r.image.as_str(), r.status, r.origin, r.annotator.as_str()), ("a.png", Status::Annotated, Some(Origin::Proposal), "ann"));
+    assert_eq!(
+        (r.image.as_str(), r.status, r.origin, r.annotator.as_str()),
+        ("a.png", Status::Annotated, Some(Origin::Proposal), "ann")
+    );
     assert!(close(r.vp.unwrap(), ex[0].1, 1e-6) && close(r.median.unwrap(), ex[0].2, 1e-6), "{r:?}");
     assert!(r.elapsed_ms.unwrap() > 0, "{r:?}");
     assert_eq!(h.state().annotate().unwrap().session.index(), 1);

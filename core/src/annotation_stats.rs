@@ -70,12 +70,7 @@ pub struct Summary {
 
 impl Summary {
     pub fn of(xs: &[f64]) -> Summary {
-        Summary {
-            n: xs.len(),
-            mean: mean(xs),
-            median: quantile(xs, 0.5),
-            max: xs.iter().copied().reduce(f64::max),
-        }
+        Summary { n: xs.len(), mean: mean(xs), median: quantile(xs, 0.5), max: xs.iter().copied().reduce(f64::max) }
     }
 }
 
@@ -223,7 +218,8 @@ pub fn compute(journal: &[AnnotationRecord], proposals: &[AnnotationRecord], pro
     let mut annotators = Vec::new();
     for (who, recs) in &by_annotator {
         let count = |s: Status| recs.values().filter(|r| r.status == s).count();
-        let (annotated, unreliable, skipped) = (count(Status::Annotated), count(Status::Unreliable), count(Status::Skipped));
+        let (annotated, unreliable, skipped) =
+            (count(Status::Annotated), count(Status::Unreliable), count(Status::Skipped));
         let done: Vec<&&AnnotationRecord> = recs.values().filter(|r| is_decided(r.status)).collect();
         let secs: Vec<f64> = done.iter().filter_map(|r| r.elapsed_ms).map(|ms| ms as f64 / 1e3).collect();
         let active_s: f64 = recs.values().filter_map(|r| r.elapsed_ms).map(|ms| ms as f64 / 1e3).sum();

@@ -60,7 +60,9 @@ mod tests {
         let d = dir.path();
         std::fs::create_dir_all(d.join("images/sub")).unwrap();
         std::fs::create_dir_all(d.join(".locks")).unwrap();
-        for f in ["images/b.PNG", "images/a.jpg", "images/sub/c.jpeg", "images/.hidden.png", ".locks/x.png", "notes.txt"] {
+        for f in
+            ["images/b.PNG", "images/a.jpg", "images/sub/c.jpeg", "images/.hidden.png", ".locks/x.png", "notes.txt"]
+        {
             std::fs::write(d.join(f), b"x").unwrap();
         }
         let got: Vec<String> = list_images(d).unwrap().into_iter().map(|i| i.rel).collect();

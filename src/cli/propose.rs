@@ -47,7 +47,12 @@ pub fn parse_intrinsics(s: &str) -> Result<Intrinsics, String> {
     }
     let mut v = [0.0; 4];
     for (dst, t) in v.iter_mut().zip(&parts) {
-        *dst = t.trim().parse::<f64>().ok().filter(|x| x.is_finite()).ok_or_else(|| format!("`{t}` is not a finite number"))?;
+        *dst = t
+            .trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| format!("`{t}` is not a finite number"))?;
     }
     if v[0] <= 0.0 || v[1] <= 0.0 {
         return Err("FX and FY must be positive".into());

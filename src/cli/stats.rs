@@ -75,7 +75,16 @@ fn print_tables(dir: &Path, s: &Stats) {
     println!("{}: {} images with records, {} proposals", dir.display(), s.images, s.proposals);
     println!(
         "\n{:<16} {:>5} {:>9} {:>10} {:>7} {:>8} {:>9}  {:>8} {:>6} {:>8} (of)",
-        "annotator", "done", "annotated", "unreliable", "skipped", "median s", "images/h", "accepted", "edited", "replaced"
+        "annotator",
+        "done",
+        "annotated",
+        "unreliable",
+        "skipped",
+        "median s",
+        "images/h",
+        "accepted",
+        "edited",
+        "replaced"
     );
     for a in &s.annotators {
         println!(
