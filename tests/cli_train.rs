@@ -74,3 +74,70 @@ fn train_then_predict_and_refuse_bad_input() {
     let out = corridor().arg("train").arg(&data).arg("--out").arg(&run).args(["--model", "big"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn predict_answers_the_readable_images_and_names_each_bad_one_once() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    make_dataset(&data);
+    let run = dir.path().join("run");
+    let out = corridor()
+        .arg("train")
+        .arg(&data)
+        .arg("--out")
+        .arg(&run)
+        .args(["--model", "small", "--epochs", "1", "--input-size", "32", "--quiet"])
+        .args(["--hflip", "--jitter", "0.2", "--saturation", "0.3", "--hue", "0.05", "--gamma", "0.3"])
+        .args(["--grayscale", "0.1", "--noise", "0.02", "--blur", "1.0"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // Every augmentation flag is in config.json.
+    let c: serde_json::Value = serde_json::from_slice(&std::fs::read(run.join("config.json")).unwrap()).unwrap();
+    let aug = &c["train"]["augment"];
+    assert_eq!(aug["hflip"], true);
+    for (k, v) in [("jitter", 0.2), ("saturation", 0.3), ("hue", 0.05), ("gamma", 0.3), ("grayscale", 0.1)] {
+        assert!((aug[k].as_f64().unwrap() - v).abs() < 1e-6, "{k}: {aug}");
+    }
+    assert!((aug["noise"].as_f64().unwrap() - 0.02).abs() < 1e-6 && aug["blur"] == 1.0, "{aug}");
+
+    let broken = dir.path().join("broken.png");
+    std::fs::write(&broken, b"not a png").unwrap();
+    let missing = dir.path().join("missing.png");
+    let out = corridor()
+        .arg("predict")
+        .arg(&run)
+        .arg(data.join("images/i0.png"))
+        .arg(&broken)
+        .arg(data.join("images/i1.png"))
+        .arg(&missing)
+        .arg(data.join("images/i2.png"))
+        .args(["--batch", "2", "--json"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let names: Vec<&str> = v.as_array().unwrap().iter().map(|r| r["image"].as_str().unwrap()).collect();
+    assert_eq!(names.len(), 3, "{v}");
+    for (name, i) in names.iter().zip(["i0.png", "i1.png", "i2.png"]) {
+        assert!(name.ends_with(i), "{names:?}");
+    }
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.matches("broken.png").count(), 1, "{err}");
+    assert_eq!(err.matches("missing.png").count(), 1, "{err}");
+    assert!(err.contains("2 of 5 images could not be read"), "{err}");
+
+    // --batch larger than the training set (18 images) names both numbers, exit 1.
+    let out = corridor()
+        .arg("train")
+        .arg(&data)
+        .arg("--out")
+        .arg(dir.path().join("big"))
+        .args(["--model", "small", "--input-size", "32", "--batch", "64", "--quiet"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--batch 64") && err.contains("18 train images"), "{err}");
+    assert!(!dir.path().join("big").exists());
+}

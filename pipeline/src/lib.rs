@@ -9,7 +9,7 @@ use corridor_core::control::LabelProfile;
 use corridor_dataset::build::{BuildOptions, build};
 use corridor_dataset::split::SplitConfig;
 use corridor_eval::{EvalConfig, evaluate, summary_lines};
-use corridor_trainer::{ModelKind, TrainConfig, train_with};
+use corridor_trainer::{ModelKind, RunControl, TrainConfig, train_with};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -70,10 +70,10 @@ pub fn run(source_dir: &Path, out: &Path, cfg: &PipelineConfig) -> Result<Pipeli
         epochs: cfg.epochs,
         input_size: cfg.input_size,
         seed: cfg.seed,
-        progress: true,
         ..TrainConfig::default()
     };
-    let t = train_with(&dataset, &run_dir, &tcfg, &corridor_eval::report::loss_curve::loss_curve_hook)?;
+    let ctl = RunControl { progress: true, ..RunControl::default() };
+    let t = train_with(&dataset, &run_dir, &tcfg, &ctl, &corridor_eval::report::loss_curve::loss_curve_hook)?;
     eprintln!(
         "       best epoch {} of {}: val R² {:.3} ({} train, {} val images, {:.0} s)",
         t.best_epoch, t.epochs_total, t.best_val_r2, t.train_images, t.val_images, t.seconds

@@ -17,7 +17,10 @@ pub enum Stage {
 
 #[derive(Debug, clap::Args)]
 #[command(after_help = "Figures are images per second on this machine. Examples:\n  \
-corridor bench augment --threads 1\n  corridor bench synth --json")]
+corridor bench augment --threads 1\n  corridor bench synth --json\n  \
+corridor bench infer --threads 2 --compare-torch --repeat 3   # beside PyTorch, median of 3\n\n\
+--compare-torch runs trainer/scripts/bench_torch.py (a copy is built into corridor) with the same model, \
+batch sizes and threads after each corridor measurement; it needs `pip install torch torchvision`.")]
 pub struct Args {
     /// Which stage to measure
     #[arg(value_enum)]
@@ -27,6 +30,81 @@ pub struct Args {
     /// Print one JSON object of img/s figures instead of a table
     #[arg(long)]
     pub json: bool,
+    /// train/infer: measure PyTorch too (same model, batches and threads), right after corridor
+    #[arg(long)]
+    pub compare_torch: bool,
+    /// Run the measurement N times (corridor then PyTorch, back to back) and report the median
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    pub repeat: usize,
+    /// The Python interpreter that has torch and torchvision
+    #[arg(long, default_value = "python3", value_name = "PATH")]
+    pub python: String,
+}
+
+/// PyTorch's side of the comparison (issue 18), built in so any working directory works.
+const BENCH_TORCH_PY: &str = include_str!("../../trainer/scripts/bench_torch.py");
+
+/// Run bench_torch.py for `stage` on `threads` threads: its figures and torch's version.
+fn measure_torch(python: &str, stage: Stage, threads: usize) -> Result<(Vec<Figure>, String)> {
+    use anyhow::Context;
+    use std::io::Write;
+    let name = match stage {
+        Stage::Train => "train",
+        Stage::Infer => "infer",
+        _ => anyhow::bail!("--compare-torch applies to `bench train` and `bench infer`"),
+    };
+    let mut child = std::process::Command::new(python)
+        .args(["-", name, "--threads", &threads.to_string(), "--json"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .with_context(|| format!("starting {python} for --compare-torch"))?;
+    child.stdin.take().context("stdin of python")?.write_all(BENCH_TORCH_PY.as_bytes())?;
+    let out = child.wait_with_output()?;
+    if !out.status.success() {
+        anyhow::bail!(
+            "bench_torch.py failed ({}): {}\n(install with `pip install torch torchvision`)",
+            out.status,
+            String::from_utf8_lossy(&out.stderr).trim()
+        );
+    }
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout)
+        .with_context(|| format!("bench_torch.py printed no JSON: {}", String::from_utf8_lossy(&out.stdout)))?;
+    let version = v["torch_version"].as_str().unwrap_or("?").to_string();
+    let figures = v
+        .as_object()
+        .map(|m| m.iter().filter_map(|(k, x)| x.as_f64().map(|f| (k.clone(), f))).collect())
+        .unwrap_or_default();
+    Ok((figures, version))
+}
+
+/// The CPU's name and the vector extensions the kernels can use (README table header).
+fn cpu_line() -> String {
+    let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    let model = info
+        .lines()
+        .find_map(|l| l.strip_prefix("model name").and_then(|r| r.split(':').nth(1)))
+        .map_or_else(|| std::env::consts::ARCH.to_string(), |m| m.trim().to_string());
+    let flags: Vec<&str> = info.lines().find(|l| l.starts_with("flags")).map_or(Vec::new(), |l| {
+        l.split_whitespace().filter(|f| ["avx2", "fma", "avx512f", "avx512bw", "amx_tile"].contains(f)).collect()
+    });
+    format!("{model}; {}", flags.join(" "))
+}
+
+/// The median of each figure over repeated runs (figures keep their first run's order).
+fn medians(runs: &[Vec<Figure>]) -> Vec<Figure> {
+    let Some(first) = runs.first() else { return Vec::new() };
+    first
+        .iter()
+        .map(|(k, _)| {
+            let mut v: Vec<f64> =
+                runs.iter().filter_map(|r| r.iter().find(|(rk, _)| rk == k).map(|(_, x)| *x)).collect();
+            v.sort_by(f64::total_cmp);
+            let m = if v.len() % 2 == 1 { v[v.len() / 2] } else { (v[v.len() / 2 - 1] + v[v.len() / 2]) / 2.0 };
+            (k.clone(), m)
+        })
+        .collect()
 }
 
 /// One measured figure: a key (stable, used in `--json`) and images per second.
@@ -58,14 +136,41 @@ fn measure(stage: Stage) -> Result<Vec<Figure>> {
 
 pub fn run(a: Args) -> Result<ExitCode> {
     let threads = a.threads.count();
+    if a.repeat == 0 {
+        anyhow::bail!("--repeat must be at least 1");
+    }
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
-    let figures = pool.install(|| measure(a.stage))?;
+    let (mut ours, mut torch, mut torch_version) = (Vec::new(), Vec::new(), None);
+    for _ in 0..a.repeat {
+        ours.push(pool.install(|| measure(a.stage))?);
+        if a.compare_torch {
+            let (f, v) = measure_torch(&a.python, a.stage, threads)?;
+            torch.push(f);
+            torch_version = Some(v);
+        }
+    }
+    let figures = medians(&ours);
+    let torch = medians(&torch);
+    let runs = if a.repeat > 1 { format!(", median of {} runs", a.repeat) } else { String::new() };
     if a.json {
-        let obj: serde_json::Map<String, serde_json::Value> =
+        let mut obj: serde_json::Map<String, serde_json::Value> =
             figures.iter().map(|(k, v)| (k.clone(), serde_json::json!(v))).collect();
+        for (k, v) in &torch {
+            obj.insert(format!("torch_{k}"), serde_json::json!(v));
+        }
         println!("{}", serde_json::Value::Object(obj));
+    } else if let Some(version) = torch_version {
+        println!("{}", cpu_line());
+        println!(
+            "{:<24} {:>12} {:>14} {:>7}   ({threads} threads{runs}, torch {version})",
+            "figure", "corridor", "pytorch", "ratio"
+        );
+        for (k, v) in &figures {
+            let t = torch.iter().find(|(tk, _)| tk == k).map_or(f64::NAN, |(_, t)| *t);
+            println!("{k:<24} {v:>12.1} {t:>14.1} {:>6.2}x", v / t);
+        }
     } else {
-        println!("{:<24} {:>12}   ({threads} threads)", "figure", "img/s");
+        println!("{:<24} {:>12}   ({threads} threads{runs})", "figure", "img/s");
         for (k, v) in &figures {
             println!("{k:<24} {v:>12.1}");
         }

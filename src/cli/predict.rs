@@ -30,11 +30,30 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let mut p = Predictor::load(&a.run).with_context(|| format!("loading the run {}", a.run.display()))?;
     p.batch = a.batch;
     let mut results = Vec::with_capacity(a.images.len());
-    // Decode a batch at a time so memory stays bounded for long image lists.
+    let mut failed = 0usize;
+    // Decode a batch at a time so memory stays bounded for long image lists. A file that does
+    // not decode is named (once) and skipped; the others still get their ω (as `tvs` does).
     for paths in a.images.chunks(a.batch) {
-        let imgs = paths.iter().map(|p| corridor_schema::image_io::load_rgb(p)).collect::<Result<Vec<_>, _>>()?;
+        let mut good = Vec::with_capacity(paths.len());
+        let mut imgs = Vec::with_capacity(paths.len());
+        for path in paths {
+            match corridor_schema::image_io::load_rgb(path) {
+                Ok(img) if img.width() == 0 || img.height() == 0 => {
+                    eprintln!("error: {}: an empty (0-pixel) image", path.display());
+                    failed += 1;
+                }
+                Ok(img) => {
+                    good.push(path.clone());
+                    imgs.push(img);
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    failed += 1;
+                }
+            }
+        }
         let omegas = p.predict(&imgs)?;
-        results.extend(paths.iter().cloned().zip(omegas));
+        results.extend(good.into_iter().zip(omegas));
     }
     if a.json {
         let v: Vec<_> =
@@ -44,6 +63,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
         for (p, w) in &results {
             println!("{}\t{w:.6}", p.display());
         }
+    }
+    if failed > 0 {
+        eprintln!("error: {failed} of {} images could not be read", a.images.len());
+        return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
 }

@@ -1,7 +1,7 @@
 //! `corridor train`: fit the steering CNN on a dataset/ folder (paper §IV).
 
 use anyhow::{Context, Result};
-use corridor_trainer::{Augment, DeviceChoice, ModelKind, TrainConfig};
+use corridor_trainer::{Augment, DeviceChoice, ModelKind, RunControl, TrainConfig};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -30,6 +30,9 @@ RUN/config.json, RUN/log.csv, RUN/loss.png, a checkpoint per epoch and RUN/best.
 Examples:\n  corridor train dataset --out runs/small --model small --epochs 5 --input-size 64\n  \
 corridor train dataset --out runs/paper --weights resnet18_imagenet.safetensors\n  \
 corridor train dataset --out runs/paper --resume          # continue after an interruption\n  \
+corridor train my_photos_dataset --out runs/mine --init models/synth --epochs 5   # fine-tune\n  \
+corridor train dataset --out runs/aug --hflip --jitter 0.3 --saturation 0.3 --hue 0.05 --gamma 0.3 \
+--grayscale 0.1 --noise 0.03 --blur 1.5\n  \
 cargo run --release --features cuda -- train dataset --out runs/gpu --device cuda")]
 pub struct Args {
     /// The dataset folder (metadata.csv, dataset.json, images/), as `corridor build` writes it
@@ -65,12 +68,34 @@ pub struct Args {
     /// Continue RUN from its last checkpoint (same settings; --epochs may grow)
     #[arg(long)]
     pub resume: bool,
+    /// Start from the best weights of another run (same --model and --input-size), e.g. to
+    /// fine-tune a synthetic model on your own annotated photos. Excludes --weights.
+    #[arg(long, value_name = "RUN")]
+    pub init: Option<PathBuf>,
     /// Train-time augmentation: mirror half the images and negate their ω
     #[arg(long)]
     pub hflip: bool,
     /// Train-time augmentation: brightness/contrast factors from U(1−J, 1+J)
     #[arg(long, default_value_t = 0.0)]
     pub jitter: f32,
+    /// Train-time augmentation: saturation factor from U(1−S, 1+S)
+    #[arg(long, default_value_t = 0.0, value_name = "S")]
+    pub saturation: f32,
+    /// Train-time augmentation: hue shift from U(−H, H) turns of the colour wheel (H ≤ 0.5)
+    #[arg(long, default_value_t = 0.0, value_name = "H")]
+    pub hue: f32,
+    /// Train-time augmentation: gamma γ = (1+G)^U(−1,1) on the 0–1 scale
+    #[arg(long, default_value_t = 0.0, value_name = "G")]
+    pub gamma: f32,
+    /// Train-time augmentation: probability of turning an image grey
+    #[arg(long, default_value_t = 0.0, value_name = "P")]
+    pub grayscale: f32,
+    /// Train-time augmentation: Gaussian sensor noise, σ from U(0, N) on the 0–1 scale
+    #[arg(long, default_value_t = 0.0, value_name = "N")]
+    pub noise: f32,
+    /// Train-time augmentation: Gaussian blur, σ from U(0, B) pixels of the input size
+    #[arg(long, default_value_t = 0.0, value_name = "B")]
+    pub blur: f32,
     /// No progress bar
     #[arg(long)]
     pub quiet: bool,
@@ -93,6 +118,20 @@ pub fn run(a: Args) -> Result<ExitCode> {
         input_size: a.input_size,
         seed: a.seed,
         weights: a.weights,
+        init: a.init,
+        augment: Augment {
+            hflip: a.hflip,
+            jitter: a.jitter,
+            saturation: a.saturation,
+            hue: a.hue,
+            gamma: a.gamma,
+            grayscale: a.grayscale,
+            noise: a.noise,
+            blur: a.blur,
+        },
+        ..TrainConfig::default()
+    };
+    let ctl = RunControl {
         resume: a.resume,
         progress: !a.quiet,
         device: match a.device {
@@ -100,14 +139,18 @@ pub fn run(a: Args) -> Result<ExitCode> {
             DeviceArg::Cuda => DeviceChoice::Cuda,
             DeviceArg::Wgpu => DeviceChoice::Wgpu,
         },
-        augment: Augment { hflip: a.hflip, jitter: a.jitter },
-        ..TrainConfig::default()
     };
-    if cfg.weights.is_none() && !cfg.resume {
+    if cfg.weights.is_none() && cfg.init.is_none() && !ctl.resume {
         eprintln!("no --weights: {} starts from random initialisation", cfg.model.as_str());
     }
-    let s = corridor_trainer::train_with(&a.dataset, &a.out, &cfg, &corridor_eval::report::loss_curve::loss_curve_hook)
-        .with_context(|| format!("training on {} into {}", a.dataset.display(), a.out.display()))?;
+    let s = corridor_trainer::train_with(
+        &a.dataset,
+        &a.out,
+        &cfg,
+        &ctl,
+        &corridor_eval::report::loss_curve::loss_curve_hook,
+    )
+    .with_context(|| format!("training on {} into {}", a.dataset.display(), a.out.display()))?;
     if a.json {
         println!("{}", serde_json::to_string(&s)?);
     } else {

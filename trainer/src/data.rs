@@ -58,8 +58,13 @@ pub fn load_split(
         .collect()
 }
 
-/// Train-time augmentation the paper lacks (all off by default).
+/// Train-time augmentation the paper lacks (all off by default). None of it moves the vanishing
+/// point: the flip mirrors it *and* negates ω (the control law is odd in x_v and θ_v), and every
+/// other operation is photometric — per pixel, or (blur) a symmetric kernel — so the geometry the
+/// label was computed from stays where it was. Missing fields read as off, so the config.json of a
+/// run made before a field existed still loads.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct Augment {
     /// Mirror half the images left–right and negate their ω. Valid by the control law's
     /// symmetry: mirroring moves the VP to −x_v and the median angle to −θ_v, and ω is odd in
@@ -68,12 +73,70 @@ pub struct Augment {
     /// Brightness and contrast factors drawn from U(1 − j, 1 + j) (torchvision `ColorJitter`
     /// semantics); 0 disables.
     pub jitter: f32,
+    /// Saturation factor from U(1 − s, 1 + s): blends each pixel with its own grey (ColorJitter).
+    pub saturation: f32,
+    /// Hue shift from U(−h, h), in turns of the colour wheel (ColorJitter; h ≤ 0.5).
+    pub hue: f32,
+    /// Gamma: v ↦ v^γ on the 0–1 scale with γ = (1 + g)^U(−1, 1) (log-uniform, so darkening
+    /// and brightening are equally likely).
+    pub gamma: f32,
+    /// Probability of turning the image grey (torchvision `RandomGrayscale`).
+    pub grayscale: f32,
+    /// Sensor noise: Gaussian, independent per pixel and channel, σ from U(0, n) on the 0–1 scale.
+    pub noise: f32,
+    /// Defocus: a Gaussian blur with σ from U(0, b) pixels of the training input (skipped below
+    /// 0.25 px, where the kernel is a near-identity).
+    pub blur: f32,
+}
+
+impl Default for Augment {
+    fn default() -> Self {
+        Augment::NONE
+    }
 }
 
 impl Augment {
-    pub const NONE: Augment = Augment { hflip: false, jitter: 0.0 };
+    pub const NONE: Augment = Augment {
+        hflip: false,
+        jitter: 0.0,
+        saturation: 0.0,
+        hue: 0.0,
+        gamma: 0.0,
+        grayscale: 0.0,
+        noise: 0.0,
+        blur: 0.0,
+    };
+
     pub fn is_none(&self) -> bool {
-        !self.hflip && self.jitter <= 0.0
+        !self.hflip && !self.photometric()
+    }
+
+    /// Any operation besides the flip.
+    fn photometric(&self) -> bool {
+        [self.jitter, self.saturation, self.hue, self.gamma, self.grayscale, self.noise, self.blur]
+            .iter()
+            .any(|&v| v > 0.0)
+    }
+
+    /// Each strength in its range, the error naming the flag.
+    pub fn validate(&self) -> Result<(), String> {
+        let checks: [(&str, f32, f32, bool); 7] = [
+            ("--jitter", self.jitter, 1.0, false),
+            ("--saturation", self.saturation, 1.0, true),
+            ("--hue", self.hue, 0.5, true),
+            ("--gamma", self.gamma, 2.0, true),
+            ("--grayscale", self.grayscale, 1.0, true),
+            ("--noise", self.noise, 0.5, true),
+            ("--blur", self.blur, 10.0, true),
+        ];
+        for (flag, v, max, inclusive) in checks {
+            let ok = v >= 0.0 && if inclusive { v <= max } else { v < max };
+            if !ok {
+                let close = if inclusive { ']' } else { ')' };
+                return Err(format!("{flag} must be in [0, {max}{close}, got {v}"));
+            }
+        }
+        Ok(())
     }
 }
 
@@ -107,8 +170,97 @@ pub fn normalise_into(pixels: &[u8], size: usize, out: &mut [f32]) {
     }
 }
 
-/// Apply flip + jitter to an RGB8 image; returns the augmented pixels and the sign ω takes.
-fn augment_pixels(pixels: &[u8], size: usize, aug: &Augment, rng: &mut ChaCha8Rng) -> (Vec<u8>, f32) {
+/// Standard normal pair by Box–Muller (f32: the noise is quantised to 8 bits anyway).
+fn normal_pair(rng: &mut ChaCha8Rng) -> (f32, f32) {
+    let u1 = rng.random::<f32>().max(f32::MIN_POSITIVE);
+    let u2 = rng.random::<f32>();
+    let r = (-2.0 * u1.ln()).sqrt();
+    let (s, c) = (std::f32::consts::TAU * u2).sin_cos();
+    (r * c, r * s)
+}
+
+/// ITU-R 601 luma (what ColorJitter and RandomGrayscale use).
+fn luma(r: f32, g: f32, b: f32) -> f32 {
+    0.299 * r + 0.587 * g + 0.114 * b
+}
+
+/// Rotate the hue of one RGB pixel (0–255 floats) by `shift` turns, through HSV.
+fn shift_hue(px: &mut [f32], shift: f32) {
+    let (r, g, b) = (px[0], px[1], px[2]);
+    let max = r.max(g).max(b);
+    let min = r.min(g).min(b);
+    let chroma = max - min;
+    if chroma <= 0.0 {
+        return; // grey: no hue to turn
+    }
+    let h = if max == r {
+        ((g - b) / chroma).rem_euclid(6.0)
+    } else if max == g {
+        (b - r) / chroma + 2.0
+    } else {
+        (r - g) / chroma + 4.0
+    } / 6.0;
+    let h = (h + shift).rem_euclid(1.0) * 6.0;
+    let x = chroma * (1.0 - ((h % 2.0) - 1.0).abs());
+    let (r1, g1, b1) = match h as u32 {
+        0 => (chroma, x, 0.0),
+        1 => (x, chroma, 0.0),
+        2 => (0.0, chroma, x),
+        3 => (0.0, x, chroma),
+        4 => (x, 0.0, chroma),
+        _ => (chroma, 0.0, x),
+    };
+    px[0] = r1 + min;
+    px[1] = g1 + min;
+    px[2] = b1 + min;
+}
+
+/// Separable Gaussian blur of a `size × size × 3` float image, edges replicated. The kernel is
+/// symmetric, so the blur moves no edge and no vanishing point.
+fn gaussian_blur(img: &mut [f32], size: usize, sigma: f32) {
+    let radius = (3.0 * sigma).ceil() as usize;
+    let mut k: Vec<f32> = (0..=2 * radius)
+        .map(|i| {
+            let d = i as f32 - radius as f32;
+            (-d * d / (2.0 * sigma * sigma)).exp()
+        })
+        .collect();
+    let total: f32 = k.iter().sum();
+    k.iter_mut().for_each(|v| *v /= total);
+    let clamp = |i: isize| i.clamp(0, size as isize - 1) as usize;
+    let mut tmp = vec![0f32; img.len()];
+    // Rows, then columns.
+    for y in 0..size {
+        for x in 0..size {
+            for c in 0..3 {
+                let mut acc = 0.0;
+                for (j, w) in k.iter().enumerate() {
+                    let xx = clamp(x as isize + j as isize - radius as isize);
+                    acc += w * img[(y * size + xx) * 3 + c];
+                }
+                tmp[(y * size + x) * 3 + c] = acc;
+            }
+        }
+    }
+    for y in 0..size {
+        for x in 0..size {
+            for c in 0..3 {
+                let mut acc = 0.0;
+                for (j, w) in k.iter().enumerate() {
+                    let yy = clamp(y as isize + j as isize - radius as isize);
+                    acc += w * tmp[(yy * size + x) * 3 + c];
+                }
+                img[(y * size + x) * 3 + c] = acc;
+            }
+        }
+    }
+}
+
+/// Apply the augmentation to an RGB8 image; returns the augmented pixels and the sign ω takes
+/// (−1 when mirrored). The draws happen in a fixed order, each only when its operation is on,
+/// so a run with only `hflip`/`jitter` sees the same stream as before the other operations
+/// existed.
+pub(crate) fn augment_pixels(pixels: &[u8], size: usize, aug: &Augment, rng: &mut ChaCha8Rng) -> (Vec<u8>, f32) {
     let mut out = pixels.to_vec();
     let mut sign = 1.0;
     if aug.hflip && rng.random::<bool>() {
@@ -121,21 +273,61 @@ fn augment_pixels(pixels: &[u8], size: usize, aug: &Augment, rng: &mut ChaCha8Rn
         }
         sign = -1.0;
     }
+    if !aug.photometric() {
+        return (out, sign);
+    }
+    let mut f: Vec<f32> = out.iter().map(|&v| f32::from(v)).collect();
     if aug.jitter > 0.0 {
         let j = aug.jitter.min(0.99);
         let brightness = rng.random_range(1.0 - j..=1.0 + j);
         let contrast = rng.random_range(1.0 - j..=1.0 + j);
         // Contrast blends with the mean grey of the brightened image (ColorJitter's order).
-        let grey_mean = out
-            .chunks_exact(3)
-            .map(|p| 0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2]))
-            .sum::<f32>()
-            / (size * size) as f32
-            * brightness;
-        for v in out.iter_mut() {
-            let b = f32::from(*v) * brightness;
-            *v = (contrast * b + (1.0 - contrast) * grey_mean).round().clamp(0.0, 255.0) as u8;
+        let grey_mean =
+            f.chunks_exact(3).map(|p| luma(p[0], p[1], p[2])).sum::<f32>() / (size * size) as f32 * brightness;
+        for v in f.iter_mut() {
+            let b = *v * brightness;
+            *v = (contrast * b + (1.0 - contrast) * grey_mean).clamp(0.0, 255.0);
         }
+    }
+    if aug.saturation > 0.0 {
+        let s = rng.random_range(1.0 - aug.saturation..=1.0 + aug.saturation);
+        for p in f.chunks_exact_mut(3) {
+            let g = luma(p[0], p[1], p[2]);
+            p.iter_mut().for_each(|v| *v = (g + s * (*v - g)).clamp(0.0, 255.0));
+        }
+    }
+    if aug.hue > 0.0 {
+        let shift = rng.random_range(-aug.hue..=aug.hue);
+        f.chunks_exact_mut(3).for_each(|p| shift_hue(p, shift));
+    }
+    if aug.gamma > 0.0 {
+        let gamma = (1.0 + aug.gamma).powf(rng.random_range(-1.0f32..=1.0));
+        f.iter_mut().for_each(|v| *v = 255.0 * (*v / 255.0).clamp(0.0, 1.0).powf(gamma));
+    }
+    if aug.grayscale > 0.0 && rng.random::<f32>() < aug.grayscale {
+        for p in f.chunks_exact_mut(3) {
+            let g = luma(p[0], p[1], p[2]);
+            p.fill(g);
+        }
+    }
+    if aug.blur > 0.0 {
+        let sigma = rng.random_range(0.0..=aug.blur);
+        if sigma >= 0.25 {
+            gaussian_blur(&mut f, size, sigma);
+        }
+    }
+    if aug.noise > 0.0 {
+        let sigma = 255.0 * rng.random_range(0.0..=aug.noise);
+        for pair in f.chunks_mut(2) {
+            let (a, b) = normal_pair(rng);
+            pair[0] += sigma * a;
+            if let Some(v) = pair.get_mut(1) {
+                *v += sigma * b;
+            }
+        }
+    }
+    for (o, v) in out.iter_mut().zip(&f) {
+        *o = v.round().clamp(0.0, 255.0) as u8;
     }
     (out, sign)
 }
@@ -206,7 +398,7 @@ mod tests {
     fn flip_mirrors_pixels_and_negates_omega() {
         // 2×2 image, left column red, right column blue.
         let px = [255, 0, 0, 0, 0, 255, 255, 0, 0, 0, 0, 255];
-        let aug = Augment { hflip: true, jitter: 0.0 };
+        let aug = Augment { hflip: true, ..Augment::NONE };
         let (mut flipped, mut seen) = (false, false);
         for i in 0..32 {
             let mut rng = item_rng(1, 0, i);
@@ -225,12 +417,162 @@ mod tests {
     #[test]
     fn jitter_keeps_grey_images_grey_and_scales_them() {
         let px = vec![100u8; 4 * 4 * 3];
-        let aug = Augment { hflip: false, jitter: 0.4 };
+        let aug = Augment { jitter: 0.4, ..Augment::NONE };
         let mut rng = item_rng(2, 1, 7);
         let (out, sign) = augment_pixels(&px, 4, &aug, &mut rng);
         assert_eq!(sign, 1.0);
         // A uniform image has no contrast to change: every pixel is 100·brightness.
         assert!(out.iter().all(|&v| v == out[0]));
         assert!((60..=140).contains(&out[0]), "{}", out[0]);
+    }
+
+    /// The test datasets' column image (trainer/tests/common): a bright 3-px column centred on
+    /// u over a dark background, ω = (u − 15.5)/10 — so the mirror image, a column at 31 − u,
+    /// has ω = −ω(u) by construction, not by the code under test.
+    fn column(u: usize) -> Vec<u8> {
+        let mut px = vec![40u8; 32 * 32 * 3];
+        for y in 0..32 {
+            for x in u - 1..=u + 1 {
+                px[(y * 32 + x) * 3..(y * 32 + x) * 3 + 3].fill(230);
+            }
+        }
+        px
+    }
+    fn omega_of_column(u: usize) -> f32 {
+        (u as f32 - 15.5) / 10.0
+    }
+
+    fn all_photometric() -> Augment {
+        Augment {
+            jitter: 0.4,
+            saturation: 0.5,
+            hue: 0.2,
+            gamma: 0.5,
+            grayscale: 0.3,
+            noise: 0.04,
+            blur: 1.5,
+            hflip: false,
+        }
+    }
+
+    fn host_batch(b: &Batch) -> (Vec<f32>, Vec<f32>) {
+        (crate::model::host(&b.images), crate::model::host(&b.targets))
+    }
+
+    #[test]
+    fn a_mirrored_image_gets_the_mirrored_omega() {
+        let d = Device::flex();
+        let us: Vec<usize> = (2..=29).collect();
+        let samples: Vec<Sample> = us
+            .iter()
+            .map(|&u| Sample { file_name: format!("{u}"), pixels: column(u), omega: omega_of_column(u) })
+            .collect();
+        let refs: Vec<&Sample> = samples.iter().collect();
+        let idx: Vec<usize> = (0..samples.len()).collect();
+        let aug = Augment { hflip: true, ..Augment::NONE };
+        let (x, y) = host_batch(&make_batch(&refs, 32, Some((&aug, 9, 1, &idx)), &d));
+        let per = 3 * 32 * 32;
+        let mut mirrored = 0;
+        for (i, &u) in us.iter().enumerate() {
+            let img = &x[i * per..(i + 1) * per];
+            let mut plain = vec![0f32; per];
+            normalise_into(&column(u), 32, &mut plain);
+            let mut mirror = vec![0f32; per];
+            normalise_into(&column(31 - u), 32, &mut mirror);
+            if img == mirror.as_slice() && u != 31 - u {
+                assert_eq!(y[i], omega_of_column(31 - u), "u = {u}");
+                assert_eq!(y[i], -omega_of_column(u));
+                mirrored += 1;
+            } else {
+                assert_eq!(img, plain.as_slice(), "u = {u}: neither the image nor its mirror");
+                assert_eq!(y[i], omega_of_column(u));
+            }
+        }
+        assert!((5..=23).contains(&mirrored), "{mirrored} of 28 mirrored: not a fair coin");
+    }
+
+    #[test]
+    fn photometric_augmentation_never_changes_the_label_or_moves_the_column() {
+        let d = Device::flex();
+        let aug = all_photometric();
+        for u in [3usize, 9, 16, 22, 28] {
+            let s = Sample { file_name: "c".into(), pixels: column(u), omega: omega_of_column(u) };
+            for index in 0..20 {
+                let (x, y) = host_batch(&make_batch(&[&s], 32, Some((&aug, 4, 2, &[index])), &d));
+                assert_eq!(y, vec![omega_of_column(u)]);
+                // The column profile (summed over rows and channels) above the background (its
+                // median) has its centroid on u, in a window symmetric about u: saturated,
+                // blurred, noisy or not, the column did not move.
+                let profile: Vec<f32> = (0..32)
+                    .map(|c| (0..3).map(|ch| (0..32).map(|r| x[ch * 1024 + r * 32 + c]).sum::<f32>()).sum())
+                    .collect();
+                let mut sorted = profile.clone();
+                sorted.sort_by(f32::total_cmp);
+                let background = sorted[16];
+                let window = u - 3..=u + 3;
+                let mass: f32 = window.clone().map(|c| profile[c] - background).sum();
+                let centre = window.map(|c| c as f32 * (profile[c] - background)).sum::<f32>() / mass;
+                assert!((centre - u as f32).abs() < 0.25, "u = {u}, item {index}: centroid {centre}, {profile:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn augmentation_is_a_function_of_seed_epoch_and_index_only() {
+        let d = Device::flex();
+        let aug = Augment { hflip: true, ..all_photometric() };
+        let samples: Vec<Sample> = (2..12)
+            .map(|u| Sample { file_name: String::new(), pixels: column(u), omega: omega_of_column(u) })
+            .collect();
+        let refs: Vec<&Sample> = samples.iter().collect();
+        let idx: Vec<usize> = (0..10).collect();
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| host_batch(&make_batch(&refs, 32, Some((&aug, 5, 3, &idx)), &d)))
+        };
+        let one = run(1);
+        assert_eq!(one, run(3));
+        // A different epoch draws differently.
+        let other = host_batch(&make_batch(&refs, 32, Some((&aug, 5, 4, &idx)), &d));
+        assert_ne!(one.0, other.0);
+    }
+
+    #[test]
+    fn colour_operations_by_hand() {
+        // Hue: red turned by 1/3 turn is green, by 1/6 yellow; grey has no hue.
+        let mut p = [255.0, 0.0, 0.0];
+        shift_hue(&mut p, 1.0 / 3.0);
+        assert!((p[0] - 0.0).abs() < 1e-3 && (p[1] - 255.0).abs() < 1e-3 && p[2].abs() < 1e-3, "{p:?}");
+        let mut p = [255.0, 0.0, 0.0];
+        shift_hue(&mut p, 1.0 / 6.0);
+        assert!((p[0] - 255.0).abs() < 1e-3 && (p[1] - 255.0).abs() < 1e-3 && p[2].abs() < 1e-3, "{p:?}");
+        let mut p = [90.0, 90.0, 90.0];
+        shift_hue(&mut p, 0.3);
+        assert_eq!(p, [90.0, 90.0, 90.0]);
+        // Blur: a constant image stays constant; a 1-px line spreads symmetrically, keeping its sum.
+        let mut flat = vec![77.0f32; 8 * 8 * 3];
+        gaussian_blur(&mut flat, 8, 1.0);
+        assert!(flat.iter().all(|v| (v - 77.0).abs() < 1e-3));
+        let mut line = vec![0.0f32; 16 * 16 * 3];
+        for y in 0..16 {
+            line[(y * 16 + 8) * 3..(y * 16 + 8) * 3 + 3].fill(255.0);
+        }
+        gaussian_blur(&mut line, 16, 1.0);
+        let row: Vec<f32> = (0..16).map(|x| line[(5 * 16 + x) * 3]).collect();
+        assert!((row[7] - row[9]).abs() < 1e-3 && row[8] > row[7] && (row.iter().sum::<f32>() - 255.0).abs() < 0.1);
+        // Gamma, grayscale, noise: 0 and 255 are gamma's fixed points; grey = luma; noise has
+        // mean ≈ 0 and its σ within the asked range.
+        let mut rng = item_rng(1, 1, 1);
+        let black_white: Vec<u8> = (0..64 * 64 * 3).map(|i| if i % 2 == 0 { 0 } else { 255 }).collect();
+        let (out, _) = augment_pixels(&black_white, 64, &Augment { gamma: 0.8, ..Augment::NONE }, &mut rng);
+        assert_eq!(out, black_white);
+        let (out, _) = augment_pixels(&[255, 0, 0], 1, &Augment { grayscale: 1.0, ..Augment::NONE }, &mut rng);
+        assert_eq!(out, vec![76, 76, 76]); // 0.299 · 255 = 76.2
+        let grey = vec![128u8; 64 * 64 * 3];
+        let (out, _) = augment_pixels(&grey, 64, &Augment { noise: 0.05, ..Augment::NONE }, &mut rng);
+        let n = out.len() as f64;
+        let mean = out.iter().map(|&v| f64::from(v) - 128.0).sum::<f64>() / n;
+        let sd = (out.iter().map(|&v| (f64::from(v) - 128.0 - mean).powi(2)).sum::<f64>() / n).sqrt();
+        assert!(mean.abs() < 0.5 && sd <= 0.05 * 255.0 + 0.5, "mean {mean}, sd {sd}");
     }
 }

@@ -16,6 +16,9 @@ pub enum TrainerError {
     Tensor { path: PathBuf, name: String, message: String },
     #[error("invalid setting: {0}")]
     Config(String),
+    /// A non-finite training loss; the message says where, and what became of the run folder.
+    #[error("{message}")]
+    Diverged { message: String },
     #[error("{0}")]
     Device(String),
 }

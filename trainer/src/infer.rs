@@ -314,8 +314,8 @@ impl Predictor {
         if !best.is_file() {
             return Err(TrainerError::file(&best, "missing: the run has not finished an epoch"));
         }
-        let model = load_model(&best, cfg.train.model, &Device::flex())?;
-        Ok(Self::from_model(&model, cfg.train.input_size))
+        let model = load_model(&best, cfg.train.hyper.model, &Device::flex())?;
+        Ok(Self::from_model(&model, cfg.train.hyper.input_size))
     }
 
     /// Wrap an in-memory model (random weights for benchmarks, or a just-trained one).

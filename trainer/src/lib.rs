@@ -19,4 +19,4 @@ pub use data::Augment;
 pub use error::TrainerError;
 pub use infer::Predictor;
 pub use model::{ModelKind, Regressor};
-pub use training::{DeviceChoice, EpochHook, EpochLog, TrainConfig, TrainSummary, train, train_with};
+pub use training::{DeviceChoice, EpochHook, EpochLog, RunControl, TrainConfig, TrainSummary, train, train_with};

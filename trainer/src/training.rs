@@ -70,8 +70,13 @@ impl DeviceChoice {
     }
 }
 
-/// Every setting of a run. `Default` is the paper's configuration (§IV).
+/// The hyperparameters of a run: everything that decides the weights it ends with, and nothing
+/// about how one call runs (that is [`RunControl`]). burn-examples style: one serialisable
+/// config with the paper's values as defaults (§IV), saved as config.json's `train`. A resumed
+/// run must match its run in every field but `epochs`. Missing fields read as their default,
+/// so a config.json written before a field existed still loads (as a run without it).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct TrainConfig {
     pub model: ModelKind,
     pub epochs: usize,
@@ -86,11 +91,8 @@ pub struct TrainConfig {
     pub seed: u64,
     /// ImageNet-pretrained ResNet-18 in torchvision names (safetensors); `None` = from scratch.
     pub weights: Option<PathBuf>,
-    /// Continue the run in `run_dir` from its last checkpoint.
-    pub resume: bool,
-    /// Show a progress bar on stderr.
-    pub progress: bool,
-    pub device: DeviceChoice,
+    /// Start from the best weights of another run (`--init RUN`): same model and input size.
+    pub init: Option<PathBuf>,
     pub augment: Augment,
 }
 
@@ -107,13 +109,35 @@ impl Default for TrainConfig {
             input_size: 224,
             seed: 0,
             weights: None,
-            resume: false,
-            progress: true,
-            device: DeviceChoice::Cpu,
+            init: None,
             augment: Augment::NONE,
         }
     }
 }
+
+impl burn::config::Config for TrainConfig {}
+
+/// How one call runs, not what it learns: may differ between a run and its resume.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct RunControl {
+    /// Continue the run in `run_dir` from its last checkpoint.
+    pub resume: bool,
+    /// Show a progress bar on stderr.
+    pub progress: bool,
+    pub device: DeviceChoice,
+}
+
+impl Default for RunControl {
+    fn default() -> Self {
+        RunControl { resume: false, progress: true, device: DeviceChoice::Cpu }
+    }
+}
+
+/// Hyperparameters a resume may change: more epochs continue the same run.
+const MAY_CHANGE_ON_RESUME: &[&str] = &["epochs"];
+/// Fields of [`TrainConfig`] that have no flag of their own on `corridor train`.
+const NO_FLAG: &[&str] = &["dampening"];
 
 impl TrainConfig {
     fn validate(&self) -> Result<(), TrainerError> {
@@ -150,16 +174,80 @@ impl TrainConfig {
         if self.weights.is_some() && self.model != ModelKind::Resnet18 {
             return bad("--weights loads ImageNet ResNet-18 weights: use it with --model resnet18".into());
         }
-        if !(0.0..1.0).contains(&self.augment.jitter) {
-            return bad(format!("--jitter must be in [0, 1), got {}", self.augment.jitter));
+        if self.weights.is_some() && self.init.is_some() {
+            return bad("--weights and --init both choose the starting weights: pass one".into());
+        }
+        self.augment.validate().map_err(TrainerError::Config)
+    }
+
+    /// The batch must fit the training set: a larger one would silently train on fewer images
+    /// per step than asked (every step the whole set).
+    fn check_fits(&self, n_train: usize, metadata: &Path) -> Result<(), TrainerError> {
+        if self.batch > n_train {
+            return Err(TrainerError::Config(format!(
+                "--batch {} is larger than the training set ({n_train} train images in {}): use --batch {n_train} or less",
+                self.batch,
+                metadata.display()
+            )));
         }
         Ok(())
     }
 
-    /// The settings a resumed run must share with the run it continues (all but epochs,
-    /// resume, progress and device).
-    fn identity(&self) -> TrainConfig {
-        TrainConfig { epochs: 0, resume: false, progress: false, device: DeviceChoice::Cpu, ..self.clone() }
+    /// The first hyperparameter in which `asked` differs from `run` (the config of the run being
+    /// resumed), as "--lr differs: the run has 0.01, this call asks 0.02"; `None` when they
+    /// agree on all but [`MAY_CHANGE_ON_RESUME`]. Compared field by field on the JSON both
+    /// serialise to — the form config.json keeps — so a field added later is compared too.
+    pub fn first_difference(run: &TrainConfig, asked: &TrainConfig) -> Option<String> {
+        // Through text both ways, so a float read back from config.json compares equal to the
+        // same float in memory.
+        let as_json = |c: &TrainConfig| -> serde_json::Value {
+            serde_json::to_string(c).ok().and_then(|t| serde_json::from_str(&t).ok()).unwrap_or_default()
+        };
+        let (a, b) = (leaves(&as_json(run)), leaves(&as_json(asked)));
+        let keys: std::collections::BTreeSet<&String> = a.keys().chain(b.keys()).collect();
+        let null = serde_json::Value::Null;
+        for key in keys {
+            let field = key.rsplit('.').next().unwrap_or(key);
+            if MAY_CHANGE_ON_RESUME.contains(&field) {
+                continue;
+            }
+            let (x, y) = (a.get(key).unwrap_or(&null), b.get(key).unwrap_or(&null));
+            if x != y {
+                let name =
+                    if NO_FLAG.contains(&field) { field.to_string() } else { format!("--{}", field.replace('_', "-")) };
+                return Some(format!("{name} differs: the run has {}, this call asks {}", show(x), show(y)));
+            }
+        }
+        None
+    }
+}
+
+/// The leaves of a JSON object by dotted path (`augment.hflip`), in key order.
+fn leaves(v: &serde_json::Value) -> std::collections::BTreeMap<String, serde_json::Value> {
+    fn walk(prefix: &str, v: &serde_json::Value, out: &mut std::collections::BTreeMap<String, serde_json::Value>) {
+        match v {
+            serde_json::Value::Object(m) => {
+                for (k, v) in m {
+                    let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
+                    walk(&key, v, out);
+                }
+            }
+            other => {
+                out.insert(prefix.to_string(), other.clone());
+            }
+        }
+    }
+    let mut out = std::collections::BTreeMap::new();
+    walk("", v, &mut out);
+    out
+}
+
+/// A JSON value as a user typed it: strings without quotes, null as "none".
+fn show(v: &serde_json::Value) -> String {
+    match v {
+        serde_json::Value::Null => "none".into(),
+        serde_json::Value::String(s) => s.clone(),
+        other => other.to_string(),
     }
 }
 
@@ -175,7 +263,21 @@ pub struct RunConfig {
     pub val_images: usize,
     /// sha256 of the `--weights` file, when the run started from pretrained weights.
     pub weights_sha256: Option<String>,
-    pub train: TrainConfig,
+    /// sha256 of the `--init` run's best.bpk, when the run started from another run.
+    #[serde(default)]
+    pub init_sha256: Option<String>,
+    pub train: RunSettings,
+}
+
+/// config.json's `train`: the hyperparameters and, beside them in the same object, the run
+/// control of the call that last wrote it (the layout config.json had before the two were
+/// split, so older readers find every key where it was).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct RunSettings {
+    #[serde(flatten)]
+    pub hyper: TrainConfig,
+    #[serde(flatten)]
+    pub control: RunControl,
 }
 
 /// One row of `RUN/log.csv`.
@@ -286,174 +388,82 @@ fn progress_bar(show: bool, len: u64, template: &str) -> indicatif::ProgressBar 
     pb
 }
 
-/// Train a model on `dataset_dir`'s train split, validating on its val split, into `run_dir`.
 /// Called after each epoch's checkpoint with the run folder and the log so far (e.g. to draw
 /// `loss.png`); an error names what failed and stops the run.
 pub type EpochHook<'a> = &'a dyn Fn(&Path, &[EpochLog]) -> Result<(), String>;
 
 /// [`train_with`] without an epoch hook.
-pub fn train(dataset_dir: &Path, run_dir: &Path, cfg: &TrainConfig) -> Result<TrainSummary, TrainerError> {
-    train_with(dataset_dir, run_dir, cfg, &|_, _| Ok(()))
+pub fn train(
+    dataset_dir: &Path,
+    run_dir: &Path,
+    cfg: &TrainConfig,
+    ctl: &RunControl,
+) -> Result<TrainSummary, TrainerError> {
+    train_with(dataset_dir, run_dir, cfg, ctl, &|_, _| Ok(()))
 }
 
-/// Train a run in `run_dir` on `dataset_dir` (or resume it), calling `on_epoch` after each epoch.
+/// Train a model on `dataset_dir`'s train split, validating on its val split, into `run_dir`
+/// (or resume it), calling `on_epoch` after each epoch.
+///
+/// The stages, each its own function below: open the dataset (metadata, checksum) → check the
+/// run folder (a fresh run never overwrites one; a resume must continue the same settings) →
+/// write config.json and decode the images → start the model and optimizer → per epoch:
+/// steps, validation, checkpoint.
 pub fn train_with(
     dataset_dir: &Path,
     run_dir: &Path,
     cfg: &TrainConfig,
+    ctl: &RunControl,
     on_epoch: EpochHook<'_>,
 ) -> Result<TrainSummary, TrainerError> {
     let started = Instant::now();
     cfg.validate()?;
-    let device = cfg.device.device()?;
+    let device = ctl.device.device()?;
     let train_device = device.clone().autodiff();
-
-    // The dataset: metadata, checksum, decoded images.
-    let metadata_path = dataset_dir.join("metadata.csv");
-    let manifest_path = dataset_dir.join("dataset.json");
-    let rows = corridor_schema::dataset::read_metadata(&metadata_path)?;
-    let dataset_sha256 = corridor_schema::image_io::sha256_file(&manifest_path)?;
-    let n_train = rows.iter().filter(|r| r.split == Split::Train).count();
-    let n_val = rows.iter().filter(|r| r.split == Split::Val).count();
-    if n_train == 0 || n_val == 0 {
-        return Err(TrainerError::file(
-            &metadata_path,
-            format!("needs train and val rows, has {n_train} train and {n_val} val"),
-        ));
-    }
-
-    let config_path = run_dir.join(CONFIG_FILE);
-    let state_path = run_dir.join(CKPT_DIR).join(STATE_FILE);
+    let data = DatasetInfo::open(dataset_dir)?;
+    cfg.check_fits(data.n_train, &data.metadata_path)?;
+    let run = RunFiles(run_dir.to_path_buf());
+    let resumed = check_run(&run, cfg, ctl, &data)?;
     let run_config = RunConfig {
         tool_version: TOOL_VERSION.into(),
         burn_version: "0.22.1".into(),
         dataset: dataset_dir.to_path_buf(),
-        dataset_sha256: dataset_sha256.clone(),
-        train_images: n_train,
-        val_images: n_val,
-        weights_sha256: match &cfg.weights {
-            Some(w) if w.is_file() => Some(corridor_schema::image_io::sha256_file(w)?),
-            Some(w) => return Err(TrainerError::file(w, "no such weights file")),
-            None => None,
-        },
-        train: cfg.clone(),
+        dataset_sha256: data.sha256.clone(),
+        train_images: data.n_train,
+        val_images: data.n_val,
+        weights_sha256: cfg.weights.as_deref().map(weights_sha256).transpose()?,
+        init_sha256: cfg.init.as_deref().map(|r| init_source(r, cfg)).transpose()?.map(|(_, sha)| sha),
+        train: RunSettings { hyper: cfg.clone(), control: ctl.clone() },
     };
+    run.create(&run_config)?;
+    let (train_set, val_set) = data.decode(cfg.input_size, ctl.progress)?;
+    let mut learner = Learner::start(cfg, &run, resumed, &train_device)?;
 
-    // A fresh run never overwrites a run; a resumed one must continue the same settings.
-    let resumed: Option<State> = if cfg.resume {
-        let old: RunConfig = read_json(&config_path)?;
-        if old.dataset_sha256 != dataset_sha256 {
-            return Err(TrainerError::file(
-                &config_path,
-                format!(
-                    "was trained on a dataset with sha256 {} but {} has {dataset_sha256}",
-                    old.dataset_sha256,
-                    manifest_path.display()
-                ),
-            ));
-        }
-        if old.train.identity() != cfg.identity() {
-            return Err(TrainerError::file(
-                &config_path,
-                format!(
-                    "--resume needs the same settings (only --epochs may change): the run has {} and this call {}",
-                    serde_json::to_string(&old.train.identity()).unwrap_or_default(),
-                    serde_json::to_string(&cfg.identity()).unwrap_or_default()
-                ),
-            ));
-        }
-        if state_path.exists() { Some(read_json(&state_path)?) } else { None }
-    } else {
-        if config_path.exists() {
-            return Err(TrainerError::file(
-                &config_path,
-                "already holds a run: pass --resume to continue it, or choose another --out",
-            ));
-        }
-        None
-    };
-    std::fs::create_dir_all(run_dir.join(CKPT_DIR)).map_err(|e| TrainerError::io(run_dir.join(CKPT_DIR), e))?;
-    write_json(&config_path, &run_config)?;
-
-    let size = cfg.input_size as usize;
-    let loading = progress_bar(cfg.progress, (n_train + n_val) as u64, "decoding {pos}/{len} images [{bar:30}] {eta}");
-    let train_set = load_split(dataset_dir, &rows, Split::Train, cfg.input_size, &loading)?;
-    let val_set = load_split(dataset_dir, &rows, Split::Val, cfg.input_size, &loading)?;
-    loading.finish_and_clear();
-
-    // Model and optimizer: fresh, pretrained, or from the last checkpoint.
-    let sgd = SgdConfig::new()
-        .with_momentum(Some(MomentumConfig { momentum: cfg.momentum, dampening: cfg.dampening, nesterov: false }))
-        .with_weight_decay((cfg.weight_decay > 0.0).then_some(WeightDecayConfig { penalty: cfg.weight_decay as f32 }));
-    let mut optim: ModuleOptimizer = sgd.init();
-    let (mut model, mut state) = match resumed {
-        Some(state) => {
-            let model = load_model(&model_ckpt(run_dir, state.epoch), cfg.model, &train_device)?;
-            let optim_path = optim_ckpt(run_dir, state.epoch);
-            optim = optim.load(&optim_path).map_err(|e| TrainerError::file(&optim_path, e.to_string()))?;
-            (model, state)
-        }
-        None => {
-            let mut model = Regressor::new(cfg.model, cfg.seed, &train_device);
-            if let (Some(path), Regressor::Resnet18(net)) = (&cfg.weights, &mut model) {
-                crate::weights::load_torchvision_resnet18(net, path, &train_device)?;
-            }
-            let state =
-                State { epoch: 0, best_epoch: 0, best_val_loss: f64::INFINITY, best_val_r2: f64::NAN, log: Vec::new() };
-            (model, state)
-        }
-    };
-
-    let steps_per_epoch = n_train.div_ceil(cfg.batch);
-    let first_epoch = state.epoch + 1;
-    let remaining = cfg.epochs.saturating_sub(state.epoch);
+    let steps_per_epoch = data.n_train.div_ceil(cfg.batch);
+    let first_epoch = learner.state.epoch + 1;
+    let remaining = cfg.epochs.saturating_sub(learner.state.epoch);
     let bar = progress_bar(
-        cfg.progress,
+        ctl.progress,
         (remaining * steps_per_epoch) as u64,
         "{msg} [{bar:30}] {pos}/{len} steps, {elapsed_precise} elapsed, ETA {eta_precise}",
     );
     let mut last_img_per_s = f64::NAN;
     for epoch in first_epoch..=cfg.epochs {
         let t0 = Instant::now();
-        let order = epoch_order(n_train, cfg.seed, epoch);
-        let mut loss_sum = 0.0f64;
-        for (step, idx) in order.chunks(cfg.batch).enumerate() {
-            let items: Vec<&Sample> = idx.iter().map(|&i| &train_set[i]).collect();
-            let batch = make_batch(&items, size, Some((&cfg.augment, cfg.seed, epoch, idx)), &train_device);
-            let pred = model.forward(batch.images);
-            let loss = (pred - batch.targets).powi_scalar(2).mean();
-            let loss_value = f64::from(loss.clone().into_scalar::<f32>());
-            if !loss_value.is_finite() {
-                return Err(TrainerError::Config(format!(
-                    "training diverged at epoch {epoch}, step {} (loss {loss_value}): lower --lr",
-                    step + 1
-                )));
+        let finished = learner.state.epoch;
+        let train_loss = match learner.train_epoch(cfg, &train_set, epoch, &bar) {
+            Ok((next, loss)) => {
+                learner = next;
+                loss
             }
-            loss_sum += loss_value * idx.len() as f64;
-            let grads = GradientsParams::from_grads(loss.backward(), &model);
-            model = optim.step(cfg.lr, model, grads);
-            bar.set_message(format!("epoch {epoch}/{} loss {loss_value:.4}", cfg.epochs));
-            bar.inc(1);
-        }
-        let train_seconds = t0.elapsed().as_secs_f64();
-        let train_loss = loss_sum / n_train as f64;
-
-        let eval = model.valid();
-        // On the CPU, validate through the inference engine (BN folded, NHWC) — the same
-        // numbers `predict` will give, at inference speed; elsewhere through burn.
-        let pred = if cfg.device == DeviceChoice::Cpu {
-            let p = crate::infer::Predictor::from_model(&eval, cfg.input_size);
-            let refs: Vec<&[u8]> = val_set.iter().map(|s| s.pixels.as_slice()).collect();
-            p.predict_resized(&refs)
-        } else {
-            predict_samples(&eval, &val_set, size, cfg.batch.max(8), &device)
+            Err(e) => {
+                bar.finish_and_clear();
+                return Err(run.after_divergence(e, finished));
+            }
         };
-        let truth: Vec<f64> = val_set.iter().map(|s| f64::from(s.omega)).collect();
-        let val_loss = pred.iter().zip(&truth).map(|(p, t)| (p - t).powi(2)).sum::<f64>() / truth.len() as f64;
-        // corridor-core's R² (sklearn's definition); NaN in the log when undefined (constant truth).
-        let val_r2 = corridor_core::metrics::r2_score(&truth, &pred).unwrap_or(f64::NAN);
-        last_img_per_s = n_train as f64 / train_seconds;
-        state.log.push(EpochLog {
+        last_img_per_s = data.n_train as f64 / t0.elapsed().as_secs_f64();
+        let (val_loss, val_r2) = validate(&learner.model, &val_set, cfg, ctl.device, &device);
+        learner.state.log.push(EpochLog {
             epoch,
             train_loss,
             val_loss,
@@ -462,41 +472,17 @@ pub fn train_with(
             img_per_s: last_img_per_s,
             seconds: t0.elapsed().as_secs_f64(),
         });
-
-        // Checkpoint: the new epoch's files first, then the state that points at them.
-        let mpath = model_ckpt(run_dir, epoch);
-        corridor_schema::io::write_atomic(&mpath, &model_bytes(&model, &mpath)?)?;
-        let opath = optim_ckpt(run_dir, epoch);
-        let obytes = optim.into_bytes().map_err(|e| TrainerError::file(&opath, e.to_string()))?;
-        corridor_schema::io::write_atomic(&opath, &obytes)?;
-        if val_loss < state.best_val_loss || state.best_epoch == 0 {
-            state.best_val_loss = val_loss;
-            state.best_val_r2 = val_r2;
-            state.best_epoch = epoch;
-            let bpath = run_dir.join(BEST_FILE);
-            corridor_schema::io::write_atomic(&bpath, &model_bytes(&model, &bpath)?)?;
-            write_json(
-                &run_dir.join("best.json"),
-                &serde_json::json!({"epoch": epoch, "val_loss": val_loss, "val_r2": val_r2}),
-            )?;
-        }
-        let previous = state.epoch;
-        state.epoch = epoch;
-        write_json(&state_path, &state)?;
-        if previous > 0 {
-            let _ = std::fs::remove_file(model_ckpt(run_dir, previous));
-            let _ = std::fs::remove_file(optim_ckpt(run_dir, previous));
-        }
-        corridor_schema::io::write_csv_atomic(&run_dir.join("log.csv"), &state.log)?;
-        on_epoch(run_dir, &state.log).map_err(|m| TrainerError::file(run_dir, m))?;
+        learner.checkpoint(&run, epoch, val_loss, val_r2)?;
+        on_epoch(run_dir, &learner.state.log).map_err(|m| TrainerError::file(run_dir, m))?;
         bar.println(format!(
             "epoch {epoch:>3}: train loss {train_loss:.5}  val loss {val_loss:.5}  val R² {val_r2:.4}  {last_img_per_s:.1} img/s"
         ));
     }
     bar.finish_and_clear();
+    let state = &learner.state;
     if state.best_epoch == 0 {
         return Err(TrainerError::file(
-            &state_path,
+            run.state(),
             format!("no epoch finished (the run already has {} epochs)", state.epoch),
         ));
     }
@@ -507,11 +493,326 @@ pub fn train_with(
         epochs_run: remaining,
         epochs_total: state.epoch,
         seconds: started.elapsed().as_secs_f64(),
-        train_images: n_train,
-        val_images: n_val,
+        train_images: data.n_train,
+        val_images: data.n_val,
         train_img_per_s: last_img_per_s,
         pretrained: cfg.weights.is_some(),
     })
+}
+
+/// A dataset folder before its images are decoded: metadata rows, split sizes, checksum.
+struct DatasetInfo {
+    dir: PathBuf,
+    metadata_path: PathBuf,
+    manifest_path: PathBuf,
+    rows: Vec<corridor_schema::MetadataRow>,
+    sha256: String,
+    n_train: usize,
+    n_val: usize,
+}
+
+impl DatasetInfo {
+    fn open(dir: &Path) -> Result<DatasetInfo, TrainerError> {
+        let metadata_path = dir.join("metadata.csv");
+        let manifest_path = dir.join("dataset.json");
+        let rows = corridor_schema::dataset::read_metadata(&metadata_path)?;
+        let sha256 = corridor_schema::image_io::sha256_file(&manifest_path)?;
+        let n_train = rows.iter().filter(|r| r.split == Split::Train).count();
+        let n_val = rows.iter().filter(|r| r.split == Split::Val).count();
+        if n_train == 0 || n_val == 0 {
+            return Err(TrainerError::file(
+                &metadata_path,
+                format!("needs train and val rows, has {n_train} train and {n_val} val"),
+            ));
+        }
+        Ok(DatasetInfo { dir: dir.to_path_buf(), metadata_path, manifest_path, rows, sha256, n_train, n_val })
+    }
+
+    /// Decode and resize the train and val images (in parallel, in metadata order).
+    fn decode(&self, size: u32, progress: bool) -> Result<(Vec<Sample>, Vec<Sample>), TrainerError> {
+        let loading =
+            progress_bar(progress, (self.n_train + self.n_val) as u64, "decoding {pos}/{len} images [{bar:30}] {eta}");
+        let train_set = load_split(&self.dir, &self.rows, Split::Train, size, &loading)?;
+        let val_set = load_split(&self.dir, &self.rows, Split::Val, size, &loading)?;
+        loading.finish_and_clear();
+        Ok((train_set, val_set))
+    }
+}
+
+/// The files of one run folder.
+struct RunFiles(PathBuf);
+
+impl RunFiles {
+    fn config(&self) -> PathBuf {
+        self.0.join(CONFIG_FILE)
+    }
+    fn state(&self) -> PathBuf {
+        self.0.join(CKPT_DIR).join(STATE_FILE)
+    }
+    fn checkpoint_dir(&self) -> PathBuf {
+        self.0.join(CKPT_DIR)
+    }
+
+    /// The folders, and config.json (rewritten on resume: the same hyperparameters, this
+    /// call's control).
+    fn create(&self, cfg: &RunConfig) -> Result<(), TrainerError> {
+        std::fs::create_dir_all(self.checkpoint_dir()).map_err(|e| TrainerError::io(self.checkpoint_dir(), e))?;
+        write_json(&self.config(), cfg)
+    }
+
+    /// After a failed epoch: when the run has no finished epoch, remove what the trainer wrote
+    /// (config.json, the empty checkpoint folder, the run folder if that leaves it empty) so
+    /// the same command with a lower --lr can start afresh; a run with finished epochs keeps
+    /// them. Never removes anything but these (`remove_dir` refuses a folder that holds files).
+    fn after_divergence(&self, e: TrainerError, finished_epochs: usize) -> TrainerError {
+        let TrainerError::Diverged { message } = e else { return e };
+        let note = if finished_epochs == 0 {
+            let _ = std::fs::remove_file(self.config());
+            let _ = std::fs::remove_dir(self.checkpoint_dir());
+            let _ = std::fs::remove_dir(&self.0);
+            format!("{} held no finished epoch and was removed", self.0.display())
+        } else {
+            format!(
+                "{} keeps its {finished_epochs} finished epoch(s) (best.bpk); start the retry in another --out",
+                self.0.display()
+            )
+        };
+        TrainerError::Diverged { message: format!("{message}; {note}") }
+    }
+}
+
+/// The resume check: a fresh run never overwrites a run; a resumed one must continue the same
+/// dataset and hyperparameters (the error names the first that differs). Returns the last
+/// finished epoch's state to continue from, if any.
+fn check_run(
+    run: &RunFiles,
+    cfg: &TrainConfig,
+    ctl: &RunControl,
+    data: &DatasetInfo,
+) -> Result<Option<State>, TrainerError> {
+    let config_path = run.config();
+    if !ctl.resume {
+        if config_path.exists() {
+            return Err(TrainerError::file(
+                &config_path,
+                "already holds a run: pass --resume to continue it, or choose another --out",
+            ));
+        }
+        return Ok(None);
+    }
+    let old: RunConfig = read_json(&config_path)?;
+    if old.dataset_sha256 != data.sha256 {
+        return Err(TrainerError::file(
+            &config_path,
+            format!(
+                "was trained on a dataset with sha256 {} but {} has {}",
+                old.dataset_sha256,
+                data.manifest_path.display(),
+                data.sha256
+            ),
+        ));
+    }
+    if let Some(diff) = TrainConfig::first_difference(&old.train.hyper, cfg) {
+        return Err(TrainerError::file(
+            &config_path,
+            format!("--resume needs the same settings (only --epochs may change): {diff}"),
+        ));
+    }
+    let state_path = run.state();
+    if state_path.exists() { Ok(Some(read_json(&state_path)?)) } else { Ok(None) }
+}
+
+fn weights_sha256(path: &Path) -> Result<String, TrainerError> {
+    if !path.is_file() {
+        return Err(TrainerError::file(path, "no such weights file"));
+    }
+    Ok(corridor_schema::image_io::sha256_file(path)?)
+}
+
+/// The `--init` run's best weights and their sha256, after checking that they fit this run
+/// (same model kind and input size: the weights would not load, or would see another scale).
+fn init_source(init_run: &Path, cfg: &TrainConfig) -> Result<(PathBuf, String), TrainerError> {
+    let src: RunConfig = read_json(&init_run.join(CONFIG_FILE))?;
+    let (kind, size) = (src.train.hyper.model, src.train.hyper.input_size);
+    if kind != cfg.model || size != cfg.input_size {
+        return Err(TrainerError::file(
+            init_run.join(CONFIG_FILE),
+            format!(
+                "--init needs a run of the same model and input size: it is {} at {size} px, this run asks {} at {} px",
+                kind.as_str(),
+                cfg.model.as_str(),
+                cfg.input_size
+            ),
+        ));
+    }
+    let best = init_run.join(BEST_FILE);
+    if !best.is_file() {
+        return Err(TrainerError::file(&best, "missing: the --init run has not finished an epoch"));
+    }
+    let sha = corridor_schema::image_io::sha256_file(&best)?;
+    Ok((best, sha))
+}
+
+/// The weights a fresh run starts from: `--init`'s run, `--weights`' ImageNet file, or the
+/// seeded initialisation (model.rs).
+pub fn initial_model(cfg: &TrainConfig, device: &Device) -> Result<Regressor, TrainerError> {
+    if let Some(init_run) = &cfg.init {
+        let (best, _) = init_source(init_run, cfg)?;
+        return load_model(&best, cfg.model, device);
+    }
+    let mut model = Regressor::new(cfg.model, cfg.seed, device);
+    if let (Some(path), Regressor::Resnet18(net)) = (&cfg.weights, &mut model) {
+        crate::weights::load_torchvision_resnet18(net, path, device)?;
+    }
+    Ok(model)
+}
+
+/// The model, its optimizer and the run's progress, carried from epoch to epoch.
+struct Learner {
+    model: Regressor,
+    optim: ModuleOptimizer,
+    state: State,
+    /// The autodiff device the model trains on.
+    device: Device,
+}
+
+impl Learner {
+    /// Fresh (see [`initial_model`]) or from the last checkpoint of a resumed run.
+    fn start(
+        cfg: &TrainConfig,
+        run: &RunFiles,
+        resumed: Option<State>,
+        device: &Device,
+    ) -> Result<Learner, TrainerError> {
+        let sgd = SgdConfig::new()
+            .with_momentum(Some(MomentumConfig { momentum: cfg.momentum, dampening: cfg.dampening, nesterov: false }))
+            .with_weight_decay(
+                (cfg.weight_decay > 0.0).then_some(WeightDecayConfig { penalty: cfg.weight_decay as f32 }),
+            );
+        let optim: ModuleOptimizer = sgd.init();
+        Ok(match resumed {
+            Some(state) => {
+                let model = load_model(&model_ckpt(&run.0, state.epoch), cfg.model, device)?;
+                let optim_path = optim_ckpt(&run.0, state.epoch);
+                let optim = optim.load(&optim_path).map_err(|e| TrainerError::file(&optim_path, e.to_string()))?;
+                Learner { model, optim, state, device: device.clone() }
+            }
+            None => Learner {
+                model: initial_model(cfg, device)?,
+                optim,
+                state: State {
+                    epoch: 0,
+                    best_epoch: 0,
+                    best_val_loss: f64::INFINITY,
+                    best_val_r2: f64::NAN,
+                    log: Vec::new(),
+                },
+                device: device.clone(),
+            },
+        })
+    }
+
+    /// One epoch of SGD steps in the epoch's seeded order; returns the learner after it and the
+    /// mean train loss. (By value: burn's optimizer step takes the model by value.)
+    fn train_epoch(
+        mut self,
+        cfg: &TrainConfig,
+        train_set: &[Sample],
+        epoch: usize,
+        bar: &indicatif::ProgressBar,
+    ) -> Result<(Learner, f64), TrainerError> {
+        let order = epoch_order(train_set.len(), cfg.seed, epoch);
+        let mut loss_sum = 0.0f64;
+        for (step, idx) in order.chunks(cfg.batch).enumerate() {
+            let items: Vec<&Sample> = idx.iter().map(|&i| &train_set[i]).collect();
+            let batch =
+                make_batch(&items, cfg.input_size as usize, Some((&cfg.augment, cfg.seed, epoch, idx)), &self.device);
+            let loss;
+            (self.model, loss) =
+                sgd_step(&mut self.optim, self.model, batch, cfg.lr).map_err(|loss| TrainerError::Diverged {
+                    message: format!("training diverged at epoch {epoch}, step {} (loss {loss}): lower --lr", step + 1),
+                })?;
+            loss_sum += loss * idx.len() as f64;
+            bar.set_message(format!("epoch {epoch}/{} loss {loss:.4}", cfg.epochs));
+            bar.inc(1);
+        }
+        Ok((self, loss_sum / train_set.len() as f64))
+    }
+
+    /// The new epoch's files first, then the state that points at them (a crash leaves the
+    /// previous consistent checkpoint); `best` when validation improved; then log.csv.
+    fn checkpoint(&mut self, run: &RunFiles, epoch: usize, val_loss: f64, val_r2: f64) -> Result<(), TrainerError> {
+        let mpath = model_ckpt(&run.0, epoch);
+        corridor_schema::io::write_atomic(&mpath, &model_bytes(&self.model, &mpath)?)?;
+        let opath = optim_ckpt(&run.0, epoch);
+        let obytes = self.optim.into_bytes().map_err(|e| TrainerError::file(&opath, e.to_string()))?;
+        corridor_schema::io::write_atomic(&opath, &obytes)?;
+        let state = &mut self.state;
+        if val_loss < state.best_val_loss || state.best_epoch == 0 {
+            state.best_val_loss = val_loss;
+            state.best_val_r2 = val_r2;
+            state.best_epoch = epoch;
+            let bpath = run.0.join(BEST_FILE);
+            corridor_schema::io::write_atomic(&bpath, &model_bytes(&self.model, &bpath)?)?;
+            write_json(
+                &run.0.join("best.json"),
+                &serde_json::json!({"epoch": epoch, "val_loss": val_loss, "val_r2": val_r2}),
+            )?;
+        }
+        let previous = state.epoch;
+        state.epoch = epoch;
+        write_json(&run.state(), &*state)?;
+        if previous > 0 {
+            let _ = std::fs::remove_file(model_ckpt(&run.0, previous));
+            let _ = std::fs::remove_file(optim_ckpt(&run.0, previous));
+        }
+        corridor_schema::io::write_csv_atomic(&run.0.join("log.csv"), &state.log)?;
+        Ok(())
+    }
+}
+
+/// One SGD step on the batch's MSE: the updated model and the loss, or `Err(loss)` when the
+/// loss is not finite. By value, as burn's optimizer takes the model: no second reference keeps
+/// the old parameters alive while they are updated.
+fn sgd_step(
+    optim: &mut ModuleOptimizer,
+    model: Regressor,
+    batch: crate::data::Batch,
+    lr: f64,
+) -> Result<(Regressor, f64), f64> {
+    let pred = model.forward(batch.images);
+    let loss = (pred - batch.targets).powi_scalar(2).mean();
+    let value = f64::from(loss.clone().into_scalar::<f32>());
+    if !value.is_finite() {
+        return Err(value);
+    }
+    let grads = GradientsParams::from_grads(loss.backward(), &model);
+    Ok((optim.step(lr, model, grads), value))
+}
+
+/// Validation loss (MSE) and R² of `model` in inference mode on the val set. On the CPU it goes
+/// through the inference engine (BN folded, NHWC) — the same numbers `predict` will give, at
+/// inference speed; elsewhere through burn.
+fn validate(
+    model: &Regressor,
+    val_set: &[Sample],
+    cfg: &TrainConfig,
+    device_choice: DeviceChoice,
+    device: &Device,
+) -> (f64, f64) {
+    let eval = model.valid();
+    let pred = if device_choice == DeviceChoice::Cpu {
+        let p = crate::infer::Predictor::from_model(&eval, cfg.input_size);
+        let refs: Vec<&[u8]> = val_set.iter().map(|s| s.pixels.as_slice()).collect();
+        p.predict_resized(&refs)
+    } else {
+        predict_samples(&eval, val_set, cfg.input_size as usize, cfg.batch.max(8), device)
+    };
+    let truth: Vec<f64> = val_set.iter().map(|s| f64::from(s.omega)).collect();
+    let val_loss = pred.iter().zip(&truth).map(|(p, t)| (p - t).powi(2)).sum::<f64>() / truth.len() as f64;
+    // corridor-core's R² (sklearn's definition); NaN in the log when undefined (constant truth).
+    let val_r2 = corridor_core::metrics::r2_score(&truth, &pred).unwrap_or(f64::NAN);
+    (val_loss, val_r2)
 }
 
 /// The weights of the last finished epoch of a run (tests compare runs with it).
@@ -529,7 +830,9 @@ mod tests {
         let c = TrainConfig::default();
         assert_eq!((c.model, c.epochs, c.batch, c.input_size), (ModelKind::Resnet18, 40, 8, 224));
         assert_eq!((c.lr, c.momentum, c.dampening, c.weight_decay), (0.005, 0.9, 0.0, 0.005));
-        assert!(c.weights.is_none() && !c.resume && c.augment.is_none());
+        assert!(c.weights.is_none() && c.init.is_none() && c.augment.is_none());
+        let r = RunControl::default();
+        assert!(!r.resume && r.progress && r.device == DeviceChoice::Cpu);
     }
 
     #[test]
@@ -539,5 +842,71 @@ mod tests {
         let c =
             TrainConfig { model: ModelKind::Small, weights: Some("w.safetensors".into()), ..TrainConfig::default() };
         assert!(c.validate().unwrap_err().to_string().contains("--model resnet18"));
+        let c = TrainConfig { weights: Some("w".into()), init: Some("run".into()), ..TrainConfig::default() };
+        assert!(c.validate().unwrap_err().to_string().contains("--weights and --init"));
+        let c = TrainConfig { augment: Augment { hue: 0.7, ..Augment::NONE }, ..TrainConfig::default() };
+        assert!(c.validate().unwrap_err().to_string().contains("--hue must be in [0, 0.5]"));
+        let c = TrainConfig { batch: 16, ..TrainConfig::default() };
+        let err = c.check_fits(12, Path::new("d/metadata.csv")).unwrap_err().to_string();
+        assert!(err.contains("--batch 16") && err.contains("12 train images"), "{err}");
+        assert!(TrainConfig { batch: 12, ..c }.check_fits(12, Path::new("m")).is_ok());
+    }
+
+    #[test]
+    fn a_resume_mismatch_names_the_field() {
+        let run = TrainConfig { lr: 0.01, ..TrainConfig::default() };
+        assert_eq!(TrainConfig::first_difference(&run, &TrainConfig { epochs: 99, ..run.clone() }), None);
+        assert_eq!(
+            TrainConfig::first_difference(&run, &TrainConfig { lr: 0.02, ..run.clone() }).unwrap(),
+            "--lr differs: the run has 0.01, this call asks 0.02"
+        );
+        let asked = TrainConfig { input_size: 64, ..run.clone() };
+        assert_eq!(
+            TrainConfig::first_difference(&run, &asked).unwrap(),
+            "--input-size differs: the run has 224, this call asks 64"
+        );
+        let asked = TrainConfig { augment: Augment { hflip: true, ..Augment::NONE }, ..run.clone() };
+        assert_eq!(
+            TrainConfig::first_difference(&run, &asked).unwrap(),
+            "--hflip differs: the run has false, this call asks true"
+        );
+        let asked = TrainConfig { init: Some("runs/a".into()), ..run.clone() };
+        assert_eq!(
+            TrainConfig::first_difference(&run, &asked).unwrap(),
+            "--init differs: the run has none, this call asks runs/a"
+        );
+        let asked = TrainConfig { dampening: 0.1, ..run.clone() };
+        assert!(TrainConfig::first_difference(&run, &asked).unwrap().starts_with("dampening differs"));
+    }
+
+    #[test]
+    fn config_json_of_an_older_run_still_reads() {
+        // The `train` object as written before the hyperparameter/run-control split and before
+        // the photometric augmentations and --init existed.
+        let old = r#"{"model":"small","epochs":3,"batch":8,"lr":0.003,"momentum":0.9,"dampening":0.0,
+            "weight_decay":0.005,"input_size":32,"seed":3,"weights":null,"resume":true,"progress":false,
+            "device":"cpu","augment":{"hflip":true,"jitter":0.2}}"#;
+        let s: RunSettings = serde_json::from_str(old).unwrap();
+        assert_eq!(s.hyper.lr, 0.003);
+        assert_eq!((s.hyper.model, s.hyper.input_size), (ModelKind::Small, 32));
+        assert_eq!(s.hyper.augment, Augment { hflip: true, jitter: 0.2, ..Augment::NONE });
+        assert!(s.control.resume && !s.control.progress);
+        // And what is written now holds every key the old file had, in the same place.
+        let now: serde_json::Value = serde_json::to_value(&s).unwrap();
+        let before: serde_json::Value = serde_json::from_str(old).unwrap();
+        for (k, v) in before.as_object().unwrap() {
+            if k == "augment" {
+                for (ak, av) in v.as_object().unwrap() {
+                    let n = &now["augment"][ak];
+                    match (n.as_f64(), av.as_f64()) {
+                        // f32 fields: 0.2f32 widens to 0.20000000298…
+                        (Some(x), Some(y)) => assert!((x - y).abs() < 1e-6, "augment.{ak}: {x} vs {y}"),
+                        _ => assert_eq!(n, av, "augment.{ak}"),
+                    }
+                }
+            } else {
+                assert_eq!(&now[k], v, "{k}");
+            }
+        }
     }
 }

@@ -4,7 +4,7 @@ mod common;
 
 use burn::tensor::Device;
 use corridor_trainer::model::{ModelKind, Regressor};
-use corridor_trainer::{Predictor, TrainConfig, train};
+use corridor_trainer::{Predictor, RunControl, TrainConfig, train};
 
 fn small_cfg(epochs: usize) -> TrainConfig {
     TrainConfig {
@@ -14,9 +14,18 @@ fn small_cfg(epochs: usize) -> TrainConfig {
         lr: 0.01,
         input_size: 32,
         seed: 3,
-        progress: false,
         ..TrainConfig::default()
     }
+}
+
+/// No progress bar; a fresh run.
+fn quiet() -> RunControl {
+    RunControl { progress: false, ..RunControl::default() }
+}
+
+/// Continue the run.
+fn resume() -> RunControl {
+    RunControl { resume: true, ..quiet() }
 }
 
 #[test]
@@ -25,7 +34,7 @@ fn small_cnn_learns_the_column_position() {
     let data = dir.path().join("data");
     common::make_dataset(&data, 96, 24, 1);
     let run = dir.path().join("run");
-    let s = train(&data, &run, &small_cfg(8)).unwrap();
+    let s = train(&data, &run, &small_cfg(8), &quiet()).unwrap();
     eprintln!("small CNN, 8 epochs: best val R² {:.4}, val MSE {:.5}", s.best_val_r2, s.best_val_loss);
     assert!(s.best_val_r2 > 0.5, "val R² {} (loss {})", s.best_val_r2, s.best_val_loss);
     assert_eq!((s.epochs_run, s.train_images, s.val_images), (8, 96, 24));
@@ -57,7 +66,7 @@ fn small_cnn_learns_the_column_position() {
     assert!(p.predict(&[]).unwrap().is_empty());
 
     // A second run into the same folder is refused instead of overwriting it.
-    let err = train(&data, &run, &small_cfg(8)).unwrap_err().to_string();
+    let err = train(&data, &run, &small_cfg(8), &quiet()).unwrap_err().to_string();
     assert!(err.contains("config.json: already holds a run"), "{err}");
 }
 
@@ -88,16 +97,19 @@ fn resume_after_an_epoch_gives_the_same_weights_as_one_run() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
     common::make_dataset(&data, 40, 8, 2);
-    let cfg =
-        TrainConfig { augment: corridor_trainer::Augment { hflip: true, jitter: 0.2 }, lr: 0.003, ..small_cfg(3) };
+    let cfg = TrainConfig {
+        augment: corridor_trainer::Augment { hflip: true, jitter: 0.2, ..corridor_trainer::Augment::NONE },
+        lr: 0.003,
+        ..small_cfg(3)
+    };
 
     let whole = dir.path().join("whole");
-    train(&data, &whole, &cfg).unwrap();
+    train(&data, &whole, &cfg, &quiet()).unwrap();
 
     let parts = dir.path().join("parts");
-    train(&data, &parts, &TrainConfig { epochs: 1, ..cfg.clone() }).unwrap();
+    train(&data, &parts, &TrainConfig { epochs: 1, ..cfg.clone() }, &quiet()).unwrap();
     let after_one = weights_of(&corridor_trainer::training::last_checkpoint(&parts).unwrap());
-    let s = train(&data, &parts, &TrainConfig { resume: true, ..cfg.clone() }).unwrap();
+    let s = train(&data, &parts, &cfg, &resume()).unwrap();
     assert_eq!((s.epochs_run, s.epochs_total), (2, 3));
 
     let a = weights_of(&corridor_trainer::training::last_checkpoint(&whole).unwrap());
@@ -117,10 +129,11 @@ fn resume_after_an_epoch_gives_the_same_weights_as_one_run() {
     }
     // Same seed, fresh folder ⇒ same weights; resuming with other settings is refused.
     let again = dir.path().join("again");
-    train(&data, &again, &cfg).unwrap();
+    train(&data, &again, &cfg, &quiet()).unwrap();
     assert_eq!(a, weights_of(&corridor_trainer::training::last_checkpoint(&again).unwrap()));
-    let err = train(&data, &parts, &TrainConfig { resume: true, lr: 0.02, ..cfg }).unwrap_err().to_string();
+    let err = train(&data, &parts, &TrainConfig { lr: 0.02, ..cfg }, &resume()).unwrap_err().to_string();
     assert!(err.contains("--resume needs the same settings"), "{err}");
+    assert!(err.contains("--lr differs: the run has 0.003, this call asks 0.02"), "{err}");
 }
 
 #[test]
@@ -129,9 +142,10 @@ fn bad_dataset_errors_name_the_file() {
     let data = dir.path().join("data");
     common::make_dataset(&data, 8, 2, 4);
     std::fs::write(data.join("images/img_003.png"), b"not a png").unwrap();
-    let err = train(&data, &dir.path().join("run"), &small_cfg(1)).unwrap_err().to_string();
+    let err = train(&data, &dir.path().join("run"), &small_cfg(1), &quiet()).unwrap_err().to_string();
     assert!(err.contains("img_003.png"), "{err}");
-    let err = train(&dir.path().join("nowhere"), &dir.path().join("run2"), &small_cfg(1)).unwrap_err().to_string();
+    let err =
+        train(&dir.path().join("nowhere"), &dir.path().join("run2"), &small_cfg(1), &quiet()).unwrap_err().to_string();
     assert!(err.contains("metadata.csv"), "{err}");
 }
 
@@ -140,13 +154,16 @@ fn same_seed_gives_the_same_weights_at_any_thread_count() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
     common::make_dataset(&data, 24, 8, 6);
-    let cfg =
-        TrainConfig { augment: corridor_trainer::Augment { hflip: true, jitter: 0.1 }, lr: 0.003, ..small_cfg(2) };
+    let cfg = TrainConfig {
+        augment: corridor_trainer::Augment { hflip: true, jitter: 0.1, ..corridor_trainer::Augment::NONE },
+        lr: 0.003,
+        ..small_cfg(2)
+    };
     let mut weights = Vec::new();
     for threads in [1, 2, 3] {
         let run = dir.path().join(format!("t{threads}"));
         let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
-        pool.install(|| train(&data, &run, &cfg)).unwrap();
+        pool.install(|| train(&data, &run, &cfg, &quiet())).unwrap();
         weights.push(weights_of(&corridor_trainer::training::last_checkpoint(&run).unwrap()));
     }
     assert_eq!(weights[0], weights[1], "1 vs 2 threads");

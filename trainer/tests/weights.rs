@@ -170,10 +170,10 @@ fn training_starts_from_the_file_and_records_its_checksum() {
         lr: 1e-4,
         input_size: 32,
         weights: Some(path.clone()),
-        progress: false,
         ..Default::default()
     };
-    let s = corridor_trainer::train(&data, &run, &cfg).unwrap();
+    let quiet = corridor_trainer::RunControl { progress: false, ..Default::default() };
+    let s = corridor_trainer::train(&data, &run, &cfg, &quiet).unwrap();
     assert!(s.pretrained);
     let config: serde_json::Value = serde_json::from_slice(&std::fs::read(run.join("config.json")).unwrap()).unwrap();
     assert_eq!(config["weights_sha256"], corridor_schema::image_io::sha256_file(&path).unwrap());

@@ -1,0 +1,105 @@
+//! What a run folder holds after a refused, diverged or initialised run (issues 14 and 17).
+
+mod common;
+
+use burn::tensor::Device;
+use corridor_trainer::model::ModelKind;
+use corridor_trainer::training::initial_model;
+use corridor_trainer::{Predictor, RunControl, TrainConfig, train};
+
+fn small(epochs: usize) -> TrainConfig {
+    TrainConfig {
+        model: ModelKind::Small,
+        epochs,
+        batch: 8,
+        lr: 0.01,
+        input_size: 32,
+        seed: 3,
+        ..TrainConfig::default()
+    }
+}
+
+fn quiet() -> RunControl {
+    RunControl { progress: false, ..RunControl::default() }
+}
+
+#[test]
+fn a_batch_larger_than_the_training_set_is_refused_before_anything_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    common::make_dataset(&data, 12, 4, 1);
+    let run = dir.path().join("run");
+    let err = train(&data, &run, &TrainConfig { batch: 16, ..small(1) }, &quiet()).unwrap_err().to_string();
+    assert!(err.contains("--batch 16") && err.contains("12 train images"), "{err}");
+    assert!(!run.exists(), "a refused run left {}", run.display());
+    // The whole set as one batch is fine.
+    train(&data, &run, &TrainConfig { batch: 12, ..small(1) }, &quiet()).unwrap();
+}
+
+#[test]
+fn a_diverged_run_does_not_block_the_rerun() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    common::make_dataset(&data, 40, 8, 2);
+    let run = dir.path().join("run");
+    let err = train(&data, &run, &TrainConfig { lr: 1e15, ..small(2) }, &quiet()).unwrap_err().to_string();
+    assert!(err.contains("training diverged at epoch 1") && err.contains("lower --lr"), "{err}");
+    assert!(err.contains("held no finished epoch and was removed"), "{err}");
+    assert!(!run.exists(), "the diverged run left {}", run.display());
+    // The same command with a sane learning rate starts afresh in the same folder.
+    let s = train(&data, &run, &small(1), &quiet()).unwrap();
+    assert_eq!(s.epochs_total, 1);
+}
+
+#[test]
+fn a_diverged_run_in_a_folder_the_user_made_keeps_the_folder_and_its_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    common::make_dataset(&data, 40, 8, 2);
+    let run = dir.path().join("mine");
+    std::fs::create_dir_all(&run).unwrap();
+    std::fs::write(run.join("notes.txt"), "my notes").unwrap();
+    train(&data, &run, &TrainConfig { lr: 1e15, ..small(1) }, &quiet()).unwrap_err();
+    assert_eq!(std::fs::read_to_string(run.join("notes.txt")).unwrap(), "my notes");
+    assert!(!run.join("config.json").exists());
+    train(&data, &run, &small(1), &quiet()).unwrap();
+}
+
+#[test]
+fn init_starts_from_the_source_runs_weights() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    common::make_dataset(&data, 24, 8, 5);
+    let source = dir.path().join("source");
+    train(&data, &source, &small(2), &quiet()).unwrap();
+
+    // At step 0 the new run's model predicts exactly what the source run predicts.
+    let cfg = TrainConfig { init: Some(source.clone()), seed: 99, ..small(1) };
+    let start = initial_model(&cfg, &Device::flex()).unwrap();
+    let rows = corridor_schema::dataset::read_metadata(&data.join("metadata.csv")).unwrap();
+    let imgs: Vec<_> =
+        rows.iter().map(|r| corridor_schema::image_io::load_rgb(&data.join(&r.file_name)).unwrap()).collect();
+    let ours = Predictor::from_model(&start, 32).predict(&imgs).unwrap();
+    let theirs = Predictor::load(&source).unwrap().predict(&imgs).unwrap();
+    assert_eq!(ours, theirs);
+    // While a fresh model with that seed predicts something else.
+    let fresh = initial_model(&TrainConfig { init: None, ..cfg.clone() }, &Device::flex()).unwrap();
+    assert_ne!(Predictor::from_model(&fresh, 32).predict(&imgs).unwrap(), theirs);
+
+    // A run with --init records where it started.
+    let run = dir.path().join("tuned");
+    train(&data, &run, &cfg, &quiet()).unwrap();
+    let c: serde_json::Value = serde_json::from_slice(&std::fs::read(run.join("config.json")).unwrap()).unwrap();
+    assert_eq!(c["train"]["init"], source.display().to_string());
+    assert_eq!(c["init_sha256"], corridor_schema::image_io::sha256_file(&source.join("best.bpk")).unwrap());
+
+    // Another model kind or input size is refused, naming both.
+    let err = train(&data, &dir.path().join("x"), &TrainConfig { input_size: 40, ..cfg.clone() }, &quiet())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("small at 32 px") && err.contains("small at 40 px"), "{err}");
+    let err = train(&data, &dir.path().join("y"), &TrainConfig { init: Some(data.clone()), ..cfg }, &quiet())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("config.json"), "{err}");
+}
