@@ -70,7 +70,10 @@ impl Controller for GtController {
 }
 
 /// The traditional baseline on each rendered frame: TVS (line segments → VP → median line → ω,
-/// paper profile), or NIL when it finds no corridor (e.g. the VP is outside the frame).
+/// paper profile), or NIL when it finds no corridor (e.g. the VP is outside the frame). A
+/// partial answer (VP found, median line not: ω from x_v alone, θ_v = 0) steers like a full
+/// one: heading towards the VP is what the law does first anyway. `config.partial = false`
+/// turns such frames back into NIL (the paper's TVS).
 ///
 /// `omega_scale` converts the label's ω (paper units, ≈ 3.4·tan(heading) for a 320-px, 60° camera)
 /// into the command: at 0.6 Hz the loop is stable only for a loop gain below ≈ 1.2 per second.

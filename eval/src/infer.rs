@@ -10,7 +10,7 @@ use corridor_core::camera::ImageSize;
 use corridor_schema::image_io::load_rgb;
 use corridor_schema::{MetadataRow, Noise, Split};
 use corridor_trainer::Predictor;
-use corridor_tvs::{TvsConfig, tvs};
+use corridor_tvs::{Status, TvsConfig, tvs};
 use image::RgbImage;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
@@ -89,7 +89,10 @@ pub fn infer(
         let tvs_out: Vec<TvsOutcome> = images
             .par_iter()
             .map(|img| match tvs(img, &tvs_cfg) {
-                Ok(f) => TvsOutcome::Answered { omega: f.omega.0, vp_u: f.vp.u },
+                Ok(f) => match f.status {
+                    Status::Ok => TvsOutcome::Answered { omega: f.omega.0, vp_u: f.vp.u },
+                    Status::Partial(r) => TvsOutcome::Partial { omega: f.omega.0, vp_u: f.vp.u, reason: r.to_string() },
+                },
                 Err(nil) => TvsOutcome::Nil { reason: nil.reason.to_string() },
             })
             .collect();

@@ -105,7 +105,8 @@ pub fn summary_lines(m: &MetricsFile) -> [String; 3] {
     let clean = m.test_sets.iter().find(|t| t.noise == Noise::Clean);
     let first = match clean {
         Some(c) => format!(
-            "clean test set (n = {}): CNN R² {} [{}], MAE {:.3} rad/s · TVS R² {} on {} answered, NIL {:.0} % · paper R² ≈ {:.2}",
+            "clean test set (n = {}): CNN R² {} [{}], MAE {:.3} rad/s · TVS R² {} on {} answered, NIL {:.0} % ({} of them \
+             partial: R² {} with them) · paper R² ≈ {:.2}",
             c.n_images,
             fmt(c.cnn.r2, 3),
             c.cnn.r2_ci.map(|[a, b]| format!("{a:.3}, {b:.3}")).unwrap_or_else(|| "—".into()),
@@ -113,6 +114,8 @@ pub fn summary_lines(m: &MetricsFile) -> [String; 3] {
             fmt(c.tvs.answered.and_then(|r| r.r2), 3),
             c.tvs.answered.map_or(0, |r| r.n),
             c.tvs.nil_rate * 100.0,
+            c.tvs.n_partial,
+            fmt(c.tvs.answered_with_partial.and_then(|r| r.r2), 3),
             m.paper.r2
         ),
         None => "clean test set: none".into(),

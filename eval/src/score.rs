@@ -19,16 +19,40 @@ pub enum TvsOutcome {
         omega: f64,
         vp_u: f64,
     },
+    /// The VP without the median line (DESIGN §6 `partial`): ω from x_v alone, θ_v = 0.
+    Partial {
+        omega: f64,
+        vp_u: f64,
+        reason: String,
+    },
     Nil {
         reason: String,
     },
 }
 
 impl TvsOutcome {
+    /// ω of a full answer; a partial one counts as NIL here (TVS as the paper has it).
     pub fn omega(&self) -> Option<f64> {
         match self {
             TvsOutcome::Answered { omega, .. } => Some(*omega),
+            TvsOutcome::Partial { .. } | TvsOutcome::Nil { .. } => None,
+        }
+    }
+
+    /// ω of a full or a partial answer.
+    pub fn omega_with_partial(&self) -> Option<f64> {
+        match self {
+            TvsOutcome::Answered { omega, .. } | TvsOutcome::Partial { omega, .. } => Some(*omega),
             TvsOutcome::Nil { .. } => None,
+        }
+    }
+
+    /// The VP's u of a full answer, or (`with_partial`) of a partial one too.
+    pub fn vp_u(&self, with_partial: bool) -> Option<f64> {
+        match self {
+            TvsOutcome::Answered { vp_u, .. } => Some(*vp_u),
+            TvsOutcome::Partial { vp_u, .. } if with_partial => Some(*vp_u),
+            _ => None,
         }
     }
 }
@@ -100,7 +124,29 @@ fn test_set(noise: Noise, rs: &[&ImageResult], ctx: &ScoreContext) -> TestSetMet
     let (at, ap): (Vec<f64>, Vec<f64>) = answered.iter().map(|(r, w)| (r.truth.unwrap_or(0.0), *w)).unzip();
     let ac: Vec<f64> = answered.iter().map(|(r, _)| r.cnn).collect();
     let straight: Vec<f64> = rs.iter().map(|r| r.tvs.omega().unwrap_or(0.0)).collect();
+    // Scored the second way: partial answers (ω from x_v alone) count as answers.
+    let with_partial: Vec<(&ImageResult, f64)> =
+        rs.iter().filter_map(|r| Some((*r, r.tvs.omega_with_partial()?))).collect();
+    let (pt, pp): (Vec<f64>, Vec<f64>) = with_partial.iter().map(|(r, w)| (r.truth.unwrap_or(0.0), *w)).unzip();
+    let pc: Vec<f64> = with_partial.iter().map(|(r, _)| r.cnn).collect();
+    let straight_p: Vec<f64> = rs.iter().map(|r| r.tvs.omega_with_partial().unwrap_or(0.0)).collect();
+    let mut partial_reasons = BTreeMap::new();
+    for r in rs {
+        if let TvsOutcome::Partial { reason, .. } = &r.tvs {
+            *partial_reasons.entry(reason.clone()).or_insert(0) += 1;
+        }
+    }
+    let n_partial = partial_reasons.values().sum::<usize>();
     let tvs = TvsMetrics {
+        n_ok: answered.len(),
+        n_partial,
+        n_nil: rs.len() - answered.len() - n_partial,
+        partial_reasons,
+        answered_with_partial: (!with_partial.is_empty())
+            .then(|| regression(&pt, &pp, b, &format!("{noise}/tvs-with-partial"))),
+        cnn_on_answered_with_partial: (!with_partial.is_empty())
+            .then(|| regression(&pt, &pc, b, &format!("{noise}/cnn-on-tvs-with-partial"))),
+        r2_nil_as_straight_with_partial: r2_score(&truth, &straight_p),
         nil_rate: if rs.is_empty() { 0.0 } else { (rs.len() - answered.len()) as f64 / rs.len() as f64 },
         nil_reasons,
         answered: (!answered.is_empty()).then(|| regression(&at, &ap, b, &format!("{noise}/tvs"))),
@@ -118,6 +164,7 @@ fn test_set(noise: Noise, rs: &[&ImageResult], ctx: &ScoreContext) -> TestSetMet
     let cnn_err: Vec<f64> = rs.iter().filter_map(|r| Some((cnn_u(r)? - gt(r)?).abs())).collect();
     let mut tvs_err = Vec::new();
     let mut cnn_err_same = Vec::new();
+    let tvs_err_p: Vec<f64> = rs.iter().filter_map(|r| Some((r.tvs.vp_u(true)? - gt(r)?).abs())).collect();
     for r in rs {
         if let (TvsOutcome::Answered { vp_u, .. }, Some(g)) = (&r.tvs, gt(r)) {
             tvs_err.push((vp_u - g).abs());
@@ -136,6 +183,7 @@ fn test_set(noise: Noise, rs: &[&ImageResult], ctx: &ScoreContext) -> TestSetMet
         n: cnn_err.len(),
         cnn_mae_px: mean(&cnn_err),
         tvs_mae_px: mean(&tvs_err),
+        tvs_mae_px_with_partial: mean(&tvs_err_p),
         cnn_mae_px_on_tvs_answered: mean(&cnn_err_same),
         tvs_median_px: quantile(&tvs_err, 0.5),
         cnn_median_px: quantile(&cnn_err, 0.5),
@@ -193,6 +241,8 @@ pub fn score(results: &[ImageResult], judgments: &Judgments, ctx: &ScoreContext)
             consistency: cons,
             fleiss_kappa: inter_judge_kappa(&judgments.judged).kappa,
             tvs_nil_rate: (unreliable.len() - tvs.len()) as f64 / unreliable.len() as f64,
+            tvs_partial_rate: unreliable.iter().filter(|r| matches!(r.tvs, TvsOutcome::Partial { .. })).count() as f64
+                / unreliable.len() as f64,
             tvs_accuracy_mean: t.accuracy_mean,
             tvs_fp_score_mean: t.fp_score_mean,
         }

@@ -72,6 +72,29 @@ pub struct TvsMetrics {
     pub cnn_on_answered: Option<Regression>,
     /// TVS's R² over all images, a NIL counted as ω = 0 (go straight): what a robot would get.
     pub r2_nil_as_straight: Option<f64>,
+    /// Images with a full answer (VP and median line): the ones `answered` scores. Above, a
+    /// partial answer counts as a NIL (the paper's TVS has none); the `_with_partial` fields
+    /// score the second way, partial answers (VP only: ω from x_v, θ_v = 0) included.
+    #[serde(default)]
+    pub n_ok: usize,
+    /// Images with a partial answer (VP found, median line not).
+    #[serde(default)]
+    pub n_partial: usize,
+    /// Images with no answer at all.
+    #[serde(default)]
+    pub n_nil: usize,
+    /// Partial answers by the reason the median line is missing.
+    #[serde(default)]
+    pub partial_reasons: BTreeMap<String, usize>,
+    /// TVS on the images it answered fully or partially.
+    #[serde(default)]
+    pub answered_with_partial: Option<Regression>,
+    /// The CNN on exactly those images.
+    #[serde(default)]
+    pub cnn_on_answered_with_partial: Option<Regression>,
+    /// As `r2_nil_as_straight`, partial answers taken as given.
+    #[serde(default)]
+    pub r2_nil_as_straight_with_partial: Option<f64>,
 }
 
 /// Errors of the vanishing point's horizontal position in pixels: the CNN's deep feature (x_v
@@ -87,6 +110,9 @@ pub struct XvErrors {
     pub cnn_mae_px: Option<f64>,
     /// Mean |u_tvs − u_gt| in pixels over the images TVS answered.
     pub tvs_mae_px: Option<f64>,
+    /// The same over the images TVS answered fully or partially.
+    #[serde(default)]
+    pub tvs_mae_px_with_partial: Option<f64>,
     /// The CNN's error on the same images TVS answered.
     pub cnn_mae_px_on_tvs_answered: Option<f64>,
     /// Median |u_tvs − u_gt| in pixels (TVS fails big when it fails).
@@ -135,6 +161,9 @@ pub struct UnreliableMetrics {
     pub fleiss_kappa: Option<f64>,
     /// TVS on the unreliable images: NIL rate and the same accuracy/FP over its answers.
     pub tvs_nil_rate: f64,
+    /// Share of the unreliable images TVS answered partially (counted as NIL above).
+    #[serde(default)]
+    pub tvs_partial_rate: f64,
     pub tvs_accuracy_mean: Option<f64>,
     pub tvs_fp_score_mean: Option<f64>,
 }
@@ -187,12 +216,20 @@ mod tests {
                     answered: None,
                     cnn_on_answered: Some(reg),
                     r2_nil_as_straight: None,
+                    n_ok: 1,
+                    n_partial: 1,
+                    n_nil: 1,
+                    partial_reasons: BTreeMap::from([("no_floor_wall_pair".to_string(), 1)]),
+                    answered_with_partial: Some(reg),
+                    cnn_on_answered_with_partial: Some(reg),
+                    r2_nil_as_straight_with_partial: Some(0.5),
                 },
                 x_v: XvErrors {
                     ground_truth: "labels".into(),
                     n: 3,
                     cnn_mae_px: Some(4.0),
                     tvs_mae_px: None,
+                    tvs_mae_px_with_partial: Some(2.0),
                     cnn_mae_px_on_tvs_answered: None,
                     tvs_median_px: None,
                     cnn_median_px: Some(3.0),
@@ -251,6 +288,7 @@ mod tests {
             consistency_mean: None,
             fleiss_kappa: None,
             tvs_nil_rate: 0.0,
+            tvs_partial_rate: 0.0,
             tvs_accuracy_mean: None,
             tvs_fp_score_mean: None,
         })

@@ -1,9 +1,10 @@
 //! `corridor tvs`: the traditional visual-servoing baseline on images.
 
-use anyhow::{Context, Result};
+use anyhow::{Context, Result, bail};
+use corridor_schema::Intrinsics;
 use corridor_schema::image_io::load_rgb;
-use corridor_tvs::{Analysis, TvsConfig, analyse, draw_overlay};
-use std::collections::HashSet;
+use corridor_tvs::{Analysis, Status, TvsConfig, analyse, draw_overlay};
+use std::collections::{HashMap, HashSet};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -11,12 +12,21 @@ use std::process::ExitCode;
 #[derive(Debug, clap::Args)]
 #[command(after_help = "For each image: line segments (LSD) → the corridor's vanishing point → the \
 median line between the two floor–wall edges → ω by the control law (paper profile, clockwise-\
-positive). Prints VP (u, v) in pixels, θ_v, ω and the supporting segments, or NIL and why (too few \
-segments, no consistent VP, VP outside the frame, no floor–wall pair). NIL is an answer, not an \
-error: the exit code is 1 only when an image cannot be read.\n\n\
---json prints one object per line: {\"image\", \"status\": \"ok\"|\"nil\", \"reason\", \"vp\": [u, v], \
-\"median\": [u, v], \"theta_v\", \"omega\", \"segments\": {\"left\", \"right\", \"other\"}}.\n\n\
-Examples:\n  corridor tvs sample_data/images/*.png\n  corridor tvs a.jpg b.jpg --json --overlay overlays/")]
+positive). Prints VP (u, v) in pixels, θ_v, ω and the supporting segments; PARTIAL when the VP is \
+found but the median line is not (ω from x_v alone, θ_v = 0, and why); or NIL and why (too few \
+segments, no consistent VP, VP outside the frame). NIL is an answer, not an error: the exit code \
+is 1 only when an image cannot be read or an option is malformed.\n\n\
+With intrinsics (--intrinsics, or an image's record in --journal) the VP comes from a calibrated \
+Manhattan-world search: three orthogonal directions, the corridor's axis the horizontal one nearest \
+the optical axis. Without, from pixel-domain voting, falling back to the Manhattan search with an \
+estimated focal length.\n\n\
+--json prints one object per line: {\"image\", \"status\": \"ok\"|\"partial\"|\"nil\", \"reason\", \
+\"vp\": [u, v] (also on a NIL for a VP outside the frame), \"median\": [u, v], \"theta_v\", \"omega\", \
+\"segments\": {\"left\", \"right\", \"other\"}, \"vp_source\": \"pixel\"|\"calibrated\"|\"estimated_focal\", \
+\"focal_px\"}.\n\n\
+Examples:\n  corridor tvs sample_data/images/*.png\n  corridor tvs a.jpg b.jpg --json --overlay overlays/\n  \
+corridor tvs photo.jpg --intrinsics 674.9,674.9,307.6,251.5\n  \
+corridor tvs sample_data/images/*.png --journal sample_data/annotations.jsonl")]
 pub struct Args {
     /// Images to analyse
     #[arg(required = true)]
@@ -27,6 +37,47 @@ pub struct Args {
     /// Write each image with its segments, VP and median line drawn into this folder (PNG)
     #[arg(long)]
     pub overlay: Option<PathBuf>,
+    /// Camera intrinsics in pixels, FX,FY,CX,CY: turns on the calibrated (Manhattan) search
+    #[arg(long, value_name = "FX,FY,CX,CY")]
+    pub intrinsics: Option<String>,
+    /// An annotations.jsonl whose records' `intrinsics` apply to their images (they win over
+    /// --intrinsics for those images)
+    #[arg(long, value_name = "FILE")]
+    pub journal: Option<PathBuf>,
+    /// NIL instead of a partial answer where the median line is not found
+    #[arg(long)]
+    pub no_partial: bool,
+}
+
+/// `FX,FY,CX,CY` → intrinsics; focal lengths must be positive, all four finite.
+pub fn parse_intrinsics(text: &str) -> Result<Intrinsics> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|t| t.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|e| anyhow::anyhow!("--intrinsics {text:?}: {e} (want FX,FY,CX,CY in pixels)"))?;
+    let [fx, fy, cx, cy] = v[..] else { bail!("--intrinsics {text:?}: want 4 numbers FX,FY,CX,CY, got {}", v.len()) };
+    if !v.iter().all(|x| x.is_finite()) || fx <= 0.0 || fy <= 0.0 {
+        bail!("--intrinsics {text:?}: FX and FY must be positive and all four finite");
+    }
+    Ok(Intrinsics { fx, fy, cx, cy })
+}
+
+/// Image path (canonical) → intrinsics, from the latest record of each image that carries them.
+fn journal_intrinsics(path: &Path) -> Result<HashMap<PathBuf, Intrinsics>> {
+    let j = corridor_schema::read_journal(path)?;
+    if let Some(e) = j.errors.first() {
+        bail!("{e}");
+    }
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut out = HashMap::new();
+    for (_, rec) in j.records.iter() {
+        if let Some(k) = rec.intrinsics {
+            let p = dir.join(&rec.image);
+            out.insert(p.canonicalize().unwrap_or(p), k);
+        }
+    }
+    Ok(out)
 }
 
 /// The `--json` record of one image.
@@ -34,23 +85,27 @@ pub fn json_record(image: &str, a: &Analysis) -> serde_json::Value {
     match &a.result {
         Ok(f) => serde_json::json!({
             "image": image,
-            "status": "ok",
-            "reason": null,
+            "status": f.status.key(),
+            "reason": match f.status { Status::Partial(r) => Some(r.key()), Status::Ok => None },
             "vp": [f.vp.u, f.vp.v],
             "median": [f.median_point.u, f.median_point.v],
             "theta_v": f.theta_v,
             "omega": f.omega.0,
             "segments": f.segments,
+            "vp_source": f.vp_source,
+            "focal_px": f.focal_px,
         }),
         Err(nil) => serde_json::json!({
             "image": image,
             "status": "nil",
             "reason": nil.reason.key(),
-            "vp": null,
+            "vp": nil.vp.map(|p| [p.u, p.v]),
             "median": null,
             "theta_v": null,
             "omega": null,
             "segments": null,
+            "vp_source": a.source,
+            "focal_px": null,
         }),
     }
 }
@@ -63,8 +118,12 @@ fn fmt_seg(s: &[f64; 4]) -> String {
 pub fn text_record(image: &str, a: &Analysis) -> String {
     match &a.result {
         Ok(f) => {
+            let status = match f.status {
+                Status::Ok => String::new(),
+                Status::Partial(r) => format!("PARTIAL ({r}): "),
+            };
             let mut s = format!(
-                "{image}: vp ({:.2}, {:.2})  theta_v {:.6}  omega {:.6}  ({} left, {} right, {} other segments)\n",
+                "{image}: {status}vp ({:.2}, {:.2})  theta_v {:.6}  omega {:.6}  ({} left, {} right, {} other segments)\n",
                 f.vp.u,
                 f.vp.v,
                 f.theta_v,
@@ -108,7 +167,9 @@ fn write_overlay(path: &Path, img: &image::RgbImage) -> Result<()> {
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
-    let cfg = TvsConfig::default();
+    let mut cfg = TvsConfig { partial: !a.no_partial, ..TvsConfig::default() };
+    cfg.intrinsics = a.intrinsics.as_deref().map(parse_intrinsics).transpose()?;
+    let per_image = a.journal.as_deref().map(journal_intrinsics).transpose()?.unwrap_or_default();
     if let Some(dir) = &a.overlay {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
@@ -125,7 +186,11 @@ pub fn run(a: Args) -> Result<ExitCode> {
                 continue;
             }
         };
-        let an = analyse(&img, &cfg);
+        let key = path.canonicalize().unwrap_or_else(|_| path.clone());
+        let an = match per_image.get(&key) {
+            Some(k) => analyse(&img, &TvsConfig { intrinsics: Some(*k), ..cfg.clone() }),
+            None => analyse(&img, &cfg),
+        };
         let mut out = stdout.lock();
         if a.json {
             writeln!(out, "{}", json_record(&name, &an))?;

@@ -2,7 +2,8 @@
 //! clutter (posters, cables, signs: random rectangles and 1–3 px lines of any orientation, on
 //! walls and floor alike), per-pixel sensor noise (Gaussian, σ = 6 grey levels) and then one of
 //! corridor-augment's noises at DESIGN §7's ranges, chosen at random (clean, mild / strong
-//! Gaussian, motion blur, JPEG q 8–25). truth.csv is copied unchanged, so the VP truth holds.
+//! Gaussian, motion blur, JPEG q 8–25). truth.csv and annotations.jsonl are copied unchanged,
+//! so the VP truth and the intrinsics hold.
 //!
 //!     cargo run --release -p corridor-tvs --example proxy_set -- SYNTH_DIR OUT_DIR [SEED]
 //!
@@ -61,6 +62,8 @@ fn main() -> anyhow::Result<()> {
     let seed: u64 = args.get(3).map(|s| s.parse()).transpose()?.unwrap_or(1);
     std::fs::create_dir_all(dst.join("images"))?;
     std::fs::copy(src.join("truth.csv"), dst.join("truth.csv"))?;
+    // The journal too (same image names), for its intrinsics (`corridor tvs --journal`).
+    std::fs::copy(src.join("annotations.jsonl"), dst.join("annotations.jsonl"))?;
     let mut names: Vec<_> = std::fs::read_dir(src.join("images"))?.filter_map(|e| e.ok()).map(|e| e.file_name()).collect();
     names.sort();
     for name in names {

@@ -24,6 +24,7 @@
 
 #[cfg(any(test, feature = "test-support"))]
 pub mod bench;
+pub mod manhattan;
 pub mod median;
 pub mod overlay;
 #[cfg(any(test, feature = "test-support"))]
@@ -31,7 +32,7 @@ pub mod scene;
 pub mod segments;
 pub mod vp;
 
-use corridor_core::camera::{ImageSize, Pixel};
+use corridor_core::camera::{ImageSize, Intrinsics, Pixel};
 use corridor_core::control::{ControlError, LabelProfile, OmegaCw, label_pixels};
 use image::RgbImage;
 use serde::Serialize;
@@ -48,6 +49,10 @@ pub struct TvsConfig {
     pub detect_width: u32,
     /// Coarser retries (half, quarter `detect_width`) when a pass finds no corridor.
     pub coarse_levels: usize,
+    /// Reduce a wide image to `detect_width` by a k×k box average before LSD (fast; see
+    /// [`segments::detect`]) instead of LSD's Gaussian resampling. The coarse retries always
+    /// use the Gaussian.
+    pub box_prefilter: bool,
     /// Segments shorter than this fraction of the image diagonal are dropped.
     pub min_length_frac: f64,
     /// Segments within this many degrees of vertical are dropped (door frames, people, corners).
@@ -72,6 +77,25 @@ pub struct TvsConfig {
     pub edge_cluster_deg: f64,
     /// The profile ω is computed with (the paper's by default).
     pub profile: LabelProfile,
+    /// Camera intrinsics: when known, the corridor's VP comes from the calibrated Manhattan-world
+    /// search ([`manhattan::search`]); without, from the pixel-domain search of [`vp`], with the
+    /// uncalibrated Manhattan search ([`manhattan::search_uncalibrated`]) as its fallback.
+    pub intrinsics: Option<Intrinsics>,
+    /// Answer `partial` (VP, ω from x_v with θ_v = 0) where the VP is found but the median line is
+    /// not, instead of NIL.
+    pub partial: bool,
+    /// At most this many segments (the longest, any orientation) enter the Manhattan search.
+    pub manhattan_segments: usize,
+    /// First-direction hypotheses are all pairs of this many longest segments.
+    pub manhattan_hypothesis_segments: usize,
+    /// Sphere-angle tolerance (degrees) of the hypothesis stage's cheap score.
+    pub manhattan_sphere_deg: f64,
+    /// Hypotheses (best by the cheap score) scored exactly and refined.
+    pub manhattan_keep: usize,
+    /// The corridor's axis needs this much supporting length (fraction of the image diagonal).
+    pub manhattan_min_support_frac: f64,
+    /// Focal lengths (× image width) the uncalibrated Manhattan search tries.
+    pub focal_grid: Vec<f64>,
 }
 
 impl Default for TvsConfig {
@@ -79,6 +103,7 @@ impl Default for TvsConfig {
         TvsConfig {
             detect_width: 320,
             coarse_levels: 2,
+            box_prefilter: true,
             min_length_frac: 0.02,
             vertical_reject_deg: 10.0,
             horizontal_reject_deg: 8.0,
@@ -91,6 +116,14 @@ impl Default for TvsConfig {
             horizon_sigma_frac: 0.35,
             edge_cluster_deg: 2.0,
             profile: LabelProfile::paper(),
+            intrinsics: None,
+            partial: true,
+            manhattan_segments: 150,
+            manhattan_hypothesis_segments: 30,
+            manhattan_sphere_deg: 1.5,
+            manhattan_keep: 6,
+            manhattan_min_support_frac: 0.15,
+            focal_grid: vec![0.6, 0.8, 1.05, 1.4],
         }
     }
 }
@@ -108,18 +141,61 @@ pub struct SupportSegments {
     pub other: Vec<[f64; 4]>,
 }
 
+/// How complete an answer is (`corridor tvs --json`'s `status`, DESIGN §6).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// VP and median line found: θ_v and ω from both.
+    Ok,
+    /// The VP is found, the median line is not (the reason says why): ω from x_v alone with
+    /// θ_v = 0, the median line taken vertical through the VP.
+    Partial(NilReason),
+}
+
+impl Status {
+    /// `ok` or `partial` (the `status` of `corridor tvs --json`).
+    pub fn key(self) -> &'static str {
+        match self {
+            Status::Ok => "ok",
+            Status::Partial(_) => "partial",
+        }
+    }
+
+    pub fn is_partial(self) -> bool {
+        matches!(self, Status::Partial(_))
+    }
+}
+
+/// Where the corridor's VP came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum VpSource {
+    /// Pixel-domain voting over oblique segments ([`vp`]).
+    Pixel,
+    /// The Manhattan frame with the given intrinsics ([`manhattan::search`]).
+    Calibrated,
+    /// The Manhattan frame with an estimated focal length ([`manhattan::search_uncalibrated`]).
+    EstimatedFocal,
+}
+
 /// What TVS measured on an image.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TvsFeatures {
     /// The corridor's vanishing point (inside the frame).
     pub vp: Pixel,
-    /// A second point of the median line, on the bottom row of the image.
+    /// A second point of the median line, on the bottom row of the image (straight below the
+    /// VP for a partial answer).
     pub median_point: Pixel,
-    /// θ_v of the median line in the profile's units (paper units by default).
+    /// θ_v of the median line in the profile's units (paper units by default); 0 when partial.
     pub theta_v: f64,
     /// ω from the control law, clockwise-positive.
     pub omega: OmegaCw,
     pub segments: SupportSegments,
+    /// `Ok`, or `Partial` with the reason the median line is missing.
+    pub status: Status,
+    pub vp_source: VpSource,
+    /// The focal length (px) the Manhattan search used: given, or estimated without intrinsics.
+    pub focal_px: Option<f64>,
 }
 
 /// Why TVS gave no answer.
@@ -161,9 +237,12 @@ impl fmt::Display for NilReason {
 }
 
 /// TVS's NIL: no features on this image, and why.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Nil {
     pub reason: NilReason,
+    /// The VP that was found, for `VpOutsideFrame` (an unreliable image: no ω, but the
+    /// direction is known).
+    pub vp: Option<Pixel>,
 }
 
 impl fmt::Display for Nil {
@@ -176,7 +255,7 @@ impl std::error::Error for Nil {}
 
 impl From<NilReason> for Nil {
     fn from(reason: NilReason) -> Self {
-        Nil { reason }
+        Nil { reason, vp: None }
     }
 }
 
@@ -191,24 +270,36 @@ pub struct Analysis {
     pub candidates: Vec<vp::Candidate>,
     /// The candidate chosen as the corridor's direction, refined over all segments.
     pub chosen: Option<vp::Candidate>,
+    /// The Manhattan frame, where one was searched for (calibrated mode, or the uncalibrated
+    /// fallback), over segments of every orientation.
+    pub frame: Option<manhattan::Frame>,
+    /// Where `chosen` came from.
+    pub source: VpSource,
     pub result: Result<TvsFeatures, Nil>,
+}
+
+/// A pass that needs no coarser retry: a full answer, or a VP outside the frame.
+fn settled(r: &Result<TvsFeatures, Nil>) -> bool {
+    match r {
+        Ok(f) => f.status == Status::Ok,
+        Err(nil) => nil.reason == NilReason::VpOutsideFrame,
+    }
 }
 
 /// Run TVS with all intermediate results kept.
 ///
-/// If the working scale finds no corridor (too few segments, no consistent VP, no floor–wall
+/// If the working scale finds no full answer (too few segments, no consistent VP, no floor–wall
 /// pair), it retries at half and then a quarter of `detect_width` (at most `coarse_levels`
 /// retries): strong blur, motion blur and JPEG blocking break an oblique edge into pieces LSD
 /// rejects at fine scale but follows whole at a coarser one. A VP found outside the frame is a
-/// definite answer and is not retried (a coarser pass could only add clutter VPs inside).
+/// definite answer and is not retried (a coarser pass could only add clutter VPs inside). When
+/// no pass gives a full answer, the finest partial one is returned.
 pub fn analyse(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
     let mut first = analyse_at(img, cfg);
-    let mut level_cfg = cfg.clone();
+    let mut level_cfg = TvsConfig { box_prefilter: false, ..cfg.clone() };
     for _ in 0..cfg.coarse_levels {
-        match &first.result {
-            Ok(_) => break,
-            Err(nil) if nil.reason == NilReason::VpOutsideFrame => break,
-            Err(_) => {}
+        if settled(&first.result) {
+            break;
         }
         level_cfg.detect_width /= 2;
         if level_cfg.detect_width < 64 {
@@ -216,10 +307,12 @@ pub fn analyse(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
         }
         let next = analyse_at(img, &level_cfg);
         match &next.result {
-            Ok(_) => return next,
+            Ok(f) if f.status == Status::Ok => return next,
+            // A partial answer beats a NIL of a finer pass.
+            Ok(_) if first.result.is_err() => first = next,
             // A coarse pass that sees the VP outside the frame says so.
             Err(nil) if nil.reason == NilReason::VpOutsideFrame => first = next,
-            Err(_) => {}
+            _ => {}
         }
     }
     first
@@ -235,39 +328,118 @@ fn analyse_at(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
         kept,
         candidates: Vec::new(),
         chosen: None,
+        frame: None,
+        source: VpSource::Pixel,
         result: Err(NilReason::TooFewSegments.into()),
     };
-    // A corridor needs two floor–wall edges and a third line to fix the VP.
-    if a.kept.len() < cfg.min_lines.max(3) {
-        return a;
+    if let Some(k) = &cfg.intrinsics {
+        let all = segments::filter_any(&a.detected, w, h, cfg);
+        a.frame = manhattan::search(&all, k, cfg);
+        if let Some(c) = frame_candidate(&a, h, cfg) {
+            a.source = VpSource::Calibrated;
+            a.candidates = vec![c.clone()];
+            a.chosen = Some(c);
+            a.result = features(&a, ImageSize::new(w, h), cfg);
+            return a;
+        }
     }
-    a.candidates = vp::candidates(&a.kept, w, h, cfg);
-    a.chosen = vp::choose(&a.kept, &a.candidates, h, cfg);
-    a.result = features(&a, ImageSize::new(w, h), cfg);
+    // A corridor needs two floor–wall edges and a third line to fix the VP.
+    if a.kept.len() >= cfg.min_lines.max(3) {
+        a.candidates = vp::candidates(&a.kept, w, h, cfg);
+        a.chosen = vp::choose(&a.kept, &a.candidates, h, cfg);
+    }
+    if a.chosen.is_none() && cfg.intrinsics.is_none() {
+        // No pixel-domain VP: the Manhattan frame with an estimated focal length may still fix
+        // one from fewer lines (its three directions constrain each other).
+        let all = segments::filter_any(&a.detected, w, h, cfg);
+        a.frame = manhattan::search_uncalibrated(&all, w, h, cfg);
+        // A guessed focal length makes the frame's orthogonality a weak constraint: the
+        // corridor's VP must stand as a pixel-domain candidate would (lines, support).
+        let min_support = cfg.min_support_frac * f64::from(w).hypot(f64::from(h));
+        if let Some(c) = frame_candidate(&a, h, cfg).filter(|c| c.lines >= cfg.min_lines && c.support >= min_support) {
+            a.source = VpSource::EstimatedFocal;
+            a.candidates.push(c.clone());
+            a.chosen = Some(c);
+        }
+    }
+    if a.chosen.is_some() || a.kept.len() >= cfg.min_lines.max(3) {
+        a.result = features(&a, ImageSize::new(w, h), cfg);
+    }
     a
+}
+
+/// The corridor direction of `a.frame` as a pixel-domain candidate over the oblique segments
+/// (the floor–wall search works on those), `None` without one.
+fn frame_candidate(a: &Analysis, height: u32, cfg: &TvsConfig) -> Option<vp::Candidate> {
+    let fr = a.frame.as_ref()?;
+    let mut hv = fr.image(fr.corridor?);
+    if hv[2].abs() > 0.0 {
+        hv = [hv[0] / hv[2], hv[1] / hv[2], 1.0];
+    }
+    Some(vp::candidate_at(&a.kept, hv, height, cfg))
 }
 
 fn features(a: &Analysis, size: ImageSize, cfg: &TvsConfig) -> Result<TvsFeatures, Nil> {
     let chosen = a.chosen.as_ref().ok_or(NilReason::NoConsistentVp)?;
     let vp0 = chosen.pixel().ok_or(NilReason::VpOutsideFrame)?;
     if !size.contains(vp0) {
-        return Err(NilReason::VpOutsideFrame.into());
+        return Err(Nil { reason: NilReason::VpOutsideFrame, vp: Some(vp0) });
     }
-    let pair = median::floor_wall_pair(vp0, &a.kept, &chosen.inliers, size, cfg).ok_or(NilReason::NoFloorWallPair)?;
-    let (vp, median_point) = median::median(&a.kept, &pair, size.height).map_err(|_| NilReason::NoFloorWallPair)?;
-    let (f, omega) = label_pixels(vp, median_point, size, None, &cfg.profile).map_err(|e| match e {
-        ControlError::VpOutsideFrame { .. } => NilReason::VpOutsideFrame,
-        ControlError::Geometry(_) => NilReason::NoFloorWallPair,
-        _ => NilReason::NoConsistentVp,
-    })?;
-    let ends = |idx: &[usize]| idx.iter().map(|&i| a.kept[i].ends).collect::<Vec<_>>();
-    Ok(TvsFeatures {
-        vp,
-        median_point,
-        theta_v: f.theta_v,
-        omega,
-        segments: SupportSegments { left: ends(&pair.left), right: ends(&pair.right), other: ends(&pair.other) },
-    })
+    let focal_px = a.frame.as_ref().filter(|_| a.source != VpSource::Pixel).map(|f| f.k.fx);
+    let full = || -> Result<TvsFeatures, NilReason> {
+        let pair =
+            median::floor_wall_pair(vp0, &a.kept, &chosen.inliers, size, cfg).ok_or(NilReason::NoFloorWallPair)?;
+        let (vp, median_point) = median::median(&a.kept, &pair, size.height).map_err(|_| NilReason::NoFloorWallPair)?;
+        let (f, omega) = label_pixels(vp, median_point, size, None, &cfg.profile).map_err(|e| match e {
+            ControlError::VpOutsideFrame { .. } => NilReason::VpOutsideFrame,
+            ControlError::Geometry(_) => NilReason::NoFloorWallPair,
+            _ => NilReason::NoConsistentVp,
+        })?;
+        let ends = |idx: &[usize]| idx.iter().map(|&i| a.kept[i].ends).collect::<Vec<_>>();
+        Ok(TvsFeatures {
+            vp,
+            median_point,
+            theta_v: f.theta_v,
+            omega,
+            segments: SupportSegments { left: ends(&pair.left), right: ends(&pair.right), other: ends(&pair.other) },
+            status: Status::Ok,
+            vp_source: a.source,
+            focal_px,
+        })
+    };
+    match full() {
+        Ok(f) => Ok(f),
+        // A partial answer rests on the VP alone, so the VP must look like a corridor's: enough
+        // distinct lines, some above it (ceiling–wall edges) and some below (floor side). A
+        // spurious point inside an unreliable image's frame rarely has both.
+        Err(reason)
+            if cfg.partial
+                && reason != NilReason::VpOutsideFrame
+                && chosen.lines >= cfg.min_lines
+                && chosen.above > 0.0
+                && chosen.below > 0.0 =>
+        {
+            // The VP without a median line: θ_v = 0 (the line vertical through the VP), ω from
+            // x_v alone (DESIGN §6).
+            let median_point = Pixel::new(vp0.u, f64::from(size.height));
+            let (f, omega) = label_pixels(vp0, median_point, size, None, &cfg.profile)
+                .map_err(|_| Nil { reason, vp: Some(vp0) })?;
+            Ok(TvsFeatures {
+                vp: vp0,
+                median_point,
+                theta_v: f.theta_v,
+                omega,
+                segments: SupportSegments {
+                    other: chosen.inliers.iter().map(|&i| a.kept[i].ends).collect(),
+                    ..SupportSegments::default()
+                },
+                status: Status::Partial(reason),
+                vp_source: a.source,
+                focal_px,
+            })
+        }
+        Err(reason) => Err(Nil { reason, vp: Some(vp0) }),
+    }
 }
 
 /// The TVS features of an image, or NIL with the reason.
@@ -333,7 +505,10 @@ mod tests {
                 }
                 (true, Err(e)) => reasons.push((i, vp, e.reason)),
                 (false, Err(_)) => nil_out += 1,
-                (false, Ok(f)) => reasons.push((i, f.vp, NilReason::VpOutsideFrame)),
+                (false, Ok(f)) => {
+                    eprintln!("unreliable {i} answered: {:?} {:?} at {:?}", f.status, f.vp_source, f.vp);
+                    reasons.push((i, f.vp, NilReason::VpOutsideFrame))
+                }
             }
         }
         errs.sort_by(f64::total_cmp);
@@ -417,7 +592,7 @@ mod tests {
     }
 
     #[test]
-    fn a_hidden_floor_edge_is_inferred_and_a_hidden_wall_is_nil() {
+    fn a_hidden_floor_edge_is_inferred_and_a_hidden_wall_is_partial() {
         let mut rng = ChaCha8Rng::seed_from_u64(9);
         let mut s = Scene::random(320, 240, Pixel::new(290.0, 115.0), 0, &mut rng);
         s.doors.retain(|d| d.left_wall);
@@ -431,9 +606,20 @@ mod tests {
         let (truth, _) =
             label_pixels(s.vp, s.median_point(), ImageSize::new(320, 240), None, &LabelProfile::paper()).unwrap();
         assert!((f.theta_v - truth.theta_v).abs() < 0.05, "θ {} vs {}", f.theta_v, truth.theta_v);
-        // The ceiling painted like them too: the right wall has no edge at all → NIL.
+        // The ceiling painted like them too: the right wall has no edge at all, no median line.
+        // The VP is still found: a partial answer, θ_v = 0 and ω from x_v alone (DESIGN §6) …
         s.greys[1] = s.greys[0];
-        assert_eq!(run(&s).unwrap_err().reason, NilReason::NoFloorWallPair);
+        let p = run(&s).expect("a partial answer");
+        assert_eq!(p.status, Status::Partial(NilReason::NoFloorWallPair));
+        assert!((p.vp.u - s.vp.u).hypot(p.vp.v - s.vp.v) < 2.0, "{:?}", p.vp);
+        assert_eq!(p.theta_v, 0.0);
+        assert_eq!(p.median_point, Pixel::new(p.vp.u, 240.0));
+        // ω of the law with θ_v = 0, w = l = 0: ω = λ·x_v/(1 + x_v²) (DESIGN §2), x_v in paper units.
+        let x_v = (p.vp.u * 224.0 / 320.0 - 112.0) / 5675.0;
+        assert!((p.omega.0 - 100.0 * x_v / (1.0 + x_v * x_v)).abs() < 1e-9, "{:?} vs x_v {x_v}", p.omega);
+        // … and NIL where partial answers are turned off (the paper's TVS).
+        let strict = TvsConfig { partial: false, ..TvsConfig::default() };
+        assert_eq!(tvs(&s.render(), &strict).unwrap_err().reason, NilReason::NoFloorWallPair);
     }
 
     #[test]

@@ -213,6 +213,13 @@ pub fn measure(segs: &[Seg], inl: Vec<usize>, h: [f64; 3], height: u32, cfg: &Tv
     Candidate { h, inliers: inl, support, above, below, lines, score }
 }
 
+/// The candidate at the point `h` (found by another search): its inliers among `segs`, measured.
+pub fn candidate_at(segs: &[Seg], h: [f64; 3], height: u32, cfg: &TvsConfig) -> Candidate {
+    let sin_max = cfg.inlier_deg.to_radians().sin();
+    let all: Vec<usize> = (0..segs.len()).collect();
+    measure(segs, inliers_of(segs, &all, h, sin_max), h, height, cfg)
+}
+
 /// A corridor seen with its VP near a side of the frame shows one wall only: its ceiling–wall
 /// and floor–wall edges, long, one above and one below the VP, may be all there is. Two such
 /// lines (each at least a fifth of the diagonal) are accepted as a VP without a third.

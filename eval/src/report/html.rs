@@ -167,6 +167,29 @@ CNN on exactly those images beside it, and over all images with a NIL taken as �
     h.push_str("</table>");
 
     h.push_str(
+        "<p>Scored the second way: TVS's partial answers (vanishing point found, median line not: ω from x_v alone, \
+θ_v = 0) counted as answers, where the table above counts them as NIL.</p><table><tr><th>test set</th><th>ok</th>\
+<th>partial</th><th>NIL</th><th>TVS R² on ok + partial</th><th>MAE</th><th>CNN R² on the same</th>\
+<th>TVS R², NIL = straight</th></tr>",
+    );
+    for t in &m.test_sets {
+        let tv = &t.tvs;
+        let _ = write!(
+            h,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            escape(&test_set_name(t)),
+            tv.n_ok,
+            tv.n_partial,
+            tv.n_nil,
+            num(tv.answered_with_partial.as_ref().and_then(|r| r.r2), 3),
+            num(tv.answered_with_partial.as_ref().map(|r| r.mae), 3),
+            num(tv.cnn_on_answered_with_partial.as_ref().and_then(|r| r.r2), 3),
+            num(tv.r2_nil_as_straight_with_partial, 3)
+        );
+    }
+    h.push_str("</table>");
+
+    h.push_str(
         "<h2>Vanishing point from ω (deep feature, eq. 9)</h2><p>The CNN's x_v is recovered from its predicted ω by \
 inverting ω = λ(x_v + x_v³) with Cardano's formula, then mapped to the image's pixels; TVS's is the u of its \
 vanishing point. Errors are |u − u_true| in pixels.</p><table><tr><th>test set</th><th>ground truth</th>\
