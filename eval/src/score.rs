@@ -360,5 +360,46 @@ mod tests {
         // TVS answered u0 only, with the wrong sign.
         assert_eq!((u.tvs_nil_rate, u.tvs_accuracy_mean, u.tvs_fp_score_mean), (0.5, Some(0.0), Some(0.2)));
         assert_eq!(u.fleiss_kappa, None);
+        // Without partial answers the second way agrees with the first.
+        assert_eq!((clean.tvs.n_ok, clean.tvs.n_partial, clean.tvs.n_nil), (3, 0, 1));
+        assert_eq!(clean.tvs.answered_with_partial, clean.tvs.answered);
+    }
+
+    /// A partial answer is a NIL for the paper-style figures and an answer for the second way.
+    /// Clean set ω = −1, −0.5, 0.5, 1: image 0 NIL, image 1 partial with ω = −0.4, the rest
+    /// exact.
+    #[test]
+    fn partial_answers_are_scored_both_ways() {
+        let ans = |w: f64| TvsOutcome::Answered { omega: w, vp_u: 112.0 + w / 100.0 * 5675.0 };
+        let t = [-1.0, -0.5, 0.5, 1.0];
+        let rs: Vec<ImageResult> = t
+            .iter()
+            .enumerate()
+            .map(|(i, &w)| {
+                let tv = match i {
+                    0 => TvsOutcome::Nil { reason: "no consistent VP".into() },
+                    1 => TvsOutcome::Partial { omega: -0.4, vp_u: 0.0, reason: "no floor–wall edge pair".into() },
+                    _ => ans(w),
+                };
+                res(&format!("c{i}"), Noise::Clean, Split::Test, Some(w), w, tv)
+            })
+            .collect();
+        let m = score(&rs, &Judgments { judged: vec![], n_rows: 0, n_unmatched: 0 }, &ctx());
+        let tv = &m.test_sets[0].tvs;
+        assert_eq!((tv.n_ok, tv.n_partial, tv.n_nil), (2, 1, 1));
+        assert_eq!(tv.nil_rate, 0.5);
+        assert_eq!(tv.partial_reasons.get("no floor–wall edge pair"), Some(&1));
+        assert_eq!(tv.answered.unwrap().n, 2);
+        let wp = tv.answered_with_partial.unwrap();
+        assert_eq!(wp.n, 3);
+        // Truth (−0.5, 0.5, 1), TVS (−0.4, 0.5, 1): MAE 0.1/3; SS_res 0.01, mean 1/3,
+        // SS_tot = 0.694… + 0.0277… + 0.444… = 7/6 → R² = 1 − 0.01·6/7.
+        assert!((wp.mae - 0.1 / 3.0).abs() < 1e-12);
+        assert!((wp.r2.unwrap() - (1.0 - 0.06 / 7.0)).abs() < 1e-12);
+        // NIL as straight with partial: residuals 1 (NIL) and 0.1: SS_res 1.01 over SS_tot 2.5.
+        assert!((tv.r2_nil_as_straight_with_partial.unwrap() - (1.0 - 1.01 / 2.5)).abs() < 1e-12);
+        // Partial VPs count in the x_v error of the second way only (vp_u 0 is far off).
+        assert!(m.test_sets[0].x_v.tvs_mae_px.unwrap() < 0.01);
+        assert!(m.test_sets[0].x_v.tvs_mae_px_with_partial.unwrap() > 10.0);
     }
 }

@@ -6,7 +6,7 @@
 use super::scene::Scene;
 use super::{TvsConfig, tvs};
 use anyhow::Result;
-use corridor_core::camera::Pixel;
+use corridor_core::camera::{Intrinsics, Pixel};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
@@ -36,11 +36,18 @@ fn rate(imgs: &[image::RgbImage], min_time: Duration, each: impl Fn(&[image::Rgb
     done as f64 / t.elapsed().as_secs_f64()
 }
 
-/// `(key, img/s)`: one core at 640×480 on synth images (the acceptance figure), one core at
-/// 320×240 and on drawn 640×480 corridors, and synth 640×480 across images in the caller's pool.
-/// `synth_images(w, h, n)` gives `n` reliable `synth` corridors of `w`×`h` (the caller renders
-/// them: corridor-tvs does not depend on the renderer).
-pub fn measure(synth_images: impl Fn(u32, u32, u32) -> Result<Vec<image::RgbImage>>) -> Result<Vec<(String, f64)>> {
+/// The 640×480 `synth` images the one-core figures use (also written out for OpenCV's LSD by
+/// `corridor bench tvs --compare-opencv`, so both run on the same pictures).
+pub const VGA_IMAGES: u32 = 16;
+
+/// `(key, img/s)`: one core at 640×480 on synth images (the acceptance figure), the same with
+/// the images' intrinsics (calibrated Manhattan search), one core at 320×240 and on drawn
+/// 640×480 corridors, and synth 640×480 across images in the caller's pool.
+/// `synth_images(w, h, n)` gives `n` reliable `synth` corridors of `w`×`h` with their
+/// intrinsics (the caller renders them: corridor-tvs does not depend on the renderer).
+pub fn measure(
+    synth_images: impl Fn(u32, u32, u32) -> Result<Vec<(image::RgbImage, Intrinsics)>>,
+) -> Result<Vec<(String, f64)>> {
     let cfg = TvsConfig::default();
     let single = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
     let serial = |imgs: &[image::RgbImage]| {
@@ -48,11 +55,19 @@ pub fn measure(synth_images: impl Fn(u32, u32, u32) -> Result<Vec<image::RgbImag
             std::hint::black_box(tvs(img, &cfg).is_ok());
         }
     };
-    let vga = synth_images(640, 480, 16)?;
-    let qvga = synth_images(320, 240, 16)?;
+    let (vga, vga_k): (Vec<_>, Vec<_>) = synth_images(640, 480, VGA_IMAGES)?.into_iter().unzip();
+    let qvga: Vec<_> = synth_images(320, 240, 16)?.into_iter().map(|x| x.0).collect();
     let drawn = images(640, 480, 16);
     let t = Duration::from_millis(1500);
     let one_vga = single.install(|| rate(&vga, t, serial));
+    let calibrated: Vec<TvsConfig> = vga_k.iter().map(|k| TvsConfig { intrinsics: Some(*k), ..cfg.clone() }).collect();
+    let one_cal = single.install(|| {
+        rate(&vga, t, |imgs| {
+            for (img, c) in imgs.iter().zip(&calibrated) {
+                std::hint::black_box(tvs(img, c).is_ok());
+            }
+        })
+    });
     let one_qvga = single.install(|| rate(&qvga, t, serial));
     let one_drawn = single.install(|| rate(&drawn, t, serial));
     let pool_vga = rate(&vga, t, |imgs| {
@@ -62,6 +77,7 @@ pub fn measure(synth_images: impl Fn(u32, u32, u32) -> Result<Vec<image::RgbImag
     });
     Ok(vec![
         ("tvs_640x480_1thread".into(), one_vga),
+        ("tvs_640x480_calibrated_1thread".into(), one_cal),
         ("tvs_320x240_1thread".into(), one_qvga),
         ("tvs_640x480_drawn_1thread".into(), one_drawn),
         ("tvs_640x480_pool".into(), pool_vga),

@@ -49,10 +49,6 @@ pub struct TvsConfig {
     pub detect_width: u32,
     /// Coarser retries (half, quarter `detect_width`) when a pass finds no corridor.
     pub coarse_levels: usize,
-    /// Reduce a wide image to `detect_width` by a k×k box average before LSD (fast; see
-    /// [`segments::detect`]) instead of LSD's Gaussian resampling. The coarse retries always
-    /// use the Gaussian.
-    pub box_prefilter: bool,
     /// Segments shorter than this fraction of the image diagonal are dropped.
     pub min_length_frac: f64,
     /// Segments within this many degrees of vertical are dropped (door frames, people, corners).
@@ -103,7 +99,6 @@ impl Default for TvsConfig {
         TvsConfig {
             detect_width: 320,
             coarse_levels: 2,
-            box_prefilter: true,
             min_length_frac: 0.02,
             vertical_reject_deg: 10.0,
             horizontal_reject_deg: 8.0,
@@ -296,7 +291,7 @@ fn settled(r: &Result<TvsFeatures, Nil>) -> bool {
 /// no pass gives a full answer, the finest partial one is returned.
 pub fn analyse(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
     let mut first = analyse_at(img, cfg);
-    let mut level_cfg = TvsConfig { box_prefilter: false, ..cfg.clone() };
+    let mut level_cfg = cfg.clone();
     for _ in 0..cfg.coarse_levels {
         if settled(&first.result) {
             break;

@@ -97,30 +97,69 @@ pub fn detect_scale(width: u32, cfg: &TvsConfig) -> f64 {
     (f64::from(cfg.detect_width.max(16)) / w).min(lsdetect::SCALE)
 }
 
+/// LSD's anti-aliased resampling (the article's: Gaussian σ = 0.6/scale, radius σ·√(2 ln 1000),
+/// edge samples replicated, output pixel x taken at input pixel ⌊x/scale⌋), computing only the
+/// samples the output needs: the horizontal pass at the kept columns, the vertical pass at
+/// the kept rows. The same numbers as `lsdetect`'s own, which blurs the whole image in both
+/// directions first and took four fifths of TVS's time at 640×480.
+pub fn gaussian_downscale(image: &[f64], width: usize, height: usize, scale: f64) -> (Vec<f64>, usize, usize) {
+    let sigma = 0.6 / scale;
+    let radius = (sigma * (2.0 * 1000f64.ln()).sqrt()).ceil() as usize;
+    let mut kernel: Vec<f64> =
+        (0..=2 * radius).map(|i| (-0.5 * ((i as f64 - radius as f64) / sigma).powi(2)).exp()).collect();
+    let total: f64 = kernel.iter().sum();
+    kernel.iter_mut().for_each(|k| *k /= total);
+    let new_w = ((width as f64 * scale).floor() as usize).max(2);
+    let new_h = ((height as f64 * scale).floor() as usize).max(2);
+    let cols: Vec<usize> = (0..new_w).map(|x| ((x as f64 / scale) as usize).min(width - 1)).collect();
+    let clamp = |v: isize, hi: usize| v.clamp(0, hi as isize - 1) as usize;
+    // Horizontal pass at the kept columns, every row.
+    let mut horiz = vec![0.0; new_w * height];
+    let mut padded = vec![0.0; width + 2 * radius];
+    for y in 0..height {
+        let row = &image[y * width..(y + 1) * width];
+        padded[..radius].fill(row[0]);
+        padded[radius..radius + width].copy_from_slice(row);
+        padded[radius + width..].fill(row[width - 1]);
+        let out = &mut horiz[y * new_w..(y + 1) * new_w];
+        for (o, &c) in out.iter_mut().zip(&cols) {
+            *o = kernel.iter().zip(&padded[c..c + 2 * radius + 1]).map(|(k, v)| k * v).sum();
+        }
+    }
+    // Vertical pass at the kept rows.
+    let mut small = vec![0.0; new_w * new_h];
+    for (y, out) in small.chunks_mut(new_w).enumerate() {
+        let sy = ((y as f64 / scale) as usize).min(height - 1);
+        for (i, &k) in kernel.iter().enumerate() {
+            let src = clamp(sy as isize + i as isize - radius as isize, height);
+            for (o, v) in out.iter_mut().zip(&horiz[src * new_w..(src + 1) * new_w]) {
+                *o += k * v;
+            }
+        }
+    }
+    (small, new_w, new_h)
+}
+
 /// Every LSD segment of the image, longest first, in input-image pixels.
 ///
-/// An image at least twice `detect_width` wide is first box-averaged by the integer factor k
-/// that brings it nearest `detect_width` from above (k = 2 for a 640-px image at the default
-/// 320), and LSD then runs on that at scale ≤ 1. The k×k box is the anti-aliasing filter
-/// (it averages k² samples, so the sensor noise's σ drops by k as well); LSD's own Gaussian
-/// resampling, in f64 over the full-resolution image, was 80 % of TVS's time, the box in one
-/// pass over the bytes costs a twentieth of it. Smaller images keep the article's 0.8 scale.
+/// A photograph many times wider than `detect_width` is first box-averaged by an integer
+/// factor (to at least twice `detect_width`): LSD's own Gaussian pre-filter then works on a
+/// small image, so a 12-megapixel photo costs little more than a VGA one. The Gaussian
+/// resampling itself is [`gaussian_downscale`] (LSD then runs at scale 1 on its output).
 pub fn detect(img: &RgbImage, cfg: &TvsConfig) -> Vec<[f64; 4]> {
-    let target = cfg.detect_width.max(16);
-    let (k, boxed) = if cfg.box_prefilter {
-        ((img.width() / target).max(1), true)
-    } else {
-        // LSD's own Gaussian resampling (the coarse retries: on blur and JPEG blocks its wider
-        // kernel keeps edges whole that a plain box would leave blocky).
-        ((img.width() / (2 * target)).max(1), false)
-    };
+    let k = (img.width() / (2 * cfg.detect_width.max(16))).max(1);
     let (grey, w, h) = grey_f64(img, k);
     let kf = f64::from(k);
-    let scale =
-        if k == 1 || !boxed { detect_scale(w as u32, cfg) } else { (f64::from(target) / w as f64).min(1.0) };
+    let scale = detect_scale(w as u32, cfg);
+    let (small, sw, sh, back) = if scale < 1.0 && w >= 3 && h >= 3 {
+        let (s, sw, sh) = gaussian_downscale(&grey, w, h, scale);
+        (s, sw, sh, kf / scale)
+    } else {
+        (grey, w, h, kf)
+    };
     // The buffer length always matches w·h here, so the size error cannot happen.
-    match lsdetect::detect(&grey, w, h, scale) {
-        Ok(segs) => segs.iter().map(|s| [s.x1 * kf, s.y1 * kf, s.x2 * kf, s.y2 * kf]).collect(),
+    match lsdetect::detect(&small, sw, sh, 1.0) {
+        Ok(segs) => segs.iter().map(|s| [s.x1 * back, s.y1 * back, s.x2 * back, s.y2 * back]).collect(),
         Err(_) => Vec::new(),
     }
 }
@@ -178,6 +217,37 @@ mod tests {
         assert_eq!(kept[0].ends, raw[0]);
         assert_eq!(kept[1].ends, raw[4]);
         assert!((kept[0].tilt_deg() - (60.0_f64 / 100.0).atan().to_degrees()).abs() < 1e-12);
+    }
+
+    /// The separable, sample-only resampling against the 2-D sum written out directly: every
+    /// output is Σᵢⱼ kᵢ kⱼ · image[clamp(⌊y/s⌋ + i − r)][clamp(⌊x/s⌋ + j − r)].
+    #[test]
+    fn gaussian_downscale_matches_the_direct_two_dimensional_sum() {
+        let (w, h) = (37usize, 23usize);
+        let img: Vec<f64> = (0..w * h).map(|i| ((i * 7919) % 251) as f64).collect();
+        for scale in [0.5, 0.8, 0.37] {
+            let (got, nw, nh) = gaussian_downscale(&img, w, h, scale);
+            let sigma = 0.6 / scale;
+            let r = (sigma * (2.0 * 1000f64.ln()).sqrt()).ceil() as isize;
+            let k: Vec<f64> = (-r..=r).map(|d| (-0.5 * (d as f64 / sigma).powi(2)).exp()).collect();
+            let tot: f64 = k.iter().sum();
+            assert_eq!((nw, nh), ((w as f64 * scale) as usize, (h as f64 * scale) as usize));
+            for y in 0..nh {
+                for x in 0..nw {
+                    let (cy, cx) = ((y as f64 / scale) as isize, (x as f64 / scale) as isize);
+                    let mut want = 0.0;
+                    for (i, ki) in k.iter().enumerate() {
+                        for (j, kj) in k.iter().enumerate() {
+                            let yy = (cy + i as isize - r).clamp(0, h as isize - 1) as usize;
+                            let xx = (cx + j as isize - r).clamp(0, w as isize - 1) as usize;
+                            want += ki * kj * img[yy * w + xx];
+                        }
+                    }
+                    want /= tot * tot;
+                    assert!((got[y * nw + x] - want).abs() < 1e-9, "scale {scale} ({x}, {y})");
+                }
+            }
+        }
     }
 
     #[test]
