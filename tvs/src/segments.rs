@@ -61,19 +61,29 @@ fn grey_f64(img: &RgbImage, k: u32) -> (Vec<f64>, usize, usize) {
         let (w, h) = img.dimensions();
         return (img.pixels().map(luma).collect(), w as usize, h as usize);
     }
+    // Integer luma (Rec. 601 weights in 1/256: 77, 150, 29) summed per block in u32, one pass
+    // over the rows; one division per output sample.
     let (w, h) = ((img.width() / k) as usize, (img.height() / k) as usize);
+    let ku = k as usize;
+    let raw = img.as_raw();
+    let stride = img.width() as usize * 3;
+    let mut acc = vec![0u32; w];
     let mut out = vec![0.0; w * h];
-    let norm = 1.0 / f64::from(k * k);
-    for (y, row) in img.rows().enumerate() {
-        let oy = y / k as usize;
-        if oy >= h {
-            break;
-        }
-        for (x, p) in row.enumerate() {
-            let ox = x / k as usize;
-            if ox < w {
-                out[oy * w + ox] += luma(p) * norm;
+    let norm = 1.0 / (256.0 * f64::from(k * k));
+    for oy in 0..h {
+        acc.fill(0);
+        for y in oy * ku..(oy + 1) * ku {
+            let row = &raw[y * stride..y * stride + w * ku * 3];
+            for (ox, block) in row.chunks_exact(ku * 3).enumerate() {
+                let mut s = 0u32;
+                for p in block.chunks_exact(3) {
+                    s += 77 * u32::from(p[0]) + 150 * u32::from(p[1]) + 29 * u32::from(p[2]);
+                }
+                acc[ox] += s;
             }
+        }
+        for (o, a) in out[oy * w..(oy + 1) * w].iter_mut().zip(&acc) {
+            *o = f64::from(*a) * norm;
         }
     }
     (out, w, h)
@@ -87,18 +97,69 @@ pub fn detect_scale(width: u32, cfg: &TvsConfig) -> f64 {
     (f64::from(cfg.detect_width.max(16)) / w).min(lsdetect::SCALE)
 }
 
+/// LSD's anti-aliased resampling (the article's: Gaussian σ = 0.6/scale, radius σ·√(2 ln 1000),
+/// edge samples replicated, output pixel x taken at input pixel ⌊x/scale⌋), computing only the
+/// samples the output needs: the horizontal pass at the kept columns, the vertical pass at
+/// the kept rows. The same numbers as `lsdetect`'s own, which blurs the whole image in both
+/// directions first and took four fifths of TVS's time at 640×480.
+pub fn gaussian_downscale(image: &[f64], width: usize, height: usize, scale: f64) -> (Vec<f64>, usize, usize) {
+    let sigma = 0.6 / scale;
+    let radius = (sigma * (2.0 * 1000f64.ln()).sqrt()).ceil() as usize;
+    let mut kernel: Vec<f64> =
+        (0..=2 * radius).map(|i| (-0.5 * ((i as f64 - radius as f64) / sigma).powi(2)).exp()).collect();
+    let total: f64 = kernel.iter().sum();
+    kernel.iter_mut().for_each(|k| *k /= total);
+    let new_w = ((width as f64 * scale).floor() as usize).max(2);
+    let new_h = ((height as f64 * scale).floor() as usize).max(2);
+    let cols: Vec<usize> = (0..new_w).map(|x| ((x as f64 / scale) as usize).min(width - 1)).collect();
+    let clamp = |v: isize, hi: usize| v.clamp(0, hi as isize - 1) as usize;
+    // Horizontal pass at the kept columns, every row.
+    let mut horiz = vec![0.0; new_w * height];
+    let mut padded = vec![0.0; width + 2 * radius];
+    for y in 0..height {
+        let row = &image[y * width..(y + 1) * width];
+        padded[..radius].fill(row[0]);
+        padded[radius..radius + width].copy_from_slice(row);
+        padded[radius + width..].fill(row[width - 1]);
+        let out = &mut horiz[y * new_w..(y + 1) * new_w];
+        for (o, &c) in out.iter_mut().zip(&cols) {
+            *o = kernel.iter().zip(&padded[c..c + 2 * radius + 1]).map(|(k, v)| k * v).sum();
+        }
+    }
+    // Vertical pass at the kept rows.
+    let mut small = vec![0.0; new_w * new_h];
+    for (y, out) in small.chunks_mut(new_w).enumerate() {
+        let sy = ((y as f64 / scale) as usize).min(height - 1);
+        for (i, &k) in kernel.iter().enumerate() {
+            let src = clamp(sy as isize + i as isize - radius as isize, height);
+            for (o, v) in out.iter_mut().zip(&horiz[src * new_w..(src + 1) * new_w]) {
+                *o += k * v;
+            }
+        }
+    }
+    (small, new_w, new_h)
+}
+
 /// Every LSD segment of the image, longest first, in input-image pixels.
 ///
 /// A photograph many times wider than `detect_width` is first box-averaged by an integer
 /// factor (to at least twice `detect_width`): LSD's own Gaussian pre-filter then works on a
-/// small image, so a 12-megapixel photo costs little more than a VGA one.
+/// small image, so a 12-megapixel photo costs little more than a VGA one. The Gaussian
+/// resampling itself is [`gaussian_downscale`] (LSD then runs at scale 1 on its output).
 pub fn detect(img: &RgbImage, cfg: &TvsConfig) -> Vec<[f64; 4]> {
     let k = (img.width() / (2 * cfg.detect_width.max(16))).max(1);
     let (grey, w, h) = grey_f64(img, k);
     let kf = f64::from(k);
+    let scale = detect_scale(w as u32, cfg);
+    let (small, sw, sh, back) = if scale < 1.0 && w >= 3 && h >= 3 {
+        let (s, sw, sh) = gaussian_downscale(&grey, w, h, scale);
+        (s, sw, sh, kf / scale)
+    } else {
+        (grey, w, h, kf)
+    };
     // The buffer length always matches w·h here, so the size error cannot happen.
-    match lsdetect::detect(&grey, w, h, detect_scale(w as u32, cfg)) {
-        Ok(segs) => segs.iter().map(|s| [s.x1 * kf, s.y1 * kf, s.x2 * kf, s.y2 * kf]).collect(),
+    match lsdetect::detect(&small, sw, sh, 1.0) {
+        Ok(segs) => segs.iter().map(|s| [s.x1 * back, s.y1 * back, s.x2 * back, s.y2 * back]).collect(),
         Err(_) => Vec::new(),
     }
 }
@@ -120,6 +181,17 @@ pub fn filter(raw: &[[f64; 4]], width: u32, height: u32, cfg: &TvsConfig) -> Vec
         .collect();
     out.sort_by(|a, b| b.len.total_cmp(&a.len));
     out.truncate(cfg.max_segments);
+    out
+}
+
+/// The segments of every orientation long enough to count (the Manhattan search needs the
+/// vertical and lateral families the voting filter drops), at most `cfg.manhattan_segments`,
+/// longest first.
+pub fn filter_any(raw: &[[f64; 4]], width: u32, height: u32, cfg: &TvsConfig) -> Vec<Seg> {
+    let min_len = cfg.min_length_frac * f64::from(width).hypot(f64::from(height));
+    let mut out: Vec<Seg> = raw.iter().filter_map(|&e| Seg::new(e)).filter(|s| s.len >= min_len).collect();
+    out.sort_by(|a, b| b.len.total_cmp(&a.len));
+    out.truncate(cfg.manhattan_segments);
     out
 }
 
@@ -145,6 +217,37 @@ mod tests {
         assert_eq!(kept[0].ends, raw[0]);
         assert_eq!(kept[1].ends, raw[4]);
         assert!((kept[0].tilt_deg() - (60.0_f64 / 100.0).atan().to_degrees()).abs() < 1e-12);
+    }
+
+    /// The separable, sample-only resampling against the 2-D sum written out directly: every
+    /// output is Σᵢⱼ kᵢ kⱼ · image[clamp(⌊y/s⌋ + i − r)][clamp(⌊x/s⌋ + j − r)].
+    #[test]
+    fn gaussian_downscale_matches_the_direct_two_dimensional_sum() {
+        let (w, h) = (37usize, 23usize);
+        let img: Vec<f64> = (0..w * h).map(|i| ((i * 7919) % 251) as f64).collect();
+        for scale in [0.5, 0.8, 0.37] {
+            let (got, nw, nh) = gaussian_downscale(&img, w, h, scale);
+            let sigma = 0.6 / scale;
+            let r = (sigma * (2.0 * 1000f64.ln()).sqrt()).ceil() as isize;
+            let k: Vec<f64> = (-r..=r).map(|d| (-0.5 * (d as f64 / sigma).powi(2)).exp()).collect();
+            let tot: f64 = k.iter().sum();
+            assert_eq!((nw, nh), ((w as f64 * scale) as usize, (h as f64 * scale) as usize));
+            for y in 0..nh {
+                for x in 0..nw {
+                    let (cy, cx) = ((y as f64 / scale) as isize, (x as f64 / scale) as isize);
+                    let mut want = 0.0;
+                    for (i, ki) in k.iter().enumerate() {
+                        for (j, kj) in k.iter().enumerate() {
+                            let yy = (cy + i as isize - r).clamp(0, h as isize - 1) as usize;
+                            let xx = (cx + j as isize - r).clamp(0, w as isize - 1) as usize;
+                            want += ki * kj * img[yy * w + xx];
+                        }
+                    }
+                    want /= tot * tot;
+                    assert!((got[y * nw + x] - want).abs() < 1e-9, "scale {scale} ({x}, {y})");
+                }
+            }
+        }
     }
 
     #[test]
