@@ -155,3 +155,41 @@ fn camera_and_corridor_ranges_are_configurable_and_recorded() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("--roll 3,-3"), "{}", stderr(&o));
 }
+
+#[test]
+fn the_realistic_look_is_deterministic_recorded_and_regenerable() {
+    let dir = tempfile::tempdir().unwrap();
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    let extra = ["--look", "realistic", "--set", "people=1", "--set", "distortion_k=-0.05,-0.02", "--family", "b"];
+    for (out, threads) in [(&a, "1"), (&b, "2")] {
+        let o = synth(out, threads, &extra);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let (fa, fb) = (files(&a), files(&b));
+    assert_eq!(fa.keys().collect::<Vec<_>>(), fb.keys().collect::<Vec<_>>());
+    for (k, v) in &fa {
+        assert!(v == &fb[k], "{k} differs between --threads 1 and 2");
+    }
+    // synth.json holds the look, the family and every element's chance and range; reading it
+    // back regenerates the same image bytes.
+    let p = corridor_synth::write::read_params(&a.join("synth.json")).unwrap();
+    assert_eq!(p.look, corridor_synth::write::LookKind::Realistic);
+    assert_eq!(p.domain.people, 1.0);
+    assert_eq!(p.domain.distortion_k, [-0.05, -0.02]);
+    assert_eq!(p.domain.family, corridor_synth::real::Family::B);
+    assert_eq!(p.ranges.hfov_deg, [45.0, 80.0], "the realistic defaults are recorded");
+    let unreliable = corridor_synth::unreliable_indices(&p);
+    let it = corridor_synth::item(&p, 3, !unreliable.contains(&3)).unwrap();
+    let bytes = corridor_synth::write::encode(&it.image, p.format, p.jpeg_quality).unwrap();
+    assert!(bytes == fa["images/synth_000003.png"]);
+    // The schema's reader still reads the common part.
+    let m = corridor_schema::truth::read_synth_manifest(&a.join("synth.json")).unwrap();
+    assert_eq!(m.count, 10);
+    // Bad elements are bad input that names them; --set needs the realistic look.
+    let o = synth(&dir.path().join("bad"), "1", &["--look", "realistic", "--set", "lockrs=1"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("unknown element"), "{}", stderr(&o));
+    let o = synth(&dir.path().join("bad2"), "1", &["--set", "lockers=1"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("--look realistic"), "{}", stderr(&o));
+}

@@ -10,6 +10,8 @@
 //!   synth.json), seeded per image so any thread count gives the same bytes.
 
 pub mod bench;
+pub mod lens;
+pub mod real;
 pub mod render;
 pub mod scene;
 pub mod texture;

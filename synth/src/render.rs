@@ -202,6 +202,9 @@ const EDGE_CONTRAST: f32 = 0.03;
 /// over the whole pixel footprint), then `supersampling²` rays for every pixel whose centre
 /// colour differs from a neighbour's, i.e. on geometric and texture edges. 1 = no supersampling.
 pub fn render_with(scene: &Scene, pose: &Pose, size: ImageSize, supersampling: u32) -> RgbImage {
+    if let Some(real) = &scene.look.realistic {
+        return crate::real::post::render(scene, real, pose, size, supersampling);
+    }
     let cam = CameraFrame::new(pose, size);
     let ss = supersampling.max(1);
     let (w, h) = (size.width as usize, size.height as usize);

@@ -5,6 +5,7 @@
 //! wall z = `length_m`. The corridor's direction is +Z, so the vanishing point is the projection
 //! of (0, 0, 1) and the median line the projection of the floor's centre line x = 0, y = 0.
 
+use super::lens::Lens;
 use super::texture::{Look, Rgb};
 use super::vec3::V3;
 use corridor_core::camera::{ImageSize, Intrinsics, Pixel};
@@ -79,6 +80,8 @@ pub struct CameraFrame {
     pub down: V3,
     pub fwd: V3,
     pub k: Intrinsics,
+    /// Barrel distortion between the pinhole `k` and the pixels ([`Lens::PINHOLE`]: none).
+    pub lens: Lens,
 }
 
 impl CameraFrame {
@@ -93,7 +96,20 @@ impl CameraFrame {
         // Roll about the optical axis: the right axis turns towards "down" (clockwise from behind).
         let right = right0 * cr + down0 * sr;
         let down = down0 * cr - right0 * sr;
-        CameraFrame { origin: V3::new(pose.x_m, pose.height_m, pose.z_m), right, down, fwd, k: pose.intrinsics(size) }
+        CameraFrame {
+            origin: V3::new(pose.x_m, pose.height_m, pose.z_m),
+            right,
+            down,
+            fwd,
+            k: pose.intrinsics(size),
+            lens: Lens::PINHOLE,
+        }
+    }
+
+    /// The same camera seen through `lens`: projections land on distorted pixels and rays leave
+    /// through them.
+    pub fn with_lens(self, lens: Lens) -> Self {
+        CameraFrame { lens, ..self }
     }
 
     /// Pixel of a world point, or `None` when it lies behind the near plane.
@@ -109,14 +125,17 @@ impl CameraFrame {
         (depth > 1e-12).then(|| self.pixel_of(d.dot(self.right) / depth, d.dot(self.down) / depth))
     }
 
+    /// Pixel of the pinhole normalised point (x, y), through the lens.
     fn pixel_of(&self, x: f64, y: f64) -> Pixel {
+        let (x, y) = self.lens.distort(x, y);
         Pixel::new(self.k.cx + self.k.fx * x, self.k.cy + self.k.fy * y)
     }
 
     /// World direction (depth-normalised: its forward component is 1) of the ray through the
     /// continuous pixel position (u, v); pixel (i, j) covers [i, i+1) × [j, j+1).
     pub fn ray(&self, u: f64, v: f64) -> V3 {
-        self.fwd + self.right * ((u - self.k.cx) / self.k.fx) + self.down * ((v - self.k.cy) / self.k.fy)
+        let (x, y) = self.lens.undistort((u - self.k.cx) / self.k.fx, (v - self.k.cy) / self.k.fy);
+        self.fwd + self.right * x + self.down * y
     }
 }
 

@@ -133,6 +133,9 @@ pub struct Look {
     pub noise_sigma: f32,
     /// Seeds the per-pixel sensor noise and the wall's fine texture.
     pub noise_seed: u64,
+    /// The realistic look (issue 14): when present it replaces every field above in rendering
+    /// and brings the lens into the ground truth. `None` for the classic look.
+    pub realistic: Option<Box<crate::real::RealLook>>,
 }
 
 impl Look {
@@ -163,7 +166,18 @@ impl Look {
             vignette: 0.0,
             noise_sigma: 0.0,
             noise_seed: 0,
+            realistic: None,
         }
+    }
+
+    /// A realistic look (the classic fields are plain placeholders: the renderer reads `real`).
+    pub fn realistic(real: crate::real::RealLook) -> Look {
+        Look { realistic: Some(Box::new(real)), ..Look::plain([0.5; 3], [0.5; 3], [0.5; 3]) }
+    }
+
+    /// The lens of the camera that sees this look (a pinhole for the classic look).
+    pub fn lens(&self) -> crate::lens::Lens {
+        self.realistic.as_ref().map_or(crate::lens::Lens::PINHOLE, |r| r.cam.lens)
     }
 }
 
@@ -185,7 +199,7 @@ pub fn hash01(seed: u64, i: i64, j: i64) -> f32 {
 }
 
 /// Bilinear value noise in [0, 1) on a unit lattice.
-fn value_noise(seed: u64, x: f64, y: f64) -> f32 {
+pub(crate) fn value_noise(seed: u64, x: f64, y: f64) -> f32 {
     let (fx, fy) = (x.floor(), y.floor());
     let (tx, ty) = ((x - fx) as f32, (y - fy) as f32);
     let (i, j) = (fx as i64, fy as i64);
@@ -209,15 +223,15 @@ pub fn line_coverage(x: f64, p: f64, w: f64, footprint: f64) -> f32 {
 
 /// 0 outside, 1 inside, a linear ramp of width `soft` across the boundary (`d` = signed distance
 /// inside).
-fn ramp(d: f64, soft: f64) -> f32 {
+pub(crate) fn ramp(d: f64, soft: f64) -> f32 {
     ((d / soft + 0.5) as f32).clamp(0.0, 1.0)
 }
 
-fn lerp(a: Rgb, b: Rgb, t: f32) -> Rgb {
+pub(crate) fn lerp(a: Rgb, b: Rgb, t: f32) -> Rgb {
     [a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t, a[2] + (b[2] - a[2]) * t]
 }
 
-fn scale(c: Rgb, k: f32) -> Rgb {
+pub(crate) fn scale(c: Rgb, k: f32) -> Rgb {
     [c[0] * k, c[1] * k, c[2] * k]
 }
 
@@ -339,7 +353,7 @@ pub fn random_colour(rng: &mut ChaCha8Rng, lo: f32, hi: f32) -> Rgb {
 }
 
 /// A colour near a palette entry: brightness and hue jittered.
-fn near(rng: &mut ChaCha8Rng, palette: &[Rgb]) -> Rgb {
+pub(crate) fn near(rng: &mut ChaCha8Rng, palette: &[Rgb]) -> Rgb {
     let c = palette[rng.random_range(0..palette.len())];
     let k = rng.random_range(0.85f32..=1.15);
     [
@@ -474,6 +488,7 @@ pub fn sample_look(rng: &mut ChaCha8Rng, width_m: f64, height_m: f64, length_m: 
         vignette: rng.random_range(0.0..=0.35),
         noise_sigma: rng.random_range(0.5..=3.0),
         noise_seed: rng.random(),
+        realistic: None,
     }
 }
 

@@ -73,6 +73,45 @@ fn edge_segment(cam: &CameraFrame, size: ImageSize, a: V3, length: f64) -> Optio
     clip_to_frame([p0.u, p0.v, p1.u, p1.v], size)
 }
 
+/// The distorted image of the same 3-D line: a curve. Returns its chord from where it enters
+/// the frame (near end) to its far end, found on 256 samples evenly spaced in inverse depth
+/// (even in the image for a pinhole) and refined by bisection at the frame's border.
+fn curve_chord(cam: &CameraFrame, size: ImageSize, a: V3, length: f64) -> Option<[f64; 4]> {
+    let depth0 = cam.fwd.dot(a - cam.origin);
+    let rate = cam.fwd.dot(CORRIDOR_DIRECTION);
+    if rate <= 0.0 {
+        return None;
+    }
+    let s0 = ((2.0 * NEAR_M - depth0) / rate).max(0.0);
+    if s0 >= length {
+        return None;
+    }
+    let (inv0, inv1) = (1.0 / (depth0 + rate * s0), 1.0 / (depth0 + rate * length));
+    // Line parameter s at inverse-depth fraction q ∈ [0, 1].
+    let s_at = |q: f64| ((1.0 / (inv0 + (inv1 - inv0) * q)) - depth0) / rate;
+    let pixel = |q: f64| cam.project(a + CORRIDOR_DIRECTION * s_at(q).clamp(s0, length));
+    let inside = |q: f64| pixel(q).is_some_and(|p| size.contains(p));
+    const N: usize = 256;
+    let qs: Vec<f64> = (0..=N).map(|i| i as f64 / N as f64).collect();
+    let first = qs.iter().position(|&q| inside(q))?;
+    let last = qs.iter().rposition(|&q| inside(q))?;
+    let refine = |mut out: f64, mut inn: f64| {
+        for _ in 0..40 {
+            let mid = 0.5 * (out + inn);
+            if inside(mid) {
+                inn = mid;
+            } else {
+                out = mid;
+            }
+        }
+        inn
+    };
+    let q_near = if first == 0 { 0.0 } else { refine(qs[first - 1], qs[first]) };
+    let q_far = if last == N { 1.0 } else { refine(qs[last + 1], qs[last]) };
+    let (p0, p1) = (pixel(q_near)?, pixel(q_far)?);
+    ((p1.u - p0.u).hypot(p1.v - p0.v) >= 1.0).then_some([p0.u, p0.v, p1.u, p1.v])
+}
+
 /// Liang–Barsky clipping of a segment to [0, W] × [0, H]; `None` if nothing (or under 1 px)
 /// remains.
 pub fn clip_to_frame(seg: [f64; 4], size: ImageSize) -> Option<[f64; 4]> {
@@ -102,22 +141,30 @@ pub fn clip_to_frame(seg: [f64; 4], size: ImageSize) -> Option<[f64; 4]> {
 }
 
 /// The exact features of the image `render(scene, pose, size)` draws.
+///
+/// Through a distorting lens ([`crate::lens`], the realistic look) the VP is the *distorted*
+/// projection of the corridor direction — where it appears in the image — and straight 3-D
+/// lines image as curves: each edge, and the median line, is then represented by its chord
+/// from where its image enters the frame to its far end, so the median point is still the
+/// near end of the visible centre line, the point a person would click.
 pub fn truth(scene: &Scene, pose: &Pose, size: ImageSize) -> Result<Truth, TruthError> {
     let hw = scene.width_m / 2.0;
     if pose.x_m.abs() >= hw || pose.height_m <= 0.0 || pose.height_m >= scene.height_m {
         return Err(TruthError::OutsideCorridor);
     }
-    let cam = CameraFrame::new(pose, size);
+    let lens = scene.look.lens();
+    let cam = CameraFrame::new(pose, size).with_lens(lens);
     let vp = cam.project_direction(CORRIDOR_DIRECTION).ok_or(TruthError::NoVanishingPoint)?;
     let (l, hc) = (scene.length_m, scene.height_m);
+    let segment = |a: V3| if lens.is_pinhole() { edge_segment(&cam, size, a, l) } else { curve_chord(&cam, size, a, l) };
     let edges = Edges {
-        floor_left: edge_segment(&cam, size, V3::new(-hw, 0.0, 0.0), l),
-        floor_right: edge_segment(&cam, size, V3::new(hw, 0.0, 0.0), l),
-        ceiling_left: edge_segment(&cam, size, V3::new(-hw, hc, 0.0), l),
-        ceiling_right: edge_segment(&cam, size, V3::new(hw, hc, 0.0), l),
+        floor_left: segment(V3::new(-hw, 0.0, 0.0)),
+        floor_right: segment(V3::new(hw, 0.0, 0.0)),
+        ceiling_left: segment(V3::new(-hw, hc, 0.0)),
+        ceiling_right: segment(V3::new(hw, hc, 0.0)),
     };
     let centre = V3::new(0.0, 0.0, 0.0);
-    let median = match edge_segment(&cam, size, centre, l) {
+    let median = match segment(centre) {
         // The near end of the visible centre line: the point farthest below the VP.
         Some(s) => Pixel::new(s[0], s[1]),
         None => {

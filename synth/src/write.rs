@@ -7,6 +7,7 @@
 //! Record times are the Unix epoch for the same reason: a synthetic record has no moment of
 //! annotation, and a wall-clock time would make two runs differ.
 
+use super::real::Domain;
 use super::render::render_with;
 use super::scene::{Pose, Scene, sample};
 use super::texture::mix64;
@@ -25,6 +26,7 @@ use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
 use std::path::Path;
 
@@ -51,6 +53,42 @@ pub struct SynthParams {
     pub supersampling: u32,
     /// Corridor and camera ranges each image is drawn from.
     pub ranges: SynthRanges,
+    /// Classic box corridors or the realistic look (issue 14).
+    pub look: LookKind,
+    /// Chances and ranges of the realistic look's elements (unused by the classic look).
+    pub domain: Domain,
+}
+
+/// Which renderer and sampler a run uses.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum LookKind {
+    /// The textured box corridor of issue 3 (what `sample_data/` was made with).
+    #[default]
+    Classic,
+    /// Domain randomization towards real photos ([`crate::real`]).
+    Realistic,
+}
+
+/// `synth.json` as synth writes it: the schema's [`SynthManifest`] plus the look and, for the
+/// realistic look, its domain. A manifest without `look` (written before it existed) is
+/// classic, so older runs regenerate byte-identically.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SynthDocument {
+    #[serde(flatten)]
+    pub manifest: SynthManifest,
+    #[serde(default)]
+    pub look: LookKind,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub domain: Option<Domain>,
+}
+
+/// Read `synth.json` with its look and domain (the schema's reader keeps only the common part).
+pub fn read_params(path: &Path) -> Result<SynthParams> {
+    let doc: SynthDocument = corridor_schema::io::read_versioned_json(path)?;
+    let p = SynthParams::from_document(&doc);
+    p.validate().with_context(|| format!("{}", path.display()))?;
+    Ok(p)
 }
 
 impl SynthParams {
@@ -64,6 +102,34 @@ impl SynthParams {
             jpeg_quality: 92,
             supersampling: super::DEFAULT_SUPERSAMPLING,
             ranges: SynthRanges::default(),
+            look: LookKind::Classic,
+            domain: Domain::default(),
+        }
+    }
+
+    /// The realistic look's default camera and corridor ranges: handheld photos (camera
+    /// 0.45–1.8 m high, so a wheelchair-mounted camera at 0.5 m is covered too; pitch ±12°,
+    /// roll ±4°, horizontal FOV 45–80°) in corridors and concourses 1.5–6 m wide.
+    pub fn realistic_ranges() -> SynthRanges {
+        SynthRanges {
+            corridor_width_m: [1.5, 6.0],
+            corridor_height_m: [2.4, 4.5],
+            camera_height_m: [0.45, 1.8],
+            pitch_deg: [-12.0, 12.0],
+            roll_deg: [-4.0, 4.0],
+            hfov_deg: [45.0, 80.0],
+        }
+    }
+
+    pub fn from_document(d: &SynthDocument) -> Self {
+        SynthParams { look: d.look, domain: d.domain.clone().unwrap_or_default(), ..Self::from_manifest(&d.manifest) }
+    }
+
+    pub fn document(&self) -> SynthDocument {
+        SynthDocument {
+            manifest: self.manifest(),
+            look: self.look,
+            domain: (self.look == LookKind::Realistic).then(|| self.domain.clone()),
         }
     }
 
@@ -77,6 +143,8 @@ impl SynthParams {
             jpeg_quality: m.jpeg_quality,
             supersampling: m.supersampling,
             ranges: m.ranges,
+            look: LookKind::Classic,
+            domain: Domain::default(),
         }
     }
 
@@ -119,7 +187,8 @@ impl SynthParams {
         if !(1..=8).contains(&self.supersampling) {
             bail!("--supersampling must be in 1..=8, got {}", self.supersampling);
         }
-        self.ranges.validate().map_err(anyhow::Error::msg)
+        self.ranges.validate().map_err(anyhow::Error::msg)?;
+        self.domain.validate().map_err(anyhow::Error::msg)
     }
 
     /// Path of image i relative to the output folder.
@@ -161,7 +230,10 @@ pub struct Item {
 /// Draw and render image `index` (whether it is unreliable comes from [`unreliable_indices`]).
 pub fn item(p: &SynthParams, index: u32, reliable: bool) -> Result<Item> {
     let mut rng = stream(p.seed, STREAM_ITEM, u64::from(index));
-    let (scene, pose) = sample(&mut rng, p.size, reliable, &p.ranges);
+    let (scene, pose) = match p.look {
+        LookKind::Classic => sample(&mut rng, p.size, reliable, &p.ranges),
+        LookKind::Realistic => crate::real::sample::sample(&mut rng, p.size, reliable, &p.ranges, &p.domain),
+    };
     let truth = truth(&scene, &pose, p.size).with_context(|| format!("image {index}: ground truth"))?;
     let image = render_with(&scene, &pose, p.size, p.supersampling);
     Ok(Item { index, name: p.image_name(index), scene, pose, truth, image })
@@ -338,7 +410,7 @@ pub fn generate(p: &SynthParams, out: &Path, overwrite: bool, progress: &Progres
     }
     .with_context(|| format!("writing {}", path.display()))?;
     let path = out.join("synth.json");
-    let mut manifest = serde_json::to_string_pretty(&p.manifest())?;
+    let mut manifest = serde_json::to_string_pretty(&p.document())?;
     manifest.push('\n');
     write_atomic(&path, manifest.as_bytes()).with_context(|| format!("writing {}", path.display()))?;
     let n_unreliable = unreliable.len() as u32;
