@@ -318,15 +318,15 @@ pub fn search(segs: &[Seg], k: &Intrinsics, cfg: &TvsConfig) -> Option<Frame> {
         }
     }
     let (inliers, support, _) = assign(&p, k, &dirs, sin_img);
-    let vertical = upright(&dirs).unwrap_or_else(|| {
-        (0..3).max_by(|&a, &b| dirs[a][1].abs().total_cmp(&dirs[b][1].abs())).unwrap_or(0)
-    });
+    let vertical = upright(&dirs)
+        .unwrap_or_else(|| (0..3).max_by(|&a, &b| dirs[a][1].abs().total_cmp(&dirs[b][1].abs())).unwrap_or(0));
     let mut horiz: Vec<usize> = (0..3).filter(|&i| i != vertical).collect();
     horiz.sort_by(|&a, &b| dirs[b][2].total_cmp(&dirs[a][2]));
     let min_support = cfg.manhattan_min_support_frac * f64::from(2 * k.cx.max(1.0) as u32).hypot(2.0 * k.cy);
-    let corridor = horiz.iter().copied().find(|&i| {
-        distinct(segs, &inliers[i], to_image(k, dirs[i])) >= 2 && support[i] >= min_support
-    });
+    let corridor = horiz
+        .iter()
+        .copied()
+        .find(|&i| distinct(segs, &inliers[i], to_image(k, dirs[i])) >= 2 && support[i] >= min_support);
     Some(Frame { dirs, inliers, support, vertical, corridor, score, k: *k })
 }
 
@@ -462,7 +462,8 @@ mod tests {
         let sin = TvsConfig::default().inlier_deg.to_radians().sin();
         let on_axis: Vec<usize> = (0..segs.len()).filter(|&i| weight(&segs[i], h, sin) > 0.0).collect();
         assert_eq!(on_axis.len(), 4);
-        let mut keep: Vec<Seg> = segs.iter().enumerate().filter(|(i, _)| !on_axis[2..].contains(i)).map(|x| *x.1).collect();
+        let mut keep: Vec<Seg> =
+            segs.iter().enumerate().filter(|(i, _)| !on_axis[2..].contains(i)).map(|x| *x.1).collect();
         keep.sort_by(|a, b| b.len.total_cmp(&a.len));
         let fr = search(&keep, &k, &TvsConfig::default()).expect("a frame");
         let vp = fr.corridor_vp().expect("corridor VP");
