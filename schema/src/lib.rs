@@ -2,8 +2,8 @@
 //! line of every problem, and atomic writers. The JSON Schemas and CSV column tables live next to
 //! this crate in `schema/*.schema.json` and `schema/README.md`.
 //!
-//! Every crate of the workspace sees the on-disk world through this crate, so `augment` and
-//! `trainer` never depend on the root package (DESIGN §5).
+//! Every crate of the workspace sees the on-disk world through this crate (DESIGN §5). Must never
+//! depend on any other corridor crate, burn, plotters or clap.
 
 pub mod annotation;
 pub mod dataset;

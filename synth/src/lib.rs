@@ -1,4 +1,4 @@
-//! Synthetic corridors with exact ground truth (issue 3): a pinhole camera inside a procedurally
+//! corridor-synth: synthetic corridors with exact ground truth (issue 3): a pinhole camera inside a procedurally
 //! textured box corridor, rendered by ray casting, with the vanishing point, median line, edges
 //! and ω computed from the geometry rather than from the pixels.
 //!
@@ -8,6 +8,8 @@
 //! - [`truth`]: [`truth()`] the exact features of that image;
 //! - [`write`]: `corridor synth`'s outputs (images, annotations.jsonl, truth.csv, judgments.csv,
 //!   synth.json), seeded per image so any thread count gives the same bytes.
+//!
+//! Must never depend on: burn, plotters, clap, TVS or the trainer (drive and eval sit above it).
 
 pub mod bench;
 pub mod lens;
