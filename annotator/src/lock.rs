@@ -150,6 +150,7 @@ fn write_holder(file: &mut File, holder: &Holder) -> std::io::Result<()> {
 
 impl FolderLock {
     /// Take the lock of (`dir`, `annotator`) or say who holds it. Never waits.
+    #[allow(clippy::result_large_err)] // taken once per window start; the error is shown, not propagated far
     pub fn acquire(dir: &Path, annotator: &str) -> Result<FolderLock, LockError> {
         let path = lock_path(dir, annotator);
         let io = |e: std::io::Error, what: &str| LockError::Io(anyhow::anyhow!("{what} {}: {e}", path.display()));

@@ -24,8 +24,8 @@ impl Family {
     pub fn allows(self, i: usize) -> bool {
         match self {
             Family::All => true,
-            Family::A => i % 2 == 0,
-            Family::B => i % 2 == 1,
+            Family::A => i.is_multiple_of(2),
+            Family::B => !i.is_multiple_of(2),
         }
     }
 

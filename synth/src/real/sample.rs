@@ -792,8 +792,8 @@ fn sample_props(
     if rng.random_bool(dom.handrails) {
         let y = rng.random_range(0.85..=1.0);
         let colour = near(rng, &[[0.6, 0.45, 0.3], [0.7, 0.7, 0.72], [0.85, 0.85, 0.85]]);
-        for side in 0..2 {
-            if !glass[side] && rng.random_bool(0.7) {
+        for (side, &is_glass) in glass.iter().enumerate() {
+            if !is_glass && rng.random_bool(0.7) {
                 let x = wall_x(side) + inward(side) * 0.07;
                 items.push(Prop::new(Shape::CylZ { x, y, r: 0.025, z0: 0.2, z1: length_m - 0.2 }, Mat::Metal(colour)));
             }

@@ -112,10 +112,10 @@ pub fn trace(c: &Ctx, o: V3, d: V3) -> Hit {
             let p = o + d * best.t;
             if let Some((i, f)) = feature_at(&c.r.walls[side], p.z) {
                 match &f.kind {
-                    FeatureKind::Window { y0, y1, mullion_m, .. } => {
-                        if on_glass(p.z, p.y, f.z0, f.z1, *y0, *y1, *mullion_m) {
-                            return Hit { kind: Kind::Outside, ..best };
-                        }
+                    FeatureKind::Window { y0, y1, mullion_m, .. }
+                        if on_glass(p.z, p.y, f.z0, f.z1, *y0, *y1, *mullion_m) =>
+                    {
+                        return Hit { kind: Kind::Outside, ..best };
                     }
                     FeatureKind::Opening { y1, side: sd } if p.y < *y1 => {
                         return trace_side(c, o, d, best.t, side, i, sd);
@@ -170,10 +170,10 @@ fn trace_side(c: &Ctx, o: V3, d: V3, t_w: f64, wall: usize, feat: usize, sd: &Si
             let xa = sg * (c.hw + f64::from(k) * run_m);
             let lo = V3::new(xa.min(far_x), 0.0, sd.z0);
             let hi = V3::new(xa.max(far_x), f64::from(k) * rise_m, sd.z1);
-            if let Some((t, n)) = intersect(&Shape::Box { lo, hi }, o, d, best.t) {
-                if t > t_w {
-                    best = Hit { t, kind: Kind::Side { wall, feat, part: SidePart::Step }, n };
-                }
+            if let Some((t, n)) = intersect(&Shape::Box { lo, hi }, o, d, best.t)
+                && t > t_w
+            {
+                best = Hit { t, kind: Kind::Side { wall, feat, part: SidePart::Step }, n };
             }
         }
     }
@@ -378,6 +378,7 @@ fn wall_surface(w: &Wall, z: f64, y: f64, fp: f64, seed: u64) -> Rgb {
 }
 
 /// A notice board's face: frame, cork, pinned sheets with lines of text.
+#[allow(clippy::too_many_arguments)] // a flat shading kernel: the rectangle, two colours, seed, footprint
 fn board(z: f64, y: f64, z0: f64, z1: f64, y0: f64, y1: f64, frame: Rgb, cork: Rgb, seed: u64, fp: f64) -> Rgb {
     let soft = fp.max(1e-4);
     let inner = (z - z0).min(z1 - z).min(y - y0).min(y1 - y);
