@@ -59,12 +59,61 @@ fn json_reports_the_vp_of_a_corridor_and_nil_for_an_unreliable_image() {
     assert_eq!(n["status"], "nil");
     let reason = n["reason"].as_str().unwrap();
     assert!(["vp_outside_frame", "no_consistent_vp"].contains(&reason), "{reason}");
-    assert!(n["vp"].is_null() && n["omega"].is_null());
+    assert!(n["omega"].is_null() && n["theta_v"].is_null());
+    // A VP outside the frame is still reported (no ω: the image is unreliable), left of it here.
+    if reason == "vp_outside_frame" {
+        assert!(n["vp"][0].as_f64().unwrap() < 0.0, "{n}");
+    } else {
+        assert!(n["vp"].is_null());
+    }
 
     for name in ["good.tvs.png", "unreliable.tvs.png"] {
         let img = image::open(overlays.join(name)).unwrap();
         assert_eq!((img.width(), img.height()), (320, 240));
     }
+}
+
+/// `--intrinsics` turns on the calibrated search (`vp_source`), malformed ones exit 1 naming the
+/// option; a drawn corridor whose floor is painted like its walls (no floor–wall edge) is a
+/// partial answer: the VP, θ_v = 0, ω from x_v; `--no-partial` makes it NIL again.
+#[test]
+fn intrinsics_partial_answers_and_their_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = save(dir.path(), "good.png", Pixel::new(170.0, 110.0), 1);
+    let o = corridor(&["tvs", good.to_str().unwrap(), "--json", "--intrinsics", "250,250,160,120"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let g: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    assert_eq!(g["status"], "ok");
+    assert!(["calibrated", "pixel"].contains(&g["vp_source"].as_str().unwrap()), "{g}");
+    let (u, v) = (g["vp"][0].as_f64().unwrap(), g["vp"][1].as_f64().unwrap());
+    assert!((u - 170.0).abs() < 2.0 && (v - 110.0).abs() < 2.0, "vp ({u}, {v})");
+    for bad in ["250,250,160", "0,250,160,120", "a,b,c,d"] {
+        let o = corridor(&["tvs", good.to_str().unwrap(), "--intrinsics", bad]);
+        assert_eq!(o.status.code(), Some(1), "{bad}");
+        assert!(String::from_utf8_lossy(&o.stderr).contains("--intrinsics"), "{bad}");
+    }
+
+    // VP near the right side; the right wall and the ceiling painted like the floor: the right
+    // wall has no edge at all, so no floor–wall pair is seen or can be inferred.
+    let mut s = Scene::random(320, 240, Pixel::new(290.0, 115.0), 0, &mut ChaCha8Rng::seed_from_u64(9));
+    s.doors.retain(|d| d.left_wall);
+    s.end_wall = [20.0, 8.0, 30.0, 12.0];
+    s.greys[3] = s.greys[0];
+    s.greys[1] = s.greys[0];
+    let p = dir.path().join("floorless.png");
+    s.render().save(&p).unwrap();
+    let o = corridor(&["tvs", p.to_str().unwrap(), "--json"]);
+    let r: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    assert_eq!(r["status"], "partial", "{r}");
+    assert_eq!(r["reason"], "no_floor_wall_pair");
+    assert_eq!(r["theta_v"].as_f64(), Some(0.0));
+    let u = r["vp"][0].as_f64().unwrap();
+    assert!((u - 290.0).abs() < 2.0 && (r["vp"][1].as_f64().unwrap() - 115.0).abs() < 2.0, "{r}");
+    let x_v = (u * 224.0 / 320.0 - 112.0) / 5675.0;
+    assert!((r["omega"].as_f64().unwrap() - 100.0 * x_v / (1.0 + x_v * x_v)).abs() < 1e-9, "{r}");
+    let o = corridor(&["tvs", p.to_str().unwrap(), "--json", "--no-partial"]);
+    let r: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    assert_eq!((r["status"].as_str(), r["reason"].as_str()), (Some("nil"), Some("no_floor_wall_pair")));
 }
 
 #[test]

@@ -50,8 +50,8 @@ fn degrade(img: &RgbImage, rng: &mut ChaCha8Rng) -> RgbImage {
             *c = (f64::from(*c) + n).round().clamp(0.0, 255.0) as u8;
         }
     }
-    let noise = [Noise::Clean, Noise::GaussianMild, Noise::GaussianStrong, Noise::Motion, Noise::Jpeg]
-        [rng.random_range(0..5)];
+    let noise =
+        [Noise::Clean, Noise::GaussianMild, Noise::GaussianStrong, Noise::Motion, Noise::Jpeg][rng.random_range(0..5)];
     NoiseParams::sample(noise, w, &NoiseConfig::default(), rng).apply(&out).expect("noise")
 }
 
@@ -64,11 +64,13 @@ fn main() -> anyhow::Result<()> {
     std::fs::copy(src.join("truth.csv"), dst.join("truth.csv"))?;
     // The journal too (same image names), for its intrinsics (`corridor tvs --journal`).
     std::fs::copy(src.join("annotations.jsonl"), dst.join("annotations.jsonl"))?;
-    let mut names: Vec<_> = std::fs::read_dir(src.join("images"))?.filter_map(|e| e.ok()).map(|e| e.file_name()).collect();
+    let mut names: Vec<_> =
+        std::fs::read_dir(src.join("images"))?.filter_map(|e| e.ok()).map(|e| e.file_name()).collect();
     names.sort();
     for name in names {
         let img = image::open(src.join("images").join(&name))?.to_rgb8();
-        let key = name.to_string_lossy().bytes().fold(seed, |h, b| h.wrapping_mul(0x100000001b3).wrapping_add(u64::from(b)));
+        let key =
+            name.to_string_lossy().bytes().fold(seed, |h, b| h.wrapping_mul(0x100000001b3).wrapping_add(u64::from(b)));
         let out = degrade(&img, &mut ChaCha8Rng::seed_from_u64(key));
         out.save(dst.join("images").join(&name))?;
     }

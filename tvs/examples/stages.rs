@@ -10,7 +10,8 @@ fn main() -> anyhow::Result<()> {
     let mut names: Vec<_> = std::fs::read_dir(dir)?.filter_map(|e| e.ok()).map(|e| e.path()).collect();
     names.sort();
     names.truncate(32);
-    let imgs: Vec<image::RgbImage> = names.iter().map(|p| image::open(p).map(|i| i.to_rgb8())).collect::<Result<_, _>>()?;
+    let imgs: Vec<image::RgbImage> =
+        names.iter().map(|p| image::open(p).map(|i| i.to_rgb8())).collect::<Result<_, _>>()?;
     let cfg = TvsConfig::default();
     let mut t = [0.0f64; 6];
     let reps = 3;
@@ -27,7 +28,12 @@ fn main() -> anyhow::Result<()> {
             t[1] += s.elapsed().as_secs_f64();
             let s = Instant::now();
             let all = segments::filter_any(&det, w, h, &cfg);
-            let k = corridor_core::camera::Intrinsics { fx: 0.9 * f64::from(w), fy: 0.9 * f64::from(w), cx: f64::from(w) / 2.0, cy: f64::from(h) / 2.0 };
+            let k = corridor_core::camera::Intrinsics {
+                fx: 0.9 * f64::from(w),
+                fy: 0.9 * f64::from(w),
+                cx: f64::from(w) / 2.0,
+                cy: f64::from(h) / 2.0,
+            };
             let _ = manhattan::search(&all, &k, &cfg);
             t[2] += s.elapsed().as_secs_f64();
             let s = Instant::now();
@@ -66,7 +72,12 @@ fn main() -> anyhow::Result<()> {
         }
     }
     let n = (imgs.len() * reps) as f64;
-    println!("box2 grey {:.2} ms, lsd@1.0 {:.2} ms, lsd@0.8 {:.2} ms", 1e3 * tv[0] / n, 1e3 * tv[1] / n, 1e3 * tv[2] / n);
+    println!(
+        "box2 grey {:.2} ms, lsd@1.0 {:.2} ms, lsd@0.8 {:.2} ms",
+        1e3 * tv[0] / n,
+        1e3 * tv[1] / n,
+        1e3 * tv[2] / n
+    );
     println!(
         "{} images: detect {:.2} ms, pixel VP {:.2} ms, manhattan {:.2} ms | tvs uncal {:.2} ms, tvs cal {:.2} ms",
         imgs.len(),

@@ -417,8 +417,8 @@ fn features(a: &Analysis, size: ImageSize, cfg: &TvsConfig) -> Result<TvsFeature
             // The VP without a median line: θ_v = 0 (the line vertical through the VP), ω from
             // x_v alone (DESIGN §6).
             let median_point = Pixel::new(vp0.u, f64::from(size.height));
-            let (f, omega) = label_pixels(vp0, median_point, size, None, &cfg.profile)
-                .map_err(|_| Nil { reason, vp: Some(vp0) })?;
+            let (f, omega) =
+                label_pixels(vp0, median_point, size, None, &cfg.profile).map_err(|_| Nil { reason, vp: Some(vp0) })?;
             Ok(TvsFeatures {
                 vp: vp0,
                 median_point,

@@ -185,10 +185,10 @@ fn refine(p: &Prepared, k: &Intrinsics, mut dirs: [V3; 3], sin_max: f64) -> [V3;
                 // r(ω) = n·d + n·(ω × d) = n·d + ω·(d × n).
                 let j = cross(d, n);
                 let r = dot(n, d);
-                for a in 0..3 {
-                    g[a] -= w * j[a] * r;
-                    for b in 0..3 {
-                        h[a][b] += w * j[a] * j[b];
+                for ((ga, ha), ja) in g.iter_mut().zip(h.iter_mut()).zip(j) {
+                    *ga -= w * ja * r;
+                    for (hab, jb) in ha.iter_mut().zip(j) {
+                        *hab += w * ja * jb;
                     }
                 }
                 total += w;
@@ -318,15 +318,18 @@ pub fn search(segs: &[Seg], k: &Intrinsics, cfg: &TvsConfig) -> Option<Frame> {
         }
     }
     let (inliers, support, _) = assign(&p, k, &dirs, sin_img);
-    let vertical = upright(&dirs).unwrap_or_else(|| {
-        (0..3).max_by(|&a, &b| dirs[a][1].abs().total_cmp(&dirs[b][1].abs())).unwrap_or(0)
-    });
+    let vertical = upright(&dirs)
+        .unwrap_or_else(|| (0..3).max_by(|&a, &b| dirs[a][1].abs().total_cmp(&dirs[b][1].abs())).unwrap_or(0));
     let mut horiz: Vec<usize> = (0..3).filter(|&i| i != vertical).collect();
     horiz.sort_by(|&a, &b| dirs[b][2].total_cmp(&dirs[a][2]));
     let min_support = cfg.manhattan_min_support_frac * f64::from(2 * k.cx.max(1.0) as u32).hypot(2.0 * k.cy);
-    let corridor = horiz.iter().copied().find(|&i| {
-        distinct(segs, &inliers[i], to_image(k, dirs[i])) >= 2 && support[i] >= min_support
-    });
+    // Nearest the optical axis first. (Preferring the better-supported horizontal direction
+    // instead loses 7–11 % of AUC@10 on synth corridors: their floor and ceiling tiles give
+    // the lateral direction more lines than the corridor's own edges.)
+    let corridor = horiz
+        .iter()
+        .copied()
+        .find(|&i| distinct(segs, &inliers[i], to_image(k, dirs[i])) >= 2 && support[i] >= min_support);
     Some(Frame { dirs, inliers, support, vertical, corridor, score, k: *k })
 }
 
@@ -462,7 +465,8 @@ mod tests {
         let sin = TvsConfig::default().inlier_deg.to_radians().sin();
         let on_axis: Vec<usize> = (0..segs.len()).filter(|&i| weight(&segs[i], h, sin) > 0.0).collect();
         assert_eq!(on_axis.len(), 4);
-        let mut keep: Vec<Seg> = segs.iter().enumerate().filter(|(i, _)| !on_axis[2..].contains(i)).map(|x| *x.1).collect();
+        let mut keep: Vec<Seg> =
+            segs.iter().enumerate().filter(|(i, _)| !on_axis[2..].contains(i)).map(|x| *x.1).collect();
         keep.sort_by(|a, b| b.len.total_cmp(&a.len));
         let fr = search(&keep, &k, &TvsConfig::default()).expect("a frame");
         let vp = fr.corridor_vp().expect("corridor VP");
