@@ -1,7 +1,8 @@
-//! `corridor bench synth`: images per second of the renderer and of the whole `corridor synth`
-//! run (render + encode + atomic write + sha256 + the CSVs), at 320×240, in the current rayon pool.
+//! `corridor bench synth`: images per second of the renderer (classic and realistic look) and of
+//! the whole `corridor synth` run (render + encode + atomic write + sha256 + the CSVs), at
+//! 320×240, in the current rayon pool.
 
-use super::write::{SynthParams, encode, generate, item};
+use super::write::{LookKind, SynthParams, encode, generate, item};
 use anyhow::{Context, Result};
 use corridor_core::camera::ImageSize;
 use corridor_schema::SynthFormat;
@@ -30,6 +31,16 @@ pub fn measure() -> Result<Vec<(String, f64)>> {
         .collect::<Result<Vec<_>>>()?
         .len();
     figures.push(("render_png_320x240".to_string(), n as f64 / t.elapsed().as_secs_f64()));
+
+    // The realistic look (issue 14): the same 48 images' worth of rendering.
+    let p = SynthParams { look: LookKind::Realistic, ranges: SynthParams::realistic_ranges(), ..p };
+    let t = Instant::now();
+    let n = (0..p.count)
+        .into_par_iter()
+        .map(|i| item(&p, i, true).map(|it| it.image.len()))
+        .collect::<Result<Vec<_>>>()?
+        .len();
+    figures.push(("render_realistic_320x240".to_string(), n as f64 / t.elapsed().as_secs_f64()));
 
     // The acceptance figure of issue 3: `corridor synth --count 200 --size 320x240`, end to end.
     for (format, key) in [(SynthFormat::Png, "synth_200_png_320x240"), (SynthFormat::Jpg, "synth_200_jpg_320x240")] {

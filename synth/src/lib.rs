@@ -10,6 +10,7 @@
 //!   synth.json), seeded per image so any thread count gives the same bytes.
 
 pub mod bench;
+pub mod labels;
 pub mod lens;
 pub mod real;
 pub mod render;

@@ -184,6 +184,30 @@ pub struct Lights {
     pub off: f32,
     /// Which lights are off and which have the other colour (hashed per light).
     pub seed: u64,
+    /// Emitted colour of light k of row r at `k · rows + r`, `None` when it is off (filled by
+    /// [`Lights::indexed`] from the fields above).
+    pub table: Vec<Option<Rgb>>,
+}
+
+impl Lights {
+    /// Fill `table`: which lights are off and each one's colour, hashed from `seed`.
+    pub fn indexed(mut self) -> Lights {
+        let rows = self.rows.len();
+        self.table = (0..self.count as usize * rows)
+            .map(|i| {
+                let (k, r) = ((i / rows) as i64, (i % rows) as i64);
+                let off = self.off > 0.0 && crate::texture::hash01(self.seed, k, r) < self.off;
+                let alt = self.mixed > 0.0 && crate::texture::hash01(self.seed ^ 0xC0105, k, r) < self.mixed;
+                (!off).then_some(if alt { self.emit_alt } else { self.emit })
+            })
+            .collect();
+        self
+    }
+
+    /// Colour of light k of row r, `None` when it is off.
+    pub fn light(&self, k: u32, r: usize) -> Option<Rgb> {
+        self.table.get(k as usize * self.rows.len() + r).copied().flatten()
+    }
 }
 
 /// What closes the far end.
@@ -293,6 +317,7 @@ impl RealLook {
                 drop_m: 0.0,
                 off: 0.0,
                 seed: 0,
+                table: vec![],
             },
             end: End::Plain,
             end_wall: ceiling,

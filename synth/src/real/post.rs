@@ -115,6 +115,13 @@ pub fn develop(mut hdr: Vec<Rgb>, real: &RealLook, size: ImageSize) -> RgbImage 
     }
     // Vignetting, white balance, saturation, shoulder, gamma, noise, quantisation.
     let (cx, cy) = (w as f64 / 2.0, h as f64 / 2.0);
+    // The display gamma as a table over [0, 1] (the shoulder's range), linearly interpolated.
+    let gamma: Vec<f32> = (0..=GAMMA_STEPS).map(|i| (i as f32 / GAMMA_STEPS as f32).powf(cam.gamma)).collect();
+    let apply_gamma = |x: f32| {
+        let t = x.clamp(0.0, 1.0) * GAMMA_STEPS as f32;
+        let i = (t as usize).min(GAMMA_STEPS - 1);
+        gamma[i] + (gamma[i + 1] - gamma[i]) * (t - i as f32)
+    };
     let mut img = RgbImage::new(size.width, size.height);
     img.par_chunks_mut(w * 3).enumerate().for_each(|(j, row)| {
         for i in 0..w {
@@ -125,7 +132,7 @@ pub fn develop(mut hdr: Vec<Rgb>, real: &RealLook, size: ImageSize) -> RgbImage 
             let l = luminance(x);
             for v in &mut x {
                 *v = (l + (*v - l) * cam.saturation).max(0.0);
-                *v = shoulder(*v).powf(cam.gamma);
+                *v = apply_gamma(shoulder(*v));
             }
             let pixel_id = (j * w + i) as i64;
             let luma = noise(cam.noise_seed, pixel_id, 6);
@@ -139,6 +146,8 @@ pub fn develop(mut hdr: Vec<Rgb>, real: &RealLook, size: ImageSize) -> RgbImage 
     });
     img
 }
+
+const GAMMA_STEPS: usize = 1024;
 
 /// Identity up to 0.8, then a smooth roll-off to 1 (continuous slope): highlights compress
 /// instead of clipping hard, as a camera's tone curve does.

@@ -51,16 +51,6 @@ impl Prop {
         Prop { shape, mat, shadow: true }
     }
 
-    /// z extent.
-    fn z_range(&self) -> (f64, f64) {
-        match self.shape {
-            Shape::Box { lo, hi } => (lo.z, hi.z),
-            Shape::CylY { z, r, .. } => (z - r, z + r),
-            Shape::CylZ { z0, z1, .. } => (z0, z1),
-            Shape::Sphere { c, r } => (c.z - r, c.z + r),
-        }
-    }
-
     /// Footprint on the floor (x0, x1, z0, z1) and the height of its underside, for contact
     /// shadows; `None` when it does not come near the floor.
     pub fn footprint(&self) -> Option<([f64; 4], f64)> {
@@ -72,51 +62,104 @@ impl Prop {
     }
 }
 
-/// Props with a grid of `bin_m`-long bins along Z; objects longer than `LONG_M` sit in `long`
-/// and are tested by every ray.
+/// Objects made of props (a person is eight parts, a bench three), each with its bounding box,
+/// and a grid of `bin_m`-long bins along Z; objects longer than `LONG_M` sit in `long` and are
+/// tested by every ray. A ray tests an object's parts only when it meets its bounding box.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Props {
     pub items: Vec<Prop>,
+    objects: Vec<Object>,
     long: Vec<u32>,
     bins: Vec<Vec<u32>>,
     bin_m: f64,
 }
 
+#[derive(Debug, Clone, PartialEq)]
+struct Object {
+    lo: V3,
+    hi: V3,
+    first: u32,
+    end: u32,
+}
+
 const LONG_M: f64 = 6.0;
 
+/// Bounding box of a shape.
+fn bounds(s: &Shape) -> (V3, V3) {
+    match *s {
+        Shape::Box { lo, hi } => (lo, hi),
+        Shape::CylY { x, z, r, y0, y1 } => (V3::new(x - r, y0, z - r), V3::new(x + r, y1, z + r)),
+        Shape::CylZ { x, y, r, z0, z1 } => (V3::new(x - r, y - r, z0), V3::new(x + r, y + r, z1)),
+        Shape::Sphere { c, r } => (V3::new(c.x - r, c.y - r, c.z - r), V3::new(c.x + r, c.y + r, c.z + r)),
+    }
+}
+
+/// Whether the ray meets the box [lo, hi] for some t in (0, t_max).
+fn meets_box(lo: V3, hi: V3, o: V3, d: V3, t_max: f64) -> bool {
+    let slab = |lo: f64, hi: f64, o: f64, d: f64| {
+        let inv = 1.0 / d;
+        let (t1, t2) = ((lo - o) * inv, (hi - o) * inv);
+        if t1 < t2 { (t1, t2) } else { (t2, t1) }
+    };
+    let (xa, xb) = slab(lo.x, hi.x, o.x, d.x);
+    let (ya, yb) = slab(lo.y, hi.y, o.y, d.y);
+    let (za, zb) = slab(lo.z, hi.z, o.z, d.z);
+    let enter = xa.max(ya).max(za).max(0.0);
+    let exit = xb.min(yb).min(zb).min(t_max);
+    enter <= exit
+}
+
 impl Props {
-    /// Index `items` for a corridor of length `length_m`.
-    pub fn new(items: Vec<Prop>, length_m: f64) -> Props {
+    /// Index `objects` (each a list of parts) for a corridor of length `length_m`.
+    pub fn new(objects: Vec<Vec<Prop>>, length_m: f64) -> Props {
         let bin_m = 1.0;
         let n = (length_m / bin_m).ceil().max(1.0) as usize;
         let mut bins = vec![Vec::new(); n];
         let mut long = Vec::new();
-        for (i, p) in items.iter().enumerate() {
-            let (z0, z1) = p.z_range();
-            if z1 - z0 > LONG_M {
-                long.push(i as u32);
+        let mut items = Vec::new();
+        let mut objs = Vec::new();
+        for parts in objects.into_iter().filter(|p| !p.is_empty()) {
+            let first = items.len() as u32;
+            let (mut lo, mut hi) = bounds(&parts[0].shape);
+            for p in &parts {
+                let (a, b) = bounds(&p.shape);
+                lo = V3::new(lo.x.min(a.x), lo.y.min(a.y), lo.z.min(a.z));
+                hi = V3::new(hi.x.max(b.x), hi.y.max(b.y), hi.z.max(b.z));
+            }
+            items.extend(parts);
+            let oi = objs.len() as u32;
+            objs.push(Object { lo, hi, first, end: items.len() as u32 });
+            if hi.z - lo.z > LONG_M {
+                long.push(oi);
                 continue;
             }
-            let b0 = ((z0 / bin_m).floor().max(0.0) as usize).min(n - 1);
-            let b1 = ((z1 / bin_m).floor().max(0.0) as usize).min(n - 1);
+            let b0 = ((lo.z / bin_m).floor().max(0.0) as usize).min(n - 1);
+            let b1 = ((hi.z / bin_m).floor().max(0.0) as usize).min(n - 1);
             for b in &mut bins[b0..=b1] {
-                b.push(i as u32);
+                b.push(oi);
             }
         }
-        Props { items, long, bins, bin_m }
+        Props { items, objects: objs, long, bins, bin_m }
     }
 
     pub fn is_empty(&self) -> bool {
         self.items.is_empty()
     }
 
-    /// The nearest object along o + t·d with t in (0, t_max): (t, index, outward normal).
+    /// The nearest part along o + t·d with t in (0, t_max): (t, index, outward normal).
     pub fn hit(&self, o: V3, d: V3, t_max: f64) -> Option<(f64, u32, V3)> {
         let mut best: Option<(f64, u32, V3)> = None;
-        let consider = |i: u32, best: &mut Option<(f64, u32, V3)>| {
+        let consider = |oi: u32, best: &mut Option<(f64, u32, V3)>| {
+            let ob = &self.objects[oi as usize];
             let lim = best.map_or(t_max, |b| b.0);
-            if let Some((t, n)) = intersect(&self.items[i as usize].shape, o, d, lim) {
-                *best = Some((t, i, n));
+            if !meets_box(ob.lo, ob.hi, o, d, lim) {
+                return;
+            }
+            for i in ob.first..ob.end {
+                let lim = best.map_or(t_max, |b| b.0);
+                if let Some((t, n)) = intersect(&self.items[i as usize].shape, o, d, lim) {
+                    *best = Some((t, i, n));
+                }
             }
         };
         for &i in &self.long {
@@ -156,13 +199,17 @@ impl Props {
         best
     }
 
-    /// Indices of the objects whose z extent may contain `z` (for contact shadows).
-    pub fn near(&self, z: f64) -> &[u32] {
-        if self.bins.is_empty() {
-            return &[];
-        }
-        let b = ((z / self.bin_m).floor().max(0.0) as usize).min(self.bins.len() - 1);
-        &self.bins[b]
+    /// Parts of the objects whose z extent may contain `z` (for contact shadows).
+    pub fn near(&self, z: f64) -> impl Iterator<Item = u32> + '_ {
+        let bin: &[u32] = if self.bins.is_empty() {
+            &[]
+        } else {
+            &self.bins[((z / self.bin_m).floor().max(0.0) as usize).min(self.bins.len() - 1)]
+        };
+        bin.iter().flat_map(|&oi| {
+            let ob = &self.objects[oi as usize];
+            ob.first..ob.end
+        })
     }
 }
 
@@ -300,7 +347,10 @@ mod tests {
             ));
         }
         items.push(Prop::new(Shape::CylZ { x: 0.8, y: 2.0, r: 0.1, z0: 0.0, z1: 30.0 }, Mat::Plain([0.2; 3])));
-        let props = Props::new(items.clone(), 30.0);
+        // Objects of one to three parts.
+        let objects: Vec<Vec<Prop>> = items.chunks(3).map(|c| c.to_vec()).collect();
+        let props = Props::new(objects, 30.0);
+        assert_eq!(props.items, items);
         for k in 0..500 {
             let a = f64::from(k) * 0.013;
             let o = V3::new(0.05 * a.sin(), 1.2, 0.1 + (k % 7) as f64 * 3.0);

@@ -91,6 +91,13 @@ const WALL_PAINTS: &[Rgb] = &[
     [0.36, 0.48, 0.40],
     [0.92, 0.80, 0.55],
     [0.72, 0.72, 0.74],
+    // Whites and light greys, the commonest corridor walls (both families get three).
+    [0.90, 0.90, 0.88],
+    [0.86, 0.86, 0.86],
+    [0.92, 0.90, 0.85],
+    [0.82, 0.83, 0.85],
+    [0.95, 0.94, 0.92],
+    [0.78, 0.78, 0.78],
 ];
 const FLOOR_COLOURS: &[Rgb] = &[
     [0.55, 0.52, 0.48],
@@ -309,7 +316,9 @@ fn sample_look(
         drop_m: if exposed { rng.random_range(0.2..=0.8) } else { 0.0 },
         off: uniform32(rng, dom.lights_off),
         seed: rng.random(),
-    };
+        table: vec![],
+    }
+    .indexed();
 
     // Ceiling.
     let ceiling = if exposed {
@@ -541,14 +550,18 @@ fn sample_look(
     let ambient_level = rng.random_range(0.25..=0.55f32);
     let ambient = scale(lerp(light_colour, [0.9, 0.95, 1.05], day), ambient_level);
 
-    // Camera.
+    // Camera. Auto white balance undoes most of the main lights' colour (a share `awb`), then
+    // the white-balance error of the domain.
     let wb = |rng: &mut ChaCha8Rng| 2f32.powf(uniform32(rng, dom.white_balance));
+    let awb = rng.random_range(0.6..=1.0f32);
+    let lc = kelvin_rgb(k_main);
+    let gain = |k: usize| (lc[1] / lc[k]).powf(awb);
     let w = f64::from(size.width) as f32;
     let cam = Camera {
         lens,
         exposure_ev: uniform32(rng, dom.exposure_ev),
         target: rng.random_range(0.34..=0.5),
-        tint: [wb(rng), 1.0, wb(rng)],
+        tint: [gain(0) * wb(rng), 1.0, gain(2) * wb(rng)],
         saturation: rng.random_range(0.7..=1.25),
         gamma: rng.random_range(0.85..=1.2),
         vignette: uniform32(rng, dom.vignette),
@@ -604,6 +617,8 @@ fn sample_props(
 ) -> Props {
     let hw = width_m / 2.0;
     let mut items: Vec<Prop> = Vec::new();
+    // Multi-part objects as ranges of `items`; every other item is an object of its own.
+    let mut groups: Vec<(usize, usize)> = Vec::new();
     let glass: [bool; 2] = [walls[0].glass_share > 0.8, walls[1].glass_share > 0.8];
     // x of the wall face on `side` and the direction into the corridor.
     let wall_x = |side: usize| if side == 0 { -hw } else { hw };
@@ -667,6 +682,7 @@ fn sample_props(
                 let inset = |d: f64| wall_x(side) + inward(side) * d;
                 let (xa, xb) = (inset(gap), inset(gap + depth));
                 let (lo_x, hi_x) = (xa.min(xb), xa.max(xb));
+                let g0 = items.len();
                 items.push(Prop::new(
                     Shape::Box { lo: V3::new(lo_x, seat - 0.06, z0), hi: V3::new(hi_x, seat, z0 + len) },
                     Mat::Wood(colour),
@@ -677,6 +693,7 @@ fn sample_props(
                         Mat::Metal([0.25, 0.25, 0.27]),
                     ));
                 }
+                groups.push((g0, items.len()));
             }
         }
     }
@@ -688,6 +705,7 @@ fn sample_props(
                 let z = z0 + r_pot;
                 let pot_h = rng.random_range(0.3..=0.6);
                 let pot = near(rng, &[[0.6, 0.35, 0.25], [0.9, 0.9, 0.88], [0.2, 0.2, 0.2], [0.5, 0.5, 0.52]]);
+                let g0 = items.len();
                 items.push(Prop::new(Shape::CylY { x, z, r: r_pot, y0: 0.0, y1: pot_h }, Mat::Plain(pot)));
                 let green = near(rng, &[[0.2, 0.4, 0.15], [0.15, 0.3, 0.12], [0.3, 0.45, 0.2]]);
                 // A clump of leafy blobs above the pot.
@@ -703,6 +721,7 @@ fn sample_props(
                     );
                     items.push(Prop::new(Shape::Sphere { c, r: rl }, Mat::Foliage(scale(green, rng.random_range(0.8..=1.25)))));
                 }
+                groups.push((g0, items.len()));
             }
         }
     }
@@ -811,8 +830,7 @@ fn sample_props(
         for k in 0..lights.count {
             let zc = lights.z0 + f64::from(k) * lights.spacing_m;
             for (ri, &rx) in lights.rows.iter().enumerate() {
-                let on = !shade::light_off(lights, k, ri, 0);
-                let emit = if on { shade::light_colour(lights, k, ri, 0) } else { [0.3, 0.3, 0.3] };
+                let emit = lights.light(k, ri).unwrap_or([0.3, 0.3, 0.3]);
                 items.push(Prop {
                     shape: Shape::Box { lo: V3::new(rx - hx, y - 0.06, zc - ha), hi: V3::new(rx + hx, y, zc + ha) },
                     mat: Mat::Emit(emit),
@@ -831,11 +849,14 @@ fn sample_props(
             shadow: false,
         });
     }
-    // People.
+    // People: usually a few, rarely a crowd; log-uniform 2.5–45 m ahead (as many near as far),
+    // one in twelve within arm's reach (1.2–2.5 m).
     if rng.random_bool(dom.people) && dom.people_max > 0 {
-        for _ in 0..rng.random_range(1..=dom.people_max) {
-            // Log-uniform distance ahead: as many near as far.
-            let ahead = (1.2f64.ln() + rng.random_range(0.0..=1.0) * (45f64 / 1.2).ln()).exp();
+        let u: f64 = rng.random_range(0.0..1.0);
+        let n = (1 + (u * u * f64::from(dom.people_max)) as u32).min(dom.people_max);
+        for _ in 0..n {
+            let (near_m, far_m) = if rng.random_bool(1.0 / 12.0) { (1.2f64, 2.5f64) } else { (2.5, 45.0) };
+            let ahead = (near_m.ln() + rng.random_range(0.0..=1.0) * (far_m / near_m).ln()).exp();
             let z = pose.z_m + ahead;
             if z > length_m - 0.5 {
                 continue;
@@ -844,10 +865,25 @@ fn sample_props(
             if !clear_of_camera(pose, x - 0.3, x + 0.3, z - 0.2, z + 0.2) {
                 continue;
             }
+            let g0 = items.len();
             person(rng, fam, x, z, &mut items);
+            groups.push((g0, items.len()));
         }
     }
-    Props::new(items, length_m)
+    groups.retain(|g| g.1 > g.0);
+    let mut objects: Vec<Vec<Prop>> = Vec::new();
+    let mut next = 0;
+    for (i, p) in items.into_iter().enumerate() {
+        if next < groups.len() && i > groups[next].0 && i < groups[next].1 {
+            objects.last_mut().expect("a group starts with its first item").push(p);
+        } else {
+            objects.push(vec![p]);
+        }
+        if next < groups.len() && i + 1 == groups[next].1 {
+            next += 1;
+        }
+    }
+    Props::new(objects, length_m)
 }
 
 /// A person: legs, torso, arms and head, facing along or across the corridor.

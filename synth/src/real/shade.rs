@@ -179,16 +179,6 @@ fn trace_side(c: &Ctx, o: V3, d: V3, t_w: f64, wall: usize, feat: usize, sd: &Si
     best
 }
 
-/// Whether light k of row `row` is switched off.
-pub fn light_off(l: &Lights, k: u32, row: usize, _salt: u64) -> bool {
-    l.off > 0.0 && hash01(l.seed, i64::from(k), row as i64) < l.off
-}
-
-/// Emitted colour of light k of row `row`.
-pub fn light_colour(l: &Lights, k: u32, row: usize, _salt: u64) -> Rgb {
-    if l.mixed > 0.0 && hash01(l.seed ^ 0xC0105, i64::from(k), row as i64) < l.mixed { l.emit_alt } else { l.emit }
-}
-
 fn lum(c: Rgb) -> f32 {
     0.2126 * c[0] + 0.7152 * c[1] + 0.0722 * c[2]
 }
@@ -219,9 +209,7 @@ pub fn irradiance(c: &Ctx, p: V3, n: V3) -> Rgb {
             }
             let ki = kk as u32;
             for (ri, &rx) in l.rows.iter().enumerate() {
-                if light_off(l, ki, ri, 0) {
-                    continue;
-                }
+                let Some(col) = l.light(ki, ri) else { continue };
                 let v = V3::new(rx, y, l.z0 + kk * l.spacing_m) - p;
                 let d2 = v.dot(v);
                 let dist = d2.sqrt();
@@ -234,7 +222,6 @@ pub fn irradiance(c: &Ctx, p: V3, n: V3) -> Rgb {
                     let down = v.y / dist;
                     w *= down * down * 1.6;
                 }
-                let col = light_colour(l, ki, ri, 0);
                 let w = (w as f32) * l.power * inv_lum;
                 e = add3(e, scale(col, w));
             }
@@ -459,7 +446,7 @@ fn ceiling_light(c: &Ctx, x: f64, z: f64, soft: f64) -> Option<(f32, Rgb)> {
             LightShape::Spot { radius_m } => ramp(radius_m - (x - rx).hypot(dzc), soft),
         };
         if m > best.map_or(0.0, |b| b.0) {
-            let col = if light_off(l, k, ri, 0) { [0.75, 0.75, 0.75] } else { light_colour(l, k, ri, 0) };
+            let col = l.light(k, ri).unwrap_or([0.75, 0.75, 0.75]);
             best = Some((m, col));
         }
     }
@@ -612,7 +599,7 @@ fn floor_shadow(c: &Ctx, p: V3) -> f32 {
     }
     let mut f = 1.0f32;
     for z in [p.z - 0.5, p.z + 0.5] {
-        for &i in props.near(z) {
+        for i in props.near(z) {
             let prop = &props.items[i as usize];
             if !prop.shadow {
                 continue;
