@@ -193,3 +193,54 @@ fn the_realistic_look_is_deterministic_recorded_and_regenerable() {
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("--look realistic"), "{}", stderr(&o));
 }
+
+/// Issue 14.4: `--synthetic-unreliable-labels` puts a synth folder's unreliable frames into
+/// train/val/test with their exact ω; without it they stay in split `unreliable`; a folder
+/// without synth.json is refused.
+#[test]
+fn build_can_label_unreliable_synthetic_frames_with_their_exact_omega() {
+    use corridor_schema::Split;
+    let dir = tempfile::tempdir().unwrap();
+    let src = dir.path().join("src");
+    let o = corridor(&[
+        "synth", "--out", src.to_str().unwrap(), "--count", "20", "--seed", "4", "--size", "48x36",
+        "--unreliable-share", "0.5",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let truth = corridor_schema::truth::read_truth(&src.join("truth.csv")).unwrap();
+    let build = |out: &str, flag: bool| {
+        let out = dir.path().join(out);
+        let mut args = vec!["build", src.to_str().unwrap(), "--out", out.to_str().unwrap(), "--seed", "1"];
+        if flag {
+            args.push("--synthetic-unreliable-labels");
+        }
+        let o = corridor(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        corridor_schema::dataset::read_metadata(&out.join("metadata.csv")).unwrap()
+    };
+    let plain = build("plain", false);
+    let labeled = build("labeled", true);
+    let stem = |image: &str| Path::new(image).file_stem().unwrap().to_string_lossy().into_owned();
+    let unreliable: Vec<&corridor_schema::TruthRow> = truth.iter().filter(|r| !r.reliable).collect();
+    assert_eq!(unreliable.len(), 10);
+    for r in &unreliable {
+        let rows_plain: Vec<_> = plain.iter().filter(|m| m.source_id.ends_with(&stem(&r.image))).collect();
+        assert!(rows_plain.iter().all(|m| m.split == Split::Unreliable && m.omega.is_none()), "{}", r.image);
+        let rows: Vec<_> = labeled.iter().filter(|m| m.source_id.ends_with(&stem(&r.image))).collect();
+        assert!(!rows.is_empty(), "{}", r.image);
+        for m in rows {
+            assert_ne!(m.split, Split::Unreliable, "{}", m.file_name);
+            assert_eq!(m.omega, Some(r.omega), "{}", m.file_name);
+        }
+    }
+    assert!(labeled.iter().all(|m| m.split != Split::Unreliable));
+    // A check of the labeled dataset passes.
+    let o = corridor(&["check", dir.path().join("labeled").to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // A folder without synth.json (as a human's) is refused, naming why.
+    std::fs::remove_file(src.join("synth.json")).unwrap();
+    let out = dir.path().join("human");
+    let o = corridor(&["build", src.to_str().unwrap(), "--out", out.to_str().unwrap(), "--synthetic-unreliable-labels"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("no synth.json"), "{}", stderr(&o));
+}

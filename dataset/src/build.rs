@@ -42,6 +42,11 @@ pub struct BuildOptions {
     pub force: bool,
     /// Draw progress bars on stderr.
     pub progress: bool,
+    /// ω for images the journal marks unreliable (image → ω): those images are then labeled and
+    /// split into train/val/test like any other (`--synthetic-unreliable-labels` passes a synth
+    /// folder's exact ω from truth.csv, issue 14.4). Empty: unreliable images stay in split
+    /// `unreliable` with no ω.
+    pub unreliable_labels: BTreeMap<String, f64>,
 }
 
 /// What a build produced and what it left out.
@@ -126,7 +131,7 @@ pub fn build(source: &Path, out: &Path, opts: &BuildOptions) -> Result<BuildSumm
         .rows
         .iter()
         .map(|r| (r.image.as_str(), Some(r.omega)))
-        .chain(unreliable.iter().filter(|i| !labeled.contains(*i)).map(|i| (*i, None)));
+        .chain(unreliable.iter().filter(|i| !labeled.contains(*i)).map(|i| (*i, opts.unreliable_labels.get(*i).copied())));
     for (image, omega) in candidates {
         let id = source_id_of(image);
         if let Some(prev) = by_id.insert(file_stem_of(&id), image.to_string()) {

@@ -57,6 +57,7 @@ pub fn run(source_dir: &Path, out: &Path, cfg: &PipelineConfig) -> Result<Pipeli
         noise: Default::default(),
         force: cfg.force,
         progress: true,
+        unreliable_labels: Default::default(),
     };
     let summary = build(source_dir, &dataset, &opts)?;
     eprint!("{}", summary.render());

@@ -47,6 +47,11 @@ pub struct Args {
     pub profile: ProfileArgs,
     #[command(flatten)]
     pub noise: NoiseArgs,
+    /// A `corridor synth` folder only: label the unreliable frames (VP outside the frame) with
+    /// their exact ω from truth.csv and split them into train/val/test like the others, instead
+    /// of split `unreliable` (issue 14.4; no human can give these labels)
+    #[arg(long)]
+    pub synthetic_unreliable_labels: bool,
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
@@ -57,6 +62,11 @@ pub fn run(a: Args) -> Result<ExitCode> {
         noise: a.noise.config()?,
         force: a.force,
         progress: true,
+        unreliable_labels: if a.synthetic_unreliable_labels {
+            corridor_synth::labels::unreliable_omegas(&a.source_dir)?
+        } else {
+            Default::default()
+        },
     };
     let t = Instant::now();
     let summary = a.threads.pool()?.install(|| build(&a.source_dir, &a.out, &opts))?;
