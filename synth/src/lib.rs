@@ -12,6 +12,7 @@
 //! Must never depend on: burn, plotters, clap, TVS or the trainer (drive and eval sit above it).
 
 pub mod bench;
+pub mod labels;
 pub mod lens;
 pub mod real;
 pub mod render;
