@@ -311,11 +311,9 @@ fn label_sources(source: &Path, opts: &BuildOptions, summary: &mut BuildSummary)
     let mut by_id: BTreeMap<String, String> = BTreeMap::new();
     let unassigned = Assignment { split: Split::Train, fold: None };
     let labeled: BTreeSet<&str> = outcome.rows.iter().map(|r| r.image.as_str()).collect();
-    let candidates = outcome
-        .rows
-        .iter()
-        .map(|r| (r.image.as_str(), Some(r.omega)))
-        .chain(unreliable.iter().filter(|i| !labeled.contains(*i)).map(|i| (*i, opts.unreliable_labels.get(*i).copied())));
+    let candidates = outcome.rows.iter().map(|r| (r.image.as_str(), Some(r.omega))).chain(
+        unreliable.iter().filter(|i| !labeled.contains(*i)).map(|i| (*i, opts.unreliable_labels.get(*i).copied())),
+    );
     for (image, omega) in candidates {
         if !inside_source(image) {
             summary.skipped.push((image.to_string(), "path leaves the source folder (absolute or with ..)".into()));
