@@ -10,9 +10,10 @@ corridor-annotator window under Xvfb, driven with xdotool:
   manual    no proposals: click the VP and a median-line point (2 clicks), N for the next image;
             U for an unreliable image.
   assisted  after `corridor propose DIR`: a proposal that agrees with the truth (VP within 4 px,
-            median line within 1 deg) is accepted with Enter; one within 20 px / 5 deg is
+            median line within 1 deg) is accepted with Enter; one with the VP within 20 px is
             fixed by dragging its handles onto the truth (1 drag each) and N; any other is
-            replaced by 2 clicks and N. An unreliable image: Enter if the proposal says
+            replaced by 2 clicks and N (after Delete, which puts the proposal aside, when a
+            click would land on one of its handles). An unreliable image: Enter if the proposal says
             unreliable, else U.
 
 The scripted annotator takes human-like time: LOOK s to look at each image, CHECK s more to
@@ -126,6 +127,17 @@ class Window:
         self.proc.wait()
 
 
+def inside(rect, size, p):
+    x, y = Window.at(rect, size, p)
+    return rect[0] + 2 <= x <= rect[2] - 2 and rect[1] + 2 <= y <= rect[3] - 2
+
+
+def near_handle(rect, size, proposal, points, radius=12):
+    """Whether a click at one of `points` would land on a handle of the proposal."""
+    handles = [Window.at(rect, size, proposal[k]) for k in ("vp", "median")]
+    return any(math.dist(Window.at(rect, size, q), h) <= radius for q in points for h in handles)
+
+
 def run(mode, corridor_bin, annotator_bin, images_src, truth, display, shots):
     folder = tempfile.mkdtemp(prefix=f"assist-{mode}-")
     shutil.copytree(images_src, os.path.join(folder, "images"))
@@ -165,7 +177,12 @@ def run(mode, corridor_bin, annotator_bin, images_src, truth, display, shots):
                 e_vp = math.dist(p["vp"], vp_t)
                 e_th = abs(math.degrees(angle(p["vp"], p["median"]) - angle(vp_t, med_t)))
                 good = e_vp <= 4 and e_th <= 1
-                close = e_vp <= 20 and e_th <= 5
+                # A VP this close is fixed by dragging: a click there would grab the handle.
+                close = e_vp <= 20
+            v = p["median"][1] if p is not None and p["status"] == "annotated" else 0.0
+            u = vp_t[0] + (med_t[0] - vp_t[0]) * (v - vp_t[1]) / (med_t[1] - vp_t[1])
+            if close and not (inside(rect, size, p["median"]) and inside(rect, size, [u, v])):
+                close = False  # the median handle or its target is off the canvas: replace
             if good:
                 w.key("Return")
                 keys += 1
@@ -177,8 +194,6 @@ def run(mode, corridor_bin, annotator_bin, images_src, truth, display, shots):
                 if math.dist(p["vp"], vp_t) > 1.5:
                     w.drag(rect, size, p["vp"], vp_t)
                     moved += 1
-                v = p["median"][1]
-                u = vp_t[0] + (med_t[0] - vp_t[0]) * (v - vp_t[1]) / (med_t[1] - vp_t[1])
                 if abs(u - p["median"][0]) > 1.5 or moved == 0:
                     w.drag(rect, size, p["median"], [u, v])
                     moved += 1
@@ -187,6 +202,9 @@ def run(mode, corridor_bin, annotator_bin, images_src, truth, display, shots):
                 keys += 1
                 paths["edited"] += 1
             else:
+                if p is not None and p["status"] == "annotated" and near_handle(rect, size, p, [vp_t, med_t]):
+                    w.key("Delete")  # a click there would grab the proposal's handle: put it aside
+                    keys += 1
                 w.click(rect, size, vp_t)
                 w.click(rect, size, med_t)
                 clicks += 2

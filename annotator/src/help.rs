@@ -103,7 +103,7 @@ pub const ANNOTATE_KEYS: &[Binding] = &[
         action: Action::Clear,
         keys: &[(NONE, Key::Delete), (NONE, Key::Backspace)],
         label: "Del / Backspace",
-        text: "clear the image's marks (saved; undoable)",
+        text: "clear the image's marks (saved; undoable), or put a proposal aside to click your own",
     },
     Binding {
         action: Action::ToggleMarkMode,

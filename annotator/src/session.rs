@@ -533,6 +533,17 @@ impl Session {
         false
     }
 
+    /// Put the proposal on offer aside so clicks start own marks anywhere, also on its handles
+    /// (Delete; undo brings it back). Returns whether a proposal was on offer.
+    pub fn dismiss_proposal(&mut self) -> bool {
+        if self.offered_proposal().is_none() {
+            return false;
+        }
+        self.draft_undo.push(self.draft.clone());
+        self.draft = Draft::default();
+        true
+    }
+
     /// Undo: first the unsaved clicks of the draft, then the journaled history of the image.
     pub fn undo(&mut self) {
         if self.entries.is_empty() {

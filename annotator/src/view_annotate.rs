@@ -142,7 +142,9 @@ impl AnnotateView {
                 }
             }
             Action::Clear => {
-                s.set_status(ImageState::Cleared);
+                if !s.dismiss_proposal() {
+                    s.set_status(ImageState::Cleared);
+                }
             }
             Action::Undo => s.undo(),
             Action::Redo => s.redo(),

@@ -721,3 +721,25 @@ fn the_review_grid_sorts_by_disagreement_and_opens_the_clicked_image() {
     assert!(v.grid.is_none());
     assert_eq!(v.session.index(), 1);
 }
+
+#[test]
+fn delete_puts_a_proposal_aside_so_a_click_on_its_handle_starts_own_marks() {
+    use corridor_schema::Origin;
+    let dir = tempfile::tempdir().unwrap();
+    make_image(dir.path(), "a.png", 224, 224);
+    write_proposals(dir.path(), &[("a.png", [150.0, 100.0], [60.0, 224.0])]);
+    let mut h = open(dir.path(), Mode::Annotate);
+    wait_image(&mut h);
+    let r = canvas(&h);
+    let sz = [224.0, 224.0];
+    key(&mut h, Key::Delete);
+    assert!(h.state().annotate().unwrap().session.offered_proposal().is_none());
+    assert!(journal(dir.path()).is_empty(), "putting a proposal aside saves nothing");
+    // Clicks right on the proposal's handles now place own points (no grab).
+    click(&mut h, fitted(r, sz, [150.0, 100.0]));
+    click(&mut h, fitted(r, sz, [61.0, 224.0]));
+    let recs = journal(dir.path());
+    assert_eq!(recs.len(), 1);
+    assert_eq!(recs[0].origin, Some(Origin::Human));
+    assert!(close(recs[0].median.unwrap(), [61.0, 224.0], 1e-3), "{:?}", recs[0].median);
+}
