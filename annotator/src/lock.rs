@@ -84,7 +84,7 @@ pub enum LockError {
     Held {
         path: PathBuf,
         annotator: String,
-        holder: Option<Holder>,
+        holder: Option<Box<Holder>>,
     },
     Io(anyhow::Error),
 }
@@ -166,12 +166,13 @@ impl FolderLock {
         let previous = match file.try_lock() {
             Ok(()) => read_holder(&mut file),
             Err(std::fs::TryLockError::WouldBlock) => {
-                return Err(LockError::Held { holder: read_holder(&mut file), path, annotator: annotator.into() });
+                let holder = read_holder(&mut file).map(Box::new);
+                return Err(LockError::Held { holder, path, annotator: annotator.into() });
             }
             // No advisory locks here: judge the holder written in the file by hand.
             Err(std::fs::TryLockError::Error(_)) => match read_holder(&mut file) {
                 Some(h) if h.is_alive() && h.pid != std::process::id() => {
-                    return Err(LockError::Held { holder: Some(h), path, annotator: annotator.into() });
+                    return Err(LockError::Held { holder: Some(Box::new(h)), path, annotator: annotator.into() });
                 }
                 other => other,
             },
