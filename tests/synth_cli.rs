@@ -203,8 +203,17 @@ fn build_can_label_unreliable_synthetic_frames_with_their_exact_omega() {
     let dir = tempfile::tempdir().unwrap();
     let src = dir.path().join("src");
     let o = corridor(&[
-        "synth", "--out", src.to_str().unwrap(), "--count", "20", "--seed", "4", "--size", "48x36",
-        "--unreliable-share", "0.5",
+        "synth",
+        "--out",
+        src.to_str().unwrap(),
+        "--count",
+        "20",
+        "--seed",
+        "4",
+        "--size",
+        "48x36",
+        "--unreliable-share",
+        "0.5",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let truth = corridor_schema::truth::read_truth(&src.join("truth.csv")).unwrap();
@@ -240,7 +249,8 @@ fn build_can_label_unreliable_synthetic_frames_with_their_exact_omega() {
     // A folder without synth.json (as a human's) is refused, naming why.
     std::fs::remove_file(src.join("synth.json")).unwrap();
     let out = dir.path().join("human");
-    let o = corridor(&["build", src.to_str().unwrap(), "--out", out.to_str().unwrap(), "--synthetic-unreliable-labels"]);
+    let o =
+        corridor(&["build", src.to_str().unwrap(), "--out", out.to_str().unwrap(), "--synthetic-unreliable-labels"]);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("no synth.json"), "{}", stderr(&o));
 }

@@ -127,11 +127,9 @@ pub fn build(source: &Path, out: &Path, opts: &BuildOptions) -> Result<BuildSumm
     let mut by_id: BTreeMap<String, String> = BTreeMap::new();
     let unassigned = Assignment { split: Split::Train, fold: None };
     let labeled: BTreeSet<&str> = outcome.rows.iter().map(|r| r.image.as_str()).collect();
-    let candidates = outcome
-        .rows
-        .iter()
-        .map(|r| (r.image.as_str(), Some(r.omega)))
-        .chain(unreliable.iter().filter(|i| !labeled.contains(*i)).map(|i| (*i, opts.unreliable_labels.get(*i).copied())));
+    let candidates = outcome.rows.iter().map(|r| (r.image.as_str(), Some(r.omega))).chain(
+        unreliable.iter().filter(|i| !labeled.contains(*i)).map(|i| (*i, opts.unreliable_labels.get(*i).copied())),
+    );
     for (image, omega) in candidates {
         let id = source_id_of(image);
         if let Some(prev) = by_id.insert(file_stem_of(&id), image.to_string()) {

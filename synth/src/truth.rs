@@ -156,7 +156,8 @@ pub fn truth(scene: &Scene, pose: &Pose, size: ImageSize) -> Result<Truth, Truth
     let cam = CameraFrame::new(pose, size).with_lens(lens);
     let vp = cam.project_direction(CORRIDOR_DIRECTION).ok_or(TruthError::NoVanishingPoint)?;
     let (l, hc) = (scene.length_m, scene.height_m);
-    let segment = |a: V3| if lens.is_pinhole() { edge_segment(&cam, size, a, l) } else { curve_chord(&cam, size, a, l) };
+    let segment =
+        |a: V3| if lens.is_pinhole() { edge_segment(&cam, size, a, l) } else { curve_chord(&cam, size, a, l) };
     let edges = Edges {
         floor_left: segment(V3::new(-hw, 0.0, 0.0)),
         floor_right: segment(V3::new(hw, 0.0, 0.0)),

@@ -257,7 +257,8 @@ mod tests {
         assert_eq!(d.people_max, 3);
         d.set("family=b").unwrap();
         assert_eq!(d.family, Family::B);
-        let rest = Domain { glossy_floor: 0.0, distortion_k: [-0.05, -0.01], people_max: 3, family: Family::B, ..d.clone() };
+        let rest =
+            Domain { glossy_floor: 0.0, distortion_k: [-0.05, -0.01], people_max: 3, family: Family::B, ..d.clone() };
         assert_eq!(d, rest);
         assert!(d.set("glosy_floor=1").unwrap_err().contains("unknown element"));
         assert!(d.set("lockers=1.5").unwrap_err().contains("[0, 1]"));

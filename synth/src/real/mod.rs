@@ -31,17 +31,35 @@ pub use props::{Mat, Prop, Props, Shape};
 /// Floor patterns.
 #[derive(Debug, Clone, PartialEq)]
 pub enum FloorPattern {
-    Tiles { size_m: f64, grout_m: f64, jitter: f32 },
-    Checker { size_m: f64 },
-    Carpet { fleck: f32, blotch: f32 },
+    Tiles {
+        size_m: f64,
+        grout_m: f64,
+        jitter: f32,
+    },
+    Checker {
+        size_m: f64,
+    },
+    Carpet {
+        fleck: f32,
+        blotch: f32,
+    },
     /// Polished concrete / screed: large soft mottling.
-    Concrete { mottle: f32 },
+    Concrete {
+        mottle: f32,
+    },
     /// Fine speckles of the second colour.
-    Terrazzo { speck: f32 },
+    Terrazzo {
+        speck: f32,
+    },
     /// Wood or vinyl planks along the corridor.
-    Planks { width_m: f64, length_m: f64 },
+    Planks {
+        width_m: f64,
+        length_m: f64,
+    },
     /// Sheet vinyl, faint mottling (hospital and school corridors).
-    Lino { mottle: f32 },
+    Lino {
+        mottle: f32,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -66,11 +84,21 @@ pub struct Floor {
 pub enum WallPattern {
     Paint,
     /// Painted concrete blocks in running bond.
-    Blocks { w_m: f64, h_m: f64, mortar: Rgb },
+    Blocks {
+        w_m: f64,
+        h_m: f64,
+        mortar: Rgb,
+    },
     /// Vertical panels (wood, laminate) with seams.
-    Panels { w_m: f64, seam: Rgb },
+    Panels {
+        w_m: f64,
+        seam: Rgb,
+    },
     /// Square wall tiles.
-    Tiles { size_m: f64, grout: Rgb },
+    Tiles {
+        size_m: f64,
+        grout: Rgb,
+    },
 }
 
 /// Something on or in a wall between z0 and z1.
@@ -121,7 +149,11 @@ pub enum SideKind {
     Room,
     Corridor,
     /// A flight of `steps` steps going up away from the corridor.
-    Stairs { rise_m: f64, run_m: f64, steps: u32 },
+    Stairs {
+        rise_m: f64,
+        run_m: f64,
+        steps: u32,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -141,10 +173,15 @@ pub struct Wall {
 #[derive(Debug, Clone, PartialEq)]
 pub enum CeilingPattern {
     /// Suspended tiles with seams.
-    Tiles { size_m: f64, seam: Rgb },
+    Tiles {
+        size_m: f64,
+        seam: Rgb,
+    },
     Plain,
     /// Exposed slab: dark, with beams across, ducts and pipes (props).
-    Exposed { beam_m: f64 },
+    Exposed {
+        beam_m: f64,
+    },
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -214,10 +251,20 @@ impl Lights {
 #[derive(Debug, Clone, PartialEq)]
 pub enum End {
     Plain,
-    Window { half_width_m: f64, y0: f64, y1: f64 },
-    Door { half_width_m: f64, y1: f64, panel: Rgb },
+    Window {
+        half_width_m: f64,
+        y0: f64,
+        y1: f64,
+    },
+    Door {
+        half_width_m: f64,
+        y1: f64,
+        panel: Rgb,
+    },
     /// The whole end is glass onto the outside (with mullions).
-    Glass { mullion_m: f64 },
+    Glass {
+        mullion_m: f64,
+    },
 }
 
 /// The bright world behind windows and glass walls (a function of direction only).

@@ -9,12 +9,30 @@ use crate::vec3::V3;
 #[derive(Debug, Clone, PartialEq)]
 pub enum Shape {
     /// Axis-aligned box.
-    Box { lo: V3, hi: V3 },
+    Box {
+        lo: V3,
+        hi: V3,
+    },
     /// Vertical cylinder (axis along Y) from `y0` to `y1`.
-    CylY { x: f64, z: f64, r: f64, y0: f64, y1: f64 },
+    CylY {
+        x: f64,
+        z: f64,
+        r: f64,
+        y0: f64,
+        y1: f64,
+    },
     /// Cylinder along the corridor (axis along Z): pipes, handrails.
-    CylZ { x: f64, y: f64, r: f64, z0: f64, z1: f64 },
-    Sphere { c: V3, r: f64 },
+    CylZ {
+        x: f64,
+        y: f64,
+        r: f64,
+        z0: f64,
+        z1: f64,
+    },
+    Sphere {
+        c: V3,
+        r: f64,
+    },
 }
 
 /// How an object's surface looks.
@@ -23,15 +41,30 @@ pub enum Mat {
     Plain(Rgb),
     /// A bank of lockers: door seams every `door_m` along its long axis from `u0`, `tiers`
     /// rows of doors, vents and handles.
-    Locker { base: Rgb, door_m: f64, u0: f64, tiers: u32, top: f64 },
+    Locker {
+        base: Rgb,
+        door_m: f64,
+        u0: f64,
+        tiers: u32,
+        top: f64,
+    },
     /// Cupboard fronts: doors and a drawer row.
-    Cabinet { base: Rgb, door_m: f64, u0: f64, top: f64 },
+    Cabinet {
+        base: Rgb,
+        door_m: f64,
+        u0: f64,
+        top: f64,
+    },
     /// Wood grain along the long axis.
     Wood(Rgb),
     /// Leaves: a noisy mix of dark and light greens.
     Foliage(Rgb),
     /// Horizontal stripes (shirts, jumpers).
-    Stripes { a: Rgb, b: Rgb, period: f64 },
+    Stripes {
+        a: Rgb,
+        b: Rgb,
+        period: f64,
+    },
     /// Light emitted, not reflected (HDR): hanging light tubes, exit signs.
     Emit(Rgb),
     /// Brushed metal: brighter at grazing angles.

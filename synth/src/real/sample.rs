@@ -145,18 +145,14 @@ const CLOTHES: &[Rgb] = &[
     [0.20, 0.45, 0.70],
     [0.50, 0.30, 0.45],
 ];
-const SKIN: &[Rgb] = &[[0.85, 0.66, 0.55], [0.70, 0.50, 0.38], [0.45, 0.30, 0.22], [0.92, 0.75, 0.65], [0.60, 0.42, 0.30]];
-const HAIR: &[Rgb] = &[[0.08, 0.06, 0.05], [0.30, 0.20, 0.12], [0.55, 0.42, 0.25], [0.60, 0.60, 0.60], [0.15, 0.10, 0.08]];
+const SKIN: &[Rgb] =
+    &[[0.85, 0.66, 0.55], [0.70, 0.50, 0.38], [0.45, 0.30, 0.22], [0.92, 0.75, 0.65], [0.60, 0.42, 0.30]];
+const HAIR: &[Rgb] =
+    &[[0.08, 0.06, 0.05], [0.30, 0.20, 0.12], [0.55, 0.42, 0.25], [0.60, 0.60, 0.60], [0.15, 0.10, 0.08]];
 
 /// Draw a realistic corridor, a camera pose in it whose (distorted) VP lies inside the frame
 /// (`reliable`) or outside it, and the look.
-pub fn sample(
-    rng: &mut ChaCha8Rng,
-    size: ImageSize,
-    reliable: bool,
-    r: &SynthRanges,
-    dom: &Domain,
-) -> (Scene, Pose) {
+pub fn sample(rng: &mut ChaCha8Rng, size: ImageSize, reliable: bool, r: &SynthRanges, dom: &Domain) -> (Scene, Pose) {
     let width_m = uniform(rng, r.corridor_width_m);
     let height_m = uniform(rng, r.corridor_height_m);
     let length_m = uniform(rng, dom.length_m);
@@ -237,7 +233,8 @@ fn sample_look(
     // Floor.
     let floor_kind = weighted(rng, fam, &[1.0, 0.6, 0.5, 0.8, 0.7, 0.6, 0.9]);
     let base = paint(rng, fam, FLOOR_COLOURS);
-    let alt = if rng.random_bool(0.5) { paint(rng, fam, FLOOR_COLOURS) } else { scale(base, rng.random_range(0.6..=1.3)) };
+    let alt =
+        if rng.random_bool(0.5) { paint(rng, fam, FLOOR_COLOURS) } else { scale(base, rng.random_range(0.6..=1.3)) };
     let pattern = match floor_kind {
         0 => FloorPattern::Tiles {
             size_m: rng.random_range(0.3..=0.9),
@@ -283,7 +280,10 @@ fn sample_look(
     let exposed = fam.allows(2) && rng.random_bool(dom.exposed_ceiling);
     let (shape, spacing_m) = match shape_kind {
         0 => (
-            LightShape::Panel { half_along_m: rng.random_range(0.3..=0.6), half_across_m: rng.random_range(0.15..=0.6) },
+            LightShape::Panel {
+                half_along_m: rng.random_range(0.3..=0.6),
+                half_across_m: rng.random_range(0.15..=0.6),
+            },
             rng.random_range(2.0..=4.5),
         ),
         1 => {
@@ -295,7 +295,13 @@ fn sample_look(
         }
         _ => (LightShape::Spot { radius_m: rng.random_range(0.06..=0.15) }, rng.random_range(1.2..=3.0)),
     };
-    let nrows = if width_m > 3.5 { rng.random_range(1..=3) } else if width_m > 2.4 { rng.random_range(1..=2) } else { 1 };
+    let nrows = if width_m > 3.5 {
+        rng.random_range(1..=3)
+    } else if width_m > 2.4 {
+        rng.random_range(1..=2)
+    } else {
+        1
+    };
     let rows: Vec<f64> = if nrows == 1 {
         vec![if rng.random_bool(0.8) { 0.0 } else { rng.random_range(-hw * 0.5..=hw * 0.5) }]
     } else {
@@ -332,7 +338,10 @@ fn sample_look(
             base: near(rng, &[[0.86, 0.86, 0.85], [0.78, 0.78, 0.76]]),
         }
     } else {
-        Ceiling { pattern: CeilingPattern::Plain, base: near(rng, &[[0.9, 0.9, 0.88], [0.82, 0.8, 0.76], [0.7, 0.72, 0.74]]) }
+        Ceiling {
+            pattern: CeilingPattern::Plain,
+            base: near(rng, &[[0.9, 0.9, 0.88], [0.82, 0.8, 0.76], [0.7, 0.72, 0.74]]),
+        }
     };
 
     // Walls.
@@ -408,7 +417,11 @@ fn sample_look(
                         let w = rng.random_range(0.85..=1.3);
                         let y1 = rng.random_range(2.0..=2.3f64).min(height_m - 0.15);
                         if kind == 0 {
-                            let panel = if rng.random_bool(0.7) { near(rng, &[door_panel]) } else { paint(rng, fam, DOOR_COLOURS) };
+                            let panel = if rng.random_bool(0.7) {
+                                near(rng, &[door_panel])
+                            } else {
+                                paint(rng, fam, DOOR_COLOURS)
+                            };
                             (
                                 w,
                                 FeatureKind::Door {
@@ -432,7 +445,11 @@ fn sample_look(
                                 ceiling: [0.85, 0.85, 0.84],
                                 light: rng.random_range(0.2..=1.4),
                                 leaf: Some((
-                                    if rng.random_bool(0.7) { near(rng, &[door_panel]) } else { paint(rng, fam, DOOR_COLOURS) },
+                                    if rng.random_bool(0.7) {
+                                        near(rng, &[door_panel])
+                                    } else {
+                                        paint(rng, fam, DOOR_COLOURS)
+                                    },
                                     rng.random_bool(0.5),
                                 )),
                                 far_window: rng.random_bool(0.5),
@@ -442,7 +459,11 @@ fn sample_look(
                     }
                     2 | 6 => {
                         let stairs = kind == 6;
-                        let w = if stairs { rng.random_range(1.2..=2.5) } else { rng.random_range(1.4..=3.5f64).min(length_m / 6.0) };
+                        let w = if stairs {
+                            rng.random_range(1.2..=2.5)
+                        } else {
+                            rng.random_range(1.4..=3.5f64).min(length_m / 6.0)
+                        };
                         let depth_m = if stairs { rng.random_range(3.0..=6.0) } else { rng.random_range(4.0..=30.0) };
                         let kind_side = if stairs {
                             stairs_left = false;
@@ -460,7 +481,11 @@ fn sample_look(
                             z0: z,
                             z1: z + w,
                             height_m: if stairs { height_m + 2.0 } else { height_m },
-                            floor: if rng.random_bool(0.7) { base_floor_like(rng, &floor) } else { paint(rng, fam, FLOOR_COLOURS) },
+                            floor: if rng.random_bool(0.7) {
+                                base_floor_like(rng, &floor)
+                            } else {
+                                paint(rng, fam, FLOOR_COLOURS)
+                            },
                             wall: if rng.random_bool(0.6) { base } else { paint(rng, fam, WALL_PAINTS) },
                             ceiling: ceiling.base,
                             light: rng.random_range(0.4..=1.3),
@@ -473,7 +498,11 @@ fn sample_look(
                         let w = rng.random_range(0.4..=1.2);
                         let y0: f64 = rng.random_range(1.0..=1.5);
                         let y1 = (y0 + rng.random_range(0.4..=0.9)).min(height_m - 0.2);
-                        let colours = [random_colour(rng, 0.1, 0.95), random_colour(rng, 0.1, 0.95), random_colour(rng, 0.1, 0.95)];
+                        let colours = [
+                            random_colour(rng, 0.1, 0.95),
+                            random_colour(rng, 0.1, 0.95),
+                            random_colour(rng, 0.1, 0.95),
+                        ];
                         (w, FeatureKind::Poster { y0, y1, colours })
                     }
                     4 => {
@@ -481,7 +510,8 @@ fn sample_look(
                         let y0: f64 = rng.random_range(0.9..=1.2);
                         let y1 = (y0 + rng.random_range(0.6..=1.2)).min(height_m - 0.2);
                         let frame = near(rng, &[[0.45, 0.3, 0.18], [0.7, 0.7, 0.72], [0.2, 0.2, 0.22]]);
-                        let cork = near(rng, &[[0.62, 0.45, 0.28], [0.3, 0.36, 0.5], [0.35, 0.45, 0.3], [0.85, 0.85, 0.85]]);
+                        let cork =
+                            near(rng, &[[0.62, 0.45, 0.28], [0.3, 0.36, 0.5], [0.35, 0.45, 0.3], [0.85, 0.85, 0.85]]);
                         (w, FeatureKind::Board { y0, y1, frame, cork, seed: rng.random() })
                     }
                     _ => {
@@ -506,15 +536,7 @@ fn sample_look(
                 glass_share = (0.5 * f64::from(n_windows) * window_style.0 / length_m).min(0.5) as f32;
             }
         }
-        walls.push(Wall {
-            pattern: wall_pattern.clone(),
-            base,
-            lower,
-            skirting_m,
-            skirting,
-            features,
-            glass_share,
-        });
+        walls.push(Wall { pattern: wall_pattern.clone(), base, lower, skirting_m, skirting, features, glass_share });
     }
     let walls: [Wall; 2] = [walls.remove(0), walls.remove(0)];
 
@@ -637,7 +659,9 @@ fn sample_props(
             }
             let z0 = rng.random_range(0.5..=(length_m - len - 1.0).max(0.6));
             let (x0, x1) = if side == 0 { (-hw, -hw + depth) } else { (hw - depth, hw) };
-            if (allow_glass && glass[side] || occ.free(side, z0, z0 + len)) && clear_of_camera(pose, x0, x1, z0, z0 + len) {
+            if (allow_glass && glass[side] || occ.free(side, z0, z0 + len))
+                && clear_of_camera(pose, x0, x1, z0, z0 + len)
+            {
                 occ.take(side, z0, z0 + len);
                 return Some((side, z0));
             }
@@ -649,7 +673,8 @@ fn sample_props(
     if fam.allows(0) && rng.random_bool(dom.lockers) {
         let colour = paint(rng, fam, LOCKER_COLOURS);
         let tiers = rng.random_range(1..=3u32);
-        let (door_m, depth, top) = (rng.random_range(0.3..=0.45), rng.random_range(0.35..=0.5), rng.random_range(1.7..=1.95));
+        let (door_m, depth, top) =
+            (rng.random_range(0.3..=0.45), rng.random_range(0.35..=0.5), rng.random_range(1.7..=1.95));
         for _ in 0..rng.random_range(1..=4) {
             let len = door_m * f64::from(rng.random_range(4..=20));
             if let Some((side, z0)) = place(rng, occ, len, depth, false) {
@@ -664,7 +689,8 @@ fn sample_props(
     if fam.allows(1) && rng.random_bool(dom.cabinets) {
         for _ in 0..rng.random_range(1..=3) {
             let colour = near(rng, &[[0.85, 0.84, 0.8], [0.55, 0.4, 0.25], [0.45, 0.46, 0.5], [0.7, 0.6, 0.45]]);
-            let (len, depth, top) = (rng.random_range(0.8..=2.4), rng.random_range(0.4..=0.6), rng.random_range(0.8..=1.2));
+            let (len, depth, top) =
+                (rng.random_range(0.8..=2.4), rng.random_range(0.4..=0.6), rng.random_range(0.8..=1.2));
             if let Some((side, z0)) = place(rng, occ, len, depth, false) {
                 items.push(Prop::new(
                     against(side, z0, z0 + len, depth, 0.0, top),
@@ -676,7 +702,8 @@ fn sample_props(
     if fam.allows(2) && rng.random_bool(dom.benches) {
         let colour = near(rng, &[[0.55, 0.38, 0.22], [0.3, 0.3, 0.32], [0.7, 0.7, 0.72], [0.2, 0.35, 0.55]]);
         for _ in 0..rng.random_range(1..=3) {
-            let (len, depth, seat) = (rng.random_range(1.2..=2.6), rng.random_range(0.35..=0.5), rng.random_range(0.42..=0.48));
+            let (len, depth, seat) =
+                (rng.random_range(1.2..=2.6), rng.random_range(0.35..=0.5), rng.random_range(0.42..=0.48));
             if let Some((side, z0)) = place(rng, occ, len, depth, true) {
                 let gap = rng.random_range(0.0..=0.1);
                 let inset = |d: f64| wall_x(side) + inward(side) * d;
@@ -689,7 +716,10 @@ fn sample_props(
                 ));
                 for zl in [z0 + 0.1, z0 + len - 0.16] {
                     items.push(Prop::new(
-                        Shape::Box { lo: V3::new(lo_x + 0.04, 0.0, zl), hi: V3::new(hi_x - 0.04, seat - 0.06, zl + 0.06) },
+                        Shape::Box {
+                            lo: V3::new(lo_x + 0.04, 0.0, zl),
+                            hi: V3::new(hi_x - 0.04, seat - 0.06, zl + 0.06),
+                        },
                         Mat::Metal([0.25, 0.25, 0.27]),
                     ));
                 }
@@ -719,7 +749,10 @@ fn sample_props(
                         pot_h + rl * 0.6 + tall * rng.random_range(0.0..=1.0),
                         z + spread * a.sin() * rng.random_range(0.3..=1.0),
                     );
-                    items.push(Prop::new(Shape::Sphere { c, r: rl }, Mat::Foliage(scale(green, rng.random_range(0.8..=1.25)))));
+                    items.push(Prop::new(
+                        Shape::Sphere { c, r: rl },
+                        Mat::Foliage(scale(green, rng.random_range(0.8..=1.25))),
+                    ));
                 }
                 groups.push((g0, items.len()));
             }
@@ -729,7 +762,10 @@ fn sample_props(
         for _ in 0..rng.random_range(1..=4) {
             let r = rng.random_range(0.16..=0.26);
             if let Some((side, z0)) = place(rng, occ, 2.0 * r, 2.0 * r, true) {
-                let colour = near(rng, &[[0.3, 0.3, 0.32], [0.2, 0.45, 0.25], [0.2, 0.3, 0.6], [0.7, 0.7, 0.7], [0.8, 0.6, 0.1]]);
+                let colour = near(
+                    rng,
+                    &[[0.3, 0.3, 0.32], [0.2, 0.45, 0.25], [0.2, 0.3, 0.6], [0.7, 0.7, 0.7], [0.8, 0.6, 0.1]],
+                );
                 let h = rng.random_range(0.55..=0.95);
                 let x = wall_x(side) + inward(side) * (r + 0.03);
                 if rng.random_bool(0.6) {
@@ -742,7 +778,8 @@ fn sample_props(
     }
     if fam.allows(5) && rng.random_bool(dom.pillars) {
         let spacing = rng.random_range(3.0..=8.0);
-        let colour = if rng.random_bool(0.6) { walls[0].base } else { near(rng, &[[0.7, 0.7, 0.7], [0.85, 0.85, 0.82]]) };
+        let colour =
+            if rng.random_bool(0.6) { walls[0].base } else { near(rng, &[[0.7, 0.7, 0.7], [0.85, 0.85, 0.82]]) };
         let free_standing = width_m > 3.2 && rng.random_bool(0.5);
         let (size, protrude) = (rng.random_range(0.3..=0.6), rng.random_range(0.15..=0.45));
         let round = rng.random_bool(0.35);
@@ -924,7 +961,9 @@ fn person(rng: &mut ChaCha8Rng, fam: Family, x: f64, z: f64, items: &mut Vec<Pro
     let (hx, hz) = at(0.0, if rng.random_bool(0.5) { 0.02 } else { -0.02 });
     items.push(Prop::new(Shape::Sphere { c: V3::new(hx, shoulder + 0.07 + r, hz), r: r * 0.98 }, Mat::Plain(hair)));
     if rng.random_bool(0.3) {
-        let (bx_, bz) = at(0.0, -dp / 2.0 - 0.08);
-        items.push(Prop::new(bx(bx_, bz, sw * 0.35, 0.08, hip + 0.1, shoulder - 0.05), Mat::Plain(paint(rng, fam, CLOTHES))));
+        // A backpack.
+        let (bx_, bz) = at(0.0, -dp / 2.0 - 0.06);
+        let bag = near(rng, &[[0.1, 0.1, 0.12], [0.2, 0.25, 0.4], [0.35, 0.15, 0.12], [0.3, 0.3, 0.3]]);
+        items.push(Prop::new(bx(bx_, bz, sw * 0.3, 0.06, hip + 0.15, shoulder - 0.05), Mat::Plain(bag)));
     }
 }

@@ -19,7 +19,11 @@ pub enum Kind {
     Start,
     Prop(u32),
     /// Inside the space behind wall `wall`'s feature `feat`.
-    Side { wall: usize, feat: usize, part: SidePart },
+    Side {
+        wall: usize,
+        feat: usize,
+        part: SidePart,
+    },
     /// Through glass: the outside, seen along the ray's direction.
     Outside,
     Nothing,
@@ -297,7 +301,13 @@ fn floor_albedo(c: &Ctx, x: f64, z: f64, fp: f64) -> Rgb {
             let fade = (1.0 - (fp / cell / 3.0) as f32).clamp(0.0, 1.0);
             let (i, j) = ((x / cell).floor() as i64, (z / cell).floor() as i64);
             let h = hash01(seed, i, j);
-            let chip = if h < speck * 0.5 { f.alt } else if h > 1.0 - speck * 0.25 { scale(f.base, 0.55) } else { f.base };
+            let chip = if h < speck * 0.5 {
+                f.alt
+            } else if h > 1.0 - speck * 0.25 {
+                scale(f.base, 0.55)
+            } else {
+                f.base
+            };
             // Far away the chips average out.
             let mean = lerp(lerp(f.base, f.alt, speck * 0.5), scale(f.base, 0.55), speck * 0.25);
             lerp(mean, chip, fade)
@@ -310,7 +320,8 @@ fn floor_albedo(c: &Ctx, x: f64, z: f64, fp: f64) -> Rgb {
             let j = (hash01(seed, ix, iz) - 0.5) * 0.3 * fade;
             let grain = (value_noise(seed ^ 0x6A1, x / 0.01, z / 0.4) - 0.5) * 0.12 * fade;
             let plank = lerp(f.base, f.alt, 0.3 * hash01(seed ^ 3, ix, iz) * fade);
-            let seam = 1.0 - (1.0 - line_coverage(x, width_m, 0.004, fp)) * (1.0 - line_coverage(z + off, length_m, 0.004, fp));
+            let seam = 1.0
+                - (1.0 - line_coverage(x, width_m, 0.004, fp)) * (1.0 - line_coverage(z + off, length_m, 0.004, fp));
             lerp(scale(plank, 1.0 + j + grain), scale(f.base, 0.45), seam)
         }
         FloorPattern::Lino { mottle } => {
@@ -367,7 +378,8 @@ fn board(z: f64, y: f64, z0: f64, z1: f64, y0: f64, y1: f64, frame: Rgb, cork: R
         let paper = [[0.95, 0.95, 0.93], [0.95, 0.9, 0.55], [0.75, 0.85, 0.95], [0.95, 0.75, 0.75]]
             [(hash01(seed, i, j + 7) * 4.0) as usize % 4];
         let text = line_coverage(v, 0.02, 0.006, fp) * (1.0 - (fp / 0.01) as f32).clamp(0.0, 1.0) * 0.6;
-        let sheet = lerp(paper, [0.15, 0.15, 0.18], if u > 0.04 && u < cz - 0.05 && v < cy - 0.06 { text } else { 0.0 });
+        let sheet =
+            lerp(paper, [0.15, 0.15, 0.18], if u > 0.04 && u < cz - 0.05 && v < cy - 0.06 { text } else { 0.0 });
         c = lerp(c, sheet, ramp(d, soft));
     }
     lerp(frame, c, ramp(inner - 0.03, soft))
@@ -543,7 +555,8 @@ pub fn shade(c: &Ctx, o: V3, d: V3, fp0: f64, fp_per_m: f64, bounce: bool) -> (R
             }
         }
         Kind::Wall(side) => {
-            ao = (1.0 - 0.3 * (-(p.y / 0.12) as f32).exp()) * (1.0 - 0.2 * (-((c.scene.height_m - p.y) / 0.15) as f32).exp());
+            ao = (1.0 - 0.3 * (-(p.y / 0.12) as f32).exp())
+                * (1.0 - 0.2 * (-((c.scene.height_m - p.y) / 0.15) as f32).exp());
             wall_albedo(c, side, p.z, p.y, fp)
         }
         Kind::End => {

@@ -109,7 +109,8 @@ fn rendered_edges_follow_the_distorted_lines() {
         let cam = CameraFrame::new(&p, size).with_lens(lens);
         let pin = CameraFrame::new(&p, size);
         let t = truth(&scene, &p, size).unwrap();
-        let edges = [(V3::new(-hw, 0.0, 0.0), true, t.edges.floor_left), (V3::new(hw, 0.0, 0.0), false, t.edges.floor_right)];
+        let edges =
+            [(V3::new(-hw, 0.0, 0.0), true, t.edges.floor_left), (V3::new(hw, 0.0, 0.0), false, t.edges.floor_right)];
         for (a, from_left, seg) in edges {
             // The rows the edge's image spans inside the frame (from the geometry), less a margin.
             let seg = seg.unwrap();
