@@ -35,6 +35,35 @@ pub enum Op {
     Redo,
 }
 
+/// How the marks of an `annotated` record came about (DESIGN §4). Absent means `human`, so
+/// journals written before proposals existed read unchanged.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Origin {
+    /// The annotator's own clicks.
+    #[default]
+    Human,
+    /// A proposal (`proposals.jsonl`, TVS) accepted unchanged.
+    Proposal,
+    /// A proposal whose handles the annotator dragged before it was saved.
+    ProposalEdited,
+}
+
+impl Origin {
+    /// The JSON spelling (`human`, `proposal`, `proposal_edited`).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Origin::Human => "human",
+            Origin::Proposal => "proposal",
+            Origin::ProposalEdited => "proposal_edited",
+        }
+    }
+}
+
+/// File name of the proposals inside a source folder (`corridor propose`): records in the
+/// journal's format with `annotator: "tvs"`. Never read as labels.
+pub const PROPOSALS_FILE: &str = "proposals.jsonl";
+
 /// Camera intrinsics in pixels (for the `normalized` labeling profile).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Intrinsics {
@@ -82,6 +111,13 @@ pub struct AnnotationRecord {
     pub intrinsics: Option<Intrinsics>,
     #[serde(default, skip_serializing_if = "is_set")]
     pub op: Op,
+    /// How the marks came about; `None` (absent) reads as [`Origin::Human`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub origin: Option<Origin>,
+    /// Active time (ms) the annotator had spent on the image when this record was written:
+    /// throughput and QA (`corridor stats`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub elapsed_ms: Option<u64>,
 }
 
 fn is_set(op: &Op) -> bool {
@@ -187,12 +223,24 @@ pub fn read_journal(path: &Path) -> Result<Journal, SchemaError> {
 /// [`read_journal`] on bytes already in memory; `path` only names the source in errors.
 pub fn parse_journal(path: &Path, bytes: &[u8]) -> Journal {
     let mut journal = Journal::default();
-    let text = String::from_utf8_lossy(bytes);
-    let ends_with_newline = text.ends_with('\n');
-    let lines: Vec<&str> = text.split('\n').collect();
+    let ends_with_newline = bytes.ends_with(b"\n");
+    let lines: Vec<&[u8]> = bytes.split(|&b| b == b'\n').collect();
     let n = lines.len();
-    for (i, line) in lines.into_iter().enumerate() {
+    for (i, raw) in lines.into_iter().enumerate() {
         let line_no = i as u64 + 1;
+        let last = i + 1 == n && !ends_with_newline;
+        // Never decode lossily: a record with a replaced byte would silently name another file.
+        let line = match std::str::from_utf8(raw) {
+            Ok(l) => l,
+            Err(e) => {
+                if last {
+                    journal.torn_tail = true;
+                }
+                let msg = format!("invalid UTF-8 at byte {} of the line; line ignored", e.valid_up_to() + 1);
+                journal.errors.push(Located::new(path, Some(line_no), msg));
+                continue;
+            }
+        };
         let trimmed = line.trim();
         if trimmed.is_empty() {
             continue;
@@ -200,7 +248,6 @@ pub fn parse_journal(path: &Path, bytes: &[u8]) -> Journal {
         match parse_record(trimmed) {
             Ok(r) => journal.records.push((line_no, r)),
             Err(msg) => {
-                let last = i + 1 == n && !ends_with_newline;
                 if last {
                     journal.torn_tail = true;
                 }
@@ -215,6 +262,21 @@ pub fn parse_journal(path: &Path, bytes: &[u8]) -> Journal {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn invalid_utf8_is_named_not_decoded_lossily() {
+        let good = r#"{"schema_version":1,"image":"a.png","sha256":"00","width":224,"height":224,"annotator":"ann","time":"2026-01-01T00:00:00Z","status":"unreliable"}"#;
+        let mut bytes = format!("{good}\n").into_bytes();
+        bytes.extend(
+            good.replace("a.png", "b\u{e9}.png").into_bytes().iter().map(|&b| if b == 0xC3 { 0xFF } else { b }),
+        );
+        bytes.push(b'\n');
+        let j = parse_journal(Path::new("j.jsonl"), &bytes);
+        assert_eq!(j.records.len(), 1);
+        assert_eq!(j.errors.len(), 1);
+        let e = j.errors[0].to_string();
+        assert!(e.starts_with("j.jsonl:2: invalid UTF-8 at byte"), "{e}");
+    }
 
     fn line(extra: &str) -> String {
         format!(
@@ -266,6 +328,24 @@ mod tests {
         assert_eq!(j.records.len(), 1);
         assert!(j.torn_tail);
         assert!(j.errors[0].to_string().contains("torn last line"));
+    }
+
+    #[test]
+    fn origin_and_elapsed_are_optional_and_round_trip() {
+        // An old record (no origin, no elapsed_ms) reads as human with no time.
+        let old = parse_record(&line(r#","status":"annotated","vp":[1,2],"median":[3,4]"#)).unwrap();
+        assert_eq!((old.origin, old.elapsed_ms), (None, None));
+        assert!(!serde_json::to_string(&old).unwrap().contains("origin"));
+        let new = parse_record(&line(
+            r#","status":"annotated","vp":[1,2],"median":[3,4],"origin":"proposal_edited","elapsed_ms":1520"#,
+        ))
+        .unwrap();
+        assert_eq!((new.origin, new.elapsed_ms), (Some(Origin::ProposalEdited), Some(1520)));
+        let text = serde_json::to_string(&new).unwrap();
+        assert!(text.contains(r#""origin":"proposal_edited""#) && text.contains(r#""elapsed_ms":1520"#), "{text}");
+        assert_eq!(parse_record(&text).unwrap(), new);
+        let bad = parse_record(&line(r#","status":"skipped","origin":"robot""#)).unwrap_err();
+        assert!(bad.contains("unknown variant `robot`"), "{bad}");
     }
 
     #[test]

@@ -2,12 +2,13 @@
 //! line of every problem, and atomic writers. The JSON Schemas and CSV column tables live next to
 //! this crate in `schema/*.schema.json` and `schema/README.md`.
 //!
-//! Every crate of the workspace sees the on-disk world through this crate, so `augment` and
-//! `trainer` never depend on the root package (DESIGN §5).
+//! Every crate of the workspace sees the on-disk world through this crate (DESIGN §5). Must never
+//! depend on any other corridor crate, burn, plotters or clap.
 
 pub mod annotation;
 pub mod dataset;
 pub mod error;
+pub mod folder;
 pub mod image_io;
 pub mod io;
 pub mod judgment;
@@ -15,7 +16,7 @@ pub mod labels;
 pub mod metrics;
 pub mod truth;
 
-pub use annotation::{AnnotationRecord, Intrinsics, Marks, Op, Segments, Status, read_journal};
+pub use annotation::{AnnotationRecord, Intrinsics, Marks, Op, Origin, PROPOSALS_FILE, Segments, Status, read_journal};
 pub use dataset::{AugmentRow, DatasetManifest, MetadataRow, Noise, Split};
 pub use error::{Located, SchemaError};
 pub use judgment::{Choice, JudgmentRow};

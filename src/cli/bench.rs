@@ -17,7 +17,10 @@ pub enum Stage {
 
 #[derive(Debug, clap::Args)]
 #[command(after_help = "Figures are images per second on this machine. Examples:\n  \
-corridor bench augment --threads 1\n  corridor bench synth --json")]
+corridor bench augment --threads 1\n  corridor bench synth --json\n  corridor bench tvs --threads 1 --compare-opencv\n  \
+corridor bench infer --threads 2 --compare-torch --repeat 3   # beside PyTorch, median of 3\n\n\
+--compare-torch runs trainer/scripts/bench_torch.py (a copy is built into corridor) with the same model, \
+batch sizes and threads after each corridor measurement; it needs `pip install torch torchvision`.")]
 pub struct Args {
     /// Which stage to measure
     #[arg(value_enum)]
@@ -27,6 +30,130 @@ pub struct Args {
     /// Print one JSON object of img/s figures instead of a table
     #[arg(long)]
     pub json: bool,
+    /// train/infer: measure PyTorch too (same model, batches and threads), right after corridor
+    #[arg(long)]
+    pub compare_torch: bool,
+    /// Run the measurement N times (corridor then PyTorch, back to back) and report the median
+    #[arg(long, default_value_t = 1, value_name = "N")]
+    pub repeat: usize,
+    /// The Python interpreter that has torch and torchvision
+    #[arg(long, default_value = "python3", value_name = "PATH")]
+    pub python: String,
+    /// With `tvs`: also time OpenCV's LSD alone on one core on the same 640×480 images
+    /// (python3 with opencv-python-headless; tvs/scripts/bench_opencv.py)
+    #[arg(long)]
+    pub compare_opencv: bool,
+}
+
+/// PyTorch's side of the comparison (issue 18), built in so any working directory works.
+const BENCH_TORCH_PY: &str = include_str!("../../trainer/scripts/bench_torch.py");
+
+/// Run bench_torch.py for `stage` on `threads` threads: its figures and torch's version.
+fn measure_torch(python: &str, stage: Stage, threads: usize) -> Result<(Vec<Figure>, String)> {
+    use anyhow::Context;
+    use std::io::Write;
+    let name = match stage {
+        Stage::Train => "train",
+        Stage::Infer => "infer",
+        _ => anyhow::bail!("--compare-torch applies to `bench train` and `bench infer`"),
+    };
+    let mut child = std::process::Command::new(python)
+        .args(["-", name, "--threads", &threads.to_string(), "--json"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .with_context(|| format!("starting {python} for --compare-torch"))?;
+    child.stdin.take().context("stdin of python")?.write_all(BENCH_TORCH_PY.as_bytes())?;
+    let out = child.wait_with_output()?;
+    if !out.status.success() {
+        anyhow::bail!(
+            "bench_torch.py failed ({}): {}\n(install with `pip install torch torchvision`)",
+            out.status,
+            String::from_utf8_lossy(&out.stderr).trim()
+        );
+    }
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout)
+        .with_context(|| format!("bench_torch.py printed no JSON: {}", String::from_utf8_lossy(&out.stdout)))?;
+    let version = v["torch_version"].as_str().unwrap_or("?").to_string();
+    let figures = v
+        .as_object()
+        .map(|m| m.iter().filter_map(|(k, x)| x.as_f64().map(|f| (k.clone(), f))).collect())
+        .unwrap_or_default();
+    Ok((figures, version))
+}
+
+/// The CPU's name and the vector extensions the kernels can use (README table header).
+fn cpu_line() -> String {
+    let info = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    let model = info
+        .lines()
+        .find_map(|l| l.strip_prefix("model name").and_then(|r| r.split(':').nth(1)))
+        .map_or_else(|| std::env::consts::ARCH.to_string(), |m| m.trim().to_string());
+    let flags: Vec<&str> = info.lines().find(|l| l.starts_with("flags")).map_or(Vec::new(), |l| {
+        l.split_whitespace().filter(|f| ["avx2", "fma", "avx512f", "avx512bw", "amx_tile"].contains(f)).collect()
+    });
+    format!("{model}; {}", flags.join(" "))
+}
+
+/// The median of each figure over repeated runs (figures keep their first run's order).
+fn medians(runs: &[Vec<Figure>]) -> Vec<Figure> {
+    let Some(first) = runs.first() else { return Vec::new() };
+    first
+        .iter()
+        .map(|(k, _)| {
+            let mut v: Vec<f64> =
+                runs.iter().filter_map(|r| r.iter().find(|(rk, _)| rk == k).map(|(_, x)| *x)).collect();
+            v.sort_by(f64::total_cmp);
+            let m = if v.len() % 2 == 1 { v[v.len() / 2] } else { (v[v.len() / 2 - 1] + v[v.len() / 2]) / 2.0 };
+            (k.clone(), m)
+        })
+        .collect()
+}
+
+/// The 640×480 synth images of the TVS bench, with their intrinsics.
+fn tvs_images(w: u32, h: u32, n: u32) -> Result<Vec<(image::RgbImage, corridor_core::camera::Intrinsics)>> {
+    use rayon::prelude::*;
+    let p = corridor_synth::SynthParams::new(n, 0x7715, corridor_core::camera::ImageSize::new(w, h));
+    (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let it = corridor_synth::item(&p, i, true)?;
+            Ok((it.image, it.truth.intrinsics))
+        })
+        .collect()
+}
+
+/// OpenCV's LSD (one thread) on TVS's 640×480 bench images, img/s: the images go to a
+/// temporary folder as PNG, the script (embedded, so the binary needs no checkout) times them.
+fn opencv_lsd_rate() -> Result<f64> {
+    use anyhow::Context;
+    let dir = std::env::temp_dir().join(format!("corridor-bench-opencv-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let result = (|| -> Result<f64> {
+        for (i, (img, _)) in tvs_images(640, 480, corridor_tvs::bench::VGA_IMAGES)?.iter().enumerate() {
+            let p = dir.join(format!("{i:02}.png"));
+            img.save(&p).with_context(|| format!("writing {}", p.display()))?;
+        }
+        let script = dir.join("bench_opencv.py");
+        std::fs::write(&script, include_str!("../../tvs/scripts/bench_opencv.py"))?;
+        let out = std::process::Command::new("python3")
+            .arg(&script)
+            .arg(&dir)
+            .arg("--json")
+            .output()
+            .context("running python3 (needed for --compare-opencv)")?;
+        if !out.status.success() {
+            anyhow::bail!(
+                "OpenCV LSD bench failed: {} (pip install opencv-python-headless)",
+                String::from_utf8_lossy(&out.stderr).trim()
+            );
+        }
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).context("reading the OpenCV bench's JSON")?;
+        v["opencv_lsd_img_s"].as_f64().ok_or_else(|| anyhow::anyhow!("the OpenCV bench printed no opencv_lsd_img_s"))
+    })();
+    let _ = std::fs::remove_dir_all(&dir);
+    result
 }
 
 /// One measured figure: a key (stable, used in `--json`) and images per second.
@@ -47,25 +174,58 @@ fn measure(stage: Stage) -> Result<Vec<Figure>> {
                 ("infer_b8".into(), bench::infer_throughput(ModelKind::Resnet18, 224, 8, 3)),
             ])
         }
-        Stage::Tvs => corridor_tvs::bench::measure(|w, h, n| {
-            use rayon::prelude::*;
-            let p = corridor_synth::SynthParams::new(n, 0x7715, corridor_core::camera::ImageSize::new(w, h));
-            (0..n).into_par_iter().map(|i| Ok(corridor_synth::item(&p, i, true)?.image)).collect()
-        }),
+        Stage::Tvs => corridor_tvs::bench::measure(tvs_images),
         Stage::Augment => Ok(corridor_augment::bench()),
     }
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
     let threads = a.threads.count();
+    if a.repeat == 0 {
+        anyhow::bail!("--repeat must be at least 1");
+    }
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
-    let figures = pool.install(|| measure(a.stage))?;
+    let (mut ours, mut torch, mut torch_version) = (Vec::new(), Vec::new(), None);
+    for _ in 0..a.repeat {
+        ours.push(pool.install(|| measure(a.stage))?);
+        if a.compare_torch {
+            let (f, v) = measure_torch(&a.python, a.stage, threads)?;
+            torch.push(f);
+            torch_version = Some(v);
+        }
+    }
+    let mut figures = medians(&ours);
+    if a.compare_opencv {
+        if a.stage != Stage::Tvs {
+            anyhow::bail!("--compare-opencv goes with `corridor bench tvs` only");
+        }
+        // Same images, same core count (one), right after TVS's own figures.
+        let cv = opencv_lsd_rate()?;
+        let tvs = figures.iter().find(|f| f.0 == "tvs_640x480_1thread").map_or(f64::NAN, |f| f.1);
+        figures.push(("opencv_lsd_640x480_1thread".into(), cv));
+        figures.push(("tvs_speedup_vs_opencv_lsd".into(), tvs / cv));
+    }
+    let torch = medians(&torch);
+    let runs = if a.repeat > 1 { format!(", median of {} runs", a.repeat) } else { String::new() };
     if a.json {
-        let obj: serde_json::Map<String, serde_json::Value> =
+        let mut obj: serde_json::Map<String, serde_json::Value> =
             figures.iter().map(|(k, v)| (k.clone(), serde_json::json!(v))).collect();
+        for (k, v) in &torch {
+            obj.insert(format!("torch_{k}"), serde_json::json!(v));
+        }
         println!("{}", serde_json::Value::Object(obj));
+    } else if let Some(version) = torch_version {
+        println!("{}", cpu_line());
+        println!(
+            "{:<24} {:>12} {:>14} {:>7}   ({threads} threads{runs}, torch {version})",
+            "figure", "corridor", "pytorch", "ratio"
+        );
+        for (k, v) in &figures {
+            let t = torch.iter().find(|(tk, _)| tk == k).map_or(f64::NAN, |(_, t)| *t);
+            println!("{k:<24} {v:>12.1} {t:>14.1} {:>6.2}x", v / t);
+        }
     } else {
-        println!("{:<24} {:>12}   ({threads} threads)", "figure", "img/s");
+        println!("{:<24} {:>12}   ({threads} threads{runs})", "figure", "img/s");
         for (k, v) in &figures {
             println!("{k:<24} {v:>12.1}");
         }
