@@ -195,7 +195,7 @@ fn the_realistic_look_is_deterministic_recorded_and_regenerable() {
 }
 
 /// Issue 14.4: `--synthetic-unreliable-labels` puts a synth folder's unreliable frames into
-/// train/val/test with their exact ω; without it they stay in split `unreliable`; a folder
+/// train/val/test with their exact ω (saturated at the reliable range); without it they stay in split `unreliable`; a folder
 /// without synth.json is refused.
 #[test]
 fn build_can_label_unreliable_synthetic_frames_with_their_exact_omega() {
@@ -232,6 +232,8 @@ fn build_can_label_unreliable_synthetic_frames_with_their_exact_omega() {
     let stem = |image: &str| Path::new(image).file_stem().unwrap().to_string_lossy().into_owned();
     let unreliable: Vec<&corridor_schema::TruthRow> = truth.iter().filter(|r| !r.reliable).collect();
     assert_eq!(unreliable.len(), 10);
+    let cap = truth.iter().filter(|r| r.reliable).map(|r| r.omega.abs()).fold(0.0, f64::max);
+    assert!(cap > 0.5 && unreliable.iter().any(|r| r.omega.abs() > cap));
     for r in &unreliable {
         let rows_plain: Vec<_> = plain.iter().filter(|m| m.source_id.ends_with(&stem(&r.image))).collect();
         assert!(rows_plain.iter().all(|m| m.split == Split::Unreliable && m.omega.is_none()), "{}", r.image);
@@ -239,7 +241,8 @@ fn build_can_label_unreliable_synthetic_frames_with_their_exact_omega() {
         assert!(!rows.is_empty(), "{}", r.image);
         for m in rows {
             assert_ne!(m.split, Split::Unreliable, "{}", m.file_name);
-            assert_eq!(m.omega, Some(r.omega), "{}", m.file_name);
+            // The exact ω, saturated at the reliable frames' largest |ω| (synth/src/labels.rs).
+            assert_eq!(m.omega, Some(r.omega.clamp(-cap, cap)), "{}", m.file_name);
         }
     }
     assert!(labeled.iter().all(|m| m.split != Split::Unreliable));

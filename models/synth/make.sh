@@ -1,7 +1,7 @@
 #!/bin/sh
 # Rebuild models/synth/ from nothing but this repository: synth → build → train, fixed seeds.
 #
-#   sh models/synth/make.sh [WORK_DIR]        (default runs/models-synth; ~1.5 h on 2 cores)
+#   sh models/synth/make.sh [WORK_DIR]        (default runs/models-synth; 1–2 h on 2 cores)
 #
 # Set CORRIDOR to use another binary (default: target/release/corridor, built if missing).
 set -eu
@@ -10,14 +10,16 @@ WORK=${1:-runs/models-synth}
 B=${CORRIDOR:-target/release/corridor}
 [ -x "$B" ] || cargo build --release
 mkdir -p "$WORK"
-# 5000 realistic corridors at 160×120 (JPEG q90), a fifth of them with the VP out of view.
-"$B" synth --out "$WORK/src" --count 5000 --seed 14 --size 160x120 --look realistic \
-  --format jpg --jpeg-quality 90 --unreliable-share 0.2 --overwrite
-# Label + split + one noise per image; the unreliable frames keep their exact ω (issue 14.4).
+# 6000 realistic corridors at 160×120 (JPEG q90), a quarter of them with the VP out of view.
+"$B" synth --out "$WORK/src" --count 6000 --seed 14 --size 160x120 --look realistic \
+  --format jpg --jpeg-quality 90 --unreliable-share 0.25 --overwrite
+# Label + split + one noise per image; the unreliable frames get their exact ω, saturated at
+# the reliable range (issue 14.4, synth/src/labels.rs).
 "$B" build "$WORK/src" --out "$WORK/dataset" --seed 14 --synthetic-unreliable-labels --force
-# The small CNN at 128 px with mirrored copies (ω → −ω) and brightness/contrast jitter.
+# The small CNN at 128 px; mirrored copies (ω → −ω) and photometric augmentation.
 rm -rf "$WORK/run"
-"$B" train "$WORK/dataset" --out "$WORK/run" --model small --input-size 128 --epochs 10 --batch 16 \
-  --hflip --jitter 0.3 --seed 14 --quiet
+"$B" train "$WORK/dataset" --out "$WORK/run" --model small --input-size 128 --epochs 12 --batch 16 \
+  --hflip --jitter 0.3 --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 --noise 0.02 --blur 0.8 \
+  --seed 14 --quiet
 # What `corridor predict` and `corridor train --init` read, plus the training record.
 for f in config.json best.bpk best.json log.csv loss.png; do cp "$WORK/run/$f" models/synth/; done

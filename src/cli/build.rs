@@ -48,8 +48,8 @@ pub struct Args {
     #[command(flatten)]
     pub noise: NoiseArgs,
     /// A `corridor synth` folder only: label the unreliable frames (VP outside the frame) with
-    /// their exact ω from truth.csv and split them into train/val/test like the others, instead
-    /// of split `unreliable` (issue 14.4; no human can give these labels)
+    /// their exact ω from truth.csv, saturated at the reliable frames' largest |ω|, and split
+    /// them into train/val/test like the others instead of split `unreliable` (issue 14.4)
     #[arg(long)]
     pub synthetic_unreliable_labels: bool,
 }

@@ -73,10 +73,9 @@ def main():
             flipped.append(q)
         flip = predict(a.corridor, a.run, flipped)
     rel = [i for i, r in enumerate(rows) if r["reliable"] == "true"]
-    result = {
-        "reliable": scores([rows[i] for i in rel], [pred[i] for i in rel], [flip[i] for i in rel]),
-        "all": scores(rows, pred, flip),
-    }
+    result = {"all": scores(rows, pred, flip)}
+    if rel and len(rel) < len(rows):
+        result["reliable"] = scores([rows[i] for i in rel], [pred[i] for i in rel], [flip[i] for i in rel])
     if a.json:
         print(json.dumps(result))
     else:

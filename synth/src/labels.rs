@@ -4,6 +4,13 @@
 //! --synthetic-unreliable-labels`, which then splits these frames into train/val/test like any
 //! labeled image instead of setting them aside.
 //!
+//! The law's ω grows without bound as the VP leaves the frame (x_v + x_v³, paper eq. 9): at 60°
+//! of yaw it is 5–12 rad/s against ±3.4 for frames with the VP in view, and under a squared loss
+//! those few frames swamp the rest (measured: a small CNN's test R² fell from 0.65 to 0.43). So
+//! each label keeps its exact sign and is saturated at the largest |ω| of the folder's reliable
+//! frames — still "turn hard this way", which is all a controller whose ω is clipped (0.6 rad/s
+//! in `corridor drive`) can use.
+//!
 //! Only a folder `corridor synth` wrote qualifies (synth.json + truth.csv, and the journal's
 //! record of each frame by annotator `synth`): a human-annotated folder has no geometric ω.
 
@@ -13,8 +20,9 @@ use corridor_schema::Status;
 use std::collections::BTreeMap;
 use std::path::Path;
 
-/// Image (relative to `source`) → exact ω (rad/s, clockwise-positive) of every frame that the
-/// journal marks unreliable and truth.csv knows.
+/// Image (relative to `source`) → ω (rad/s, clockwise-positive) of every frame that the journal
+/// marks unreliable and truth.csv knows: the exact ω saturated at the largest |ω| of the
+/// reliable frames (see the module docs).
 pub fn unreliable_omegas(source: &Path) -> Result<BTreeMap<String, f64>> {
     let manifest = source.join("synth.json");
     if !manifest.is_file() {
@@ -29,6 +37,10 @@ pub fn unreliable_omegas(source: &Path) -> Result<BTreeMap<String, f64>> {
     let truth = corridor_schema::truth::read_truth(&truth_path).with_context(|| "reading the ground truth")?;
     let journal = corridor_schema::read_journal(&source.join("annotations.jsonl"))?;
     let latest = journal.latest();
+    let cap = truth.iter().filter(|r| r.reliable).map(|r| r.omega.abs()).fold(0.0, f64::max);
+    if cap == 0.0 {
+        bail!("{}: no reliable frame to take the range of ω from", truth_path.display());
+    }
     let mut out = BTreeMap::new();
     for (i, row) in truth.iter().enumerate() {
         if row.reliable {
@@ -45,7 +57,7 @@ pub fn unreliable_omegas(source: &Path) -> Result<BTreeMap<String, f64>> {
                 row.image
             );
         }
-        out.insert(row.image.clone(), row.omega);
+        out.insert(row.image.clone(), row.omega.clamp(-cap, cap));
     }
     Ok(out)
 }
@@ -64,10 +76,14 @@ mod tests {
         generate(&p, dir.path(), false, &ProgressBar::hidden()).unwrap();
         let got = unreliable_omegas(dir.path()).unwrap();
         let truth = corridor_schema::truth::read_truth(&dir.path().join("truth.csv")).unwrap();
+        let cap = truth.iter().filter(|r| r.reliable).map(|r| r.omega.abs()).fold(0.0, f64::max);
+        // Every unreliable frame's ω lies past the reliable range, so each label is ±cap with
+        // the sign of the exact ω.
         let want: BTreeMap<String, f64> =
-            truth.iter().filter(|r| !r.reliable).map(|r| (r.image.clone(), r.omega)).collect();
+            truth.iter().filter(|r| !r.reliable).map(|r| (r.image.clone(), cap.copysign(r.omega))).collect();
         assert_eq!(got.len(), 3);
         assert_eq!(got, want);
+        assert!(truth.iter().filter(|r| !r.reliable).all(|r| r.omega.abs() > cap));
         // The sign is the turn direction of judgments.csv.
         let judged = corridor_schema::judgment::read_judgments(&dir.path().join("judgments.csv")).unwrap();
         for j in judged {
