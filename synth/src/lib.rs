@@ -1,13 +1,16 @@
-//! corridor-synth: synthetic corridors with exact ground truth (issue 3): a pinhole camera inside a procedurally
+//! corridor-synth: synthetic corridors with exact ground truth (issue 3): a camera inside a procedurally
 //! textured box corridor, rendered by ray casting, with the vanishing point, median line, edges
 //! and ω computed from the geometry rather than from the pixels.
 //!
 //! - [`scene`]: the corridor, the camera pose and the documented ranges they are drawn from;
-//! - [`texture`]: materials and lighting;
+//! - [`texture`]: materials and lighting of the classic look;
+//! - [`real`]: the realistic look (issue 14): clutter, glass, people, lights, the camera's marks;
+//! - [`lens`]: barrel distortion (division model), shared by the renderer and the ground truth;
 //! - [`render`]: [`render()`] an image from any pose (the drive simulator uses it too);
 //! - [`truth`]: [`truth()`] the exact features of that image;
 //! - [`write`]: `corridor synth`'s outputs (images, annotations.jsonl, truth.csv, judgments.csv,
-//!   synth.json), seeded per image so any thread count gives the same bytes.
+//!   synth.json), seeded per image so any thread count gives the same bytes;
+//! - [`labels`]: the exact ω of unreliable frames for `corridor build --synthetic-unreliable-labels`.
 //!
 //! Must never depend on: burn, plotters, clap, TVS or the trainer (drive and eval sit above it).
 
