@@ -961,10 +961,9 @@ fn person(rng: &mut ChaCha8Rng, fam: Family, x: f64, z: f64, items: &mut Vec<Pro
     let (hx, hz) = at(0.0, if rng.random_bool(0.5) { 0.02 } else { -0.02 });
     items.push(Prop::new(Shape::Sphere { c: V3::new(hx, shoulder + 0.07 + r, hz), r: r * 0.98 }, Mat::Plain(hair)));
     if rng.random_bool(0.3) {
-        let (bx_, bz) = at(0.0, -dp / 2.0 - 0.08);
-        items.push(Prop::new(
-            bx(bx_, bz, sw * 0.35, 0.08, hip + 0.1, shoulder - 0.05),
-            Mat::Plain(paint(rng, fam, CLOTHES)),
-        ));
+        // A backpack.
+        let (bx_, bz) = at(0.0, -dp / 2.0 - 0.06);
+        let bag = near(rng, &[[0.1, 0.1, 0.12], [0.2, 0.25, 0.4], [0.35, 0.15, 0.12], [0.3, 0.3, 0.3]]);
+        items.push(Prop::new(bx(bx_, bz, sw * 0.3, 0.06, hip + 0.15, shoulder - 0.05), Mat::Plain(bag)));
     }
 }
