@@ -1,8 +1,9 @@
 //! A small CPU inference engine for the folded networks: activations stay channels-last (NHWC)
 //! from the first layer to the last, every convolution is one im2col + one multithreaded GEMM
-//! (the `gemm` crate burn's flex backend also uses) with the folded bias — and, in residual
-//! blocks, the shortcut — pre-loaded into the output so GEMM accumulates onto them, then ReLU in
-//! place. Weights are re-laid-out once, at load; the im2col buffer is reused between layers.
+//! (the `gemm` crate burn's flex backend also uses; its AVX-512 kernels where the CPU has them,
+//! chosen at run time, else AVX2) followed by one fused pass that adds the folded bias — and, in
+//! residual blocks, the shortcut — and applies ReLU. Weights are re-laid-out once, at load; the
+//! im2col buffer is reused between layers and never cleared; outputs are never zero-filled.
 //!
 //! Why not burn's conv at inference: at batch 1 its convolution converts NCHW → NHWC and
 //! re-flattens the weights on every call, and it parallelises over 512-pixel output tiles, so
@@ -55,35 +56,34 @@ impl Conv {
     }
 
     /// conv(x) + bias (+ `residual`), then ReLU if `relu`. `col` is scratch, reused.
+    ///
+    /// GEMM writes the output without reading it (no zero-fill, no pre-load pass), then one
+    /// fused epilogue pass adds the folded bias and the shortcut and applies ReLU: one pass over
+    /// the output instead of three (pre-load, GEMM read-back, ReLU).
     pub fn forward(&self, x: &Act, residual: Option<&Act>, relu: bool, col: &mut Vec<f32>) -> Act {
         assert_eq!(x.c, self.c_in, "conv input channels");
         let (oh, ow) = (self.out_size(x.h), self.out_size(x.w));
         let m = x.n * oh * ow;
         let kk = self.k * self.k * self.c_in;
         let co = self.c_out;
-        // Output pre-loaded with bias (+ shortcut); GEMM accumulates onto it.
-        let mut out = vec![0f32; m * co];
-        match residual {
-            Some(r) => {
-                assert_eq!(r.data.len(), out.len(), "residual shape");
-                out.par_chunks_mut(co).zip(r.data.par_chunks(co)).for_each(|(o, r)| {
-                    for ((o, r), b) in o.iter_mut().zip(r).zip(&self.bias) {
-                        *o = r + b;
-                    }
-                });
-            }
-            None => out.par_chunks_mut(co).for_each(|o| o.copy_from_slice(&self.bias)),
+        if let Some(r) = residual {
+            assert_eq!(r.data.len(), m * co, "residual shape");
         }
         let pointwise = self.k == 1 && self.stride == 1 && self.pad == 0;
         let lhs: &[f32] = if pointwise {
             &x.data
         } else {
-            col.clear();
-            col.resize(m * kk, 0.0);
-            self.im2col(x, oh, ow, col);
-            col
+            // im2col writes every element, so the buffer only grows (zeroed once), never cleared.
+            if col.len() < m * kk {
+                col.resize(m * kk, 0.0);
+            }
+            self.im2col(x, oh, ow, &mut col[..m * kk]);
+            &col[..m * kk]
         };
-        // SAFETY: lhs is [m, kk], w is [kk, co], out is [m, co], all row-major and sized above.
+        let mut out: Vec<f32> = Vec::with_capacity(m * co);
+        // SAFETY: lhs is [m, kk], w is [kk, co], out's allocation holds [m, co], all row-major.
+        // With read_dst = false GEMM only writes dst, every one of its m·co elements, so the
+        // length is set after it has written them.
         unsafe {
             gemm::gemm(
                 m,
@@ -92,23 +92,36 @@ impl Conv {
                 out.as_mut_ptr(),
                 1,
                 co as isize,
-                true,
+                false,
                 lhs.as_ptr(),
                 1,
                 kk as isize,
                 self.w.as_ptr(),
                 1,
                 co as isize,
-                1.0,
+                0.0,
                 1.0,
                 false,
                 false,
                 false,
                 gemm::Parallelism::Rayon(rayon::current_num_threads()),
             );
+            out.set_len(m * co);
         }
-        if relu {
-            out.par_chunks_mut(4096).for_each(|c| c.iter_mut().for_each(|v| *v = v.max(0.0)));
+        // Rows per task: enough work to amortise the task, at least one task per thread.
+        let rows = (m / (4 * rayon::current_num_threads()).max(1)).clamp(1, 256);
+        let bias = &self.bias;
+        match residual {
+            Some(r) => out.par_chunks_mut(rows * co).zip(r.data.par_chunks(rows * co)).for_each(|(o, r)| {
+                for (o, r) in o.chunks_exact_mut(co).zip(r.chunks_exact(co)) {
+                    epilogue(o, bias, Some(r), relu);
+                }
+            }),
+            None => out.par_chunks_mut(rows * co).for_each(|o| {
+                for o in o.chunks_exact_mut(co) {
+                    epilogue(o, bias, None, relu);
+                }
+            }),
         }
         Act { data: out, n: x.n, h: oh, w: ow, c: co }
     }
@@ -134,6 +147,18 @@ impl Conv {
                 }
             }
         });
+    }
+}
+
+/// One output row: `o = o + bias (+ r)`, then `max(o, 0)` when `relu` (a loop the compiler
+/// vectorises; branches hoisted out of it).
+#[inline]
+fn epilogue(o: &mut [f32], bias: &[f32], r: Option<&[f32]>, relu: bool) {
+    match (r, relu) {
+        (Some(r), true) => o.iter_mut().zip(bias).zip(r).for_each(|((o, b), r)| *o = (*o + b + r).max(0.0)),
+        (Some(r), false) => o.iter_mut().zip(bias).zip(r).for_each(|((o, b), r)| *o += b + r),
+        (None, true) => o.iter_mut().zip(bias).for_each(|(o, b)| *o = (*o + b).max(0.0)),
+        (None, false) => o.iter_mut().zip(bias).for_each(|(o, b)| *o += b),
     }
 }
 
