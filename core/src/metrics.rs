@@ -51,6 +51,13 @@ pub fn mean(xs: &[f64]) -> Option<f64> {
     (!xs.is_empty()).then(|| xs.iter().sum::<f64>() / xs.len() as f64)
 }
 
+/// Sample standard deviation, n − 1 in the denominator (pandas' `std`, numpy's `std(ddof=1)`):
+/// the spread of a score over cross-validation folds. `None` for fewer than two values.
+pub fn sample_std(xs: &[f64]) -> Option<f64> {
+    let m = mean(xs).filter(|_| xs.len() >= 2)?;
+    Some((xs.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (xs.len() - 1) as f64).sqrt())
+}
+
 /// The q-quantile (0 ≤ q ≤ 1) of a sample by linear interpolation between order statistics
 /// (numpy's default `linear` method). `None` for an empty sample.
 pub fn quantile(xs: &[f64], q: f64) -> Option<f64> {
@@ -171,6 +178,15 @@ pub fn false_positive_score(pred: &[f64], human_sign: &[f64]) -> Option<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// [2, 4, 4, 4, 5, 5, 7, 9]: mean 5, squared deviations sum to 32 → √(32/7) with n − 1.
+    #[test]
+    fn sample_std_uses_n_minus_one() {
+        let s = sample_std(&[2.0, 4.0, 4.0, 4.0, 5.0, 5.0, 7.0, 9.0]).unwrap();
+        assert!((s - (32.0_f64 / 7.0).sqrt()).abs() < 1e-12);
+        assert_eq!(sample_std(&[1.0]), None);
+        assert_eq!(sample_std(&[3.0, 3.0]), Some(0.0));
+    }
 
     #[test]
     fn quantile_interpolates_like_numpy() {

@@ -3,10 +3,16 @@
 //! Re-hashes every file, validates `metadata.csv` against the schema, and checks the split
 //! invariants `build` guarantees: no source in two splits, every clean test image with all four
 //! noises, unreliable rows clean and without ω, counts equal to the manifest's.
+//!
+//! A dataset built with the paper's protocol (`split_protocol: paper` in dataset.json) spans
+//! sources across splits on purpose: there the cross-split sources are counted and reported as
+//! expected, not as problems, and the test-set rule reads "a clean test image has all four noises
+//! in the dataset, every noisy copy but its one pool copy in test". A grouped dataset (or one
+//! whose manifest predates the field) that spans a source still fails.
 
 use corridor_schema::dataset::{read_manifest, read_metadata};
 use corridor_schema::image_io::sha256_file;
-use corridor_schema::{Noise, Split};
+use corridor_schema::{Noise, Split, SplitProtocol};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
@@ -16,11 +22,31 @@ pub struct CheckReport {
     pub problems: Vec<String>,
     pub files_hashed: usize,
     pub rows: usize,
+    /// The protocol dataset.json records (grouped when it says nothing).
+    pub protocol: SplitProtocol,
+    /// Sources with images in more than one split (always 0 in an intact grouped dataset).
+    pub cross_split_sources: usize,
+    /// Test images whose source also has an image in train or val: the leak, counted.
+    pub test_images_with_twin_in_training: usize,
+    pub test_images: usize,
 }
 
 impl CheckReport {
     pub fn ok(&self) -> bool {
         self.problems.is_empty()
+    }
+
+    /// What `check` says about the split beyond ok / problems: under the paper's protocol the
+    /// leak is expected and stated with its size; `None` for a grouped dataset.
+    pub fn protocol_note(&self) -> Option<String> {
+        (self.protocol == SplitProtocol::Paper).then(|| {
+            format!(
+                "split protocol `paper` (dataset.json): {} sources span two splits and {} of {} test images have a \
+                 twin of their source in train or val — expected: the paper's image-level random split leaks by \
+                 design (build with --split grouped for a leak-free test set)",
+                self.cross_split_sources, self.test_images_with_twin_in_training, self.test_images
+            )
+        })
     }
 }
 
@@ -70,8 +96,11 @@ pub fn check(dir: &Path) -> CheckReport {
     report.rows = rows.len();
     let at = |i: usize| format!("{}:{}", meta_path.display(), i + 2);
     let mut names = BTreeSet::new();
+    let protocol = manifest.split_protocol;
+    report.protocol = protocol;
     let mut split_of: BTreeMap<&str, (Split, usize)> = BTreeMap::new();
-    let mut noises: BTreeMap<&str, BTreeSet<Noise>> = BTreeMap::new();
+    // Per source: every (noise, split) it has, for the test-set and leak rules below.
+    let mut copies: BTreeMap<&str, Vec<(Noise, Split)>> = BTreeMap::new();
     let mut counts: BTreeMap<String, BTreeMap<String, usize>> = BTreeMap::new();
     for (i, r) in rows.iter().enumerate() {
         if !names.insert(r.file_name.as_str()) {
@@ -81,13 +110,21 @@ pub fn check(dir: &Path) -> CheckReport {
             report.problems.push(format!("{}: `{}` is not listed in dataset.json", at(i), r.file_name));
         }
         match split_of.get(r.source_id.as_str()) {
-            Some(&(s, first)) if s != r.split => report.problems.push(format!(
-                "{}: source `{}` is in split {} here and in split {s} at line {} (a leak)",
-                at(i),
-                r.source_id,
-                r.split,
-                first + 2
-            )),
+            // The paper's protocol spans sources over train / val / test by design, but an
+            // unreliable source is never split (it has one clean image and no ω).
+            Some(&(s, first))
+                if s != r.split
+                    && (protocol == SplitProtocol::Grouped || s == Split::Unreliable || r.split == Split::Unreliable) =>
+            {
+                report.problems.push(format!(
+                    "{}: source `{}` is in split {} here and in split {s} at line {} (a leak{})",
+                    at(i),
+                    r.source_id,
+                    r.split,
+                    first + 2,
+                    if protocol == SplitProtocol::Grouped { "; dataset.json says split_protocol grouped" } else { "" }
+                ))
+            }
             Some(_) => {}
             None => {
                 split_of.insert(&r.source_id, (r.split, i));
@@ -99,15 +136,37 @@ pub fn check(dir: &Path) -> CheckReport {
         if r.split == Split::Unreliable && (r.omega.is_some() || r.noise != Noise::Clean) {
             report.problems.push(format!("{}: unreliable rows are clean and have no omega", at(i)));
         }
-        noises.entry(&r.source_id).or_default().insert(r.noise);
+        copies.entry(&r.source_id).or_default().push((r.noise, r.split));
         *counts.entry(r.split.to_string()).or_default().entry(r.noise.to_string()).or_default() += 1;
     }
-    for (id, (split, first)) in &split_of {
-        let have = &noises[id];
-        if *split == Split::Test && have.contains(&Noise::Clean) {
-            for n in Noise::NOISY.iter().filter(|n| !have.contains(n)) {
+    for (id, (_, first)) in &split_of {
+        let have = &copies[id];
+        let clean_in_test = have.contains(&(Noise::Clean, Split::Test));
+        // Every clean test image has all four noises: in test under the grouped protocol (its
+        // source sits in one split, checked above); under the paper's, all but the one pool copy
+        // (drawn on its own, maybe into train) are in test.
+        let missing: Vec<Noise> = Noise::NOISY.into_iter().filter(|n| !have.iter().any(|c| c.0 == *n)).collect();
+        if clean_in_test {
+            for n in missing {
                 report.problems.push(format!("{}: test source `{id}` has no {n} copy", at(*first)));
             }
+            let outside = have.iter().filter(|(n, s)| *n != Noise::Clean && *s != Split::Test).count();
+            if protocol == SplitProtocol::Paper && outside > 1 {
+                report.problems.push(format!(
+                    "{}: test source `{id}` has {outside} noisy copies outside test (the paper protocol puts all \
+                     but its one pool copy in test)",
+                    at(*first)
+                ));
+            }
+        }
+        let splits: BTreeSet<Split> = have.iter().map(|c| c.1).collect();
+        if splits.len() > 1 {
+            report.cross_split_sources += 1;
+        }
+        let in_test = have.iter().filter(|c| c.1 == Split::Test).count();
+        report.test_images += in_test;
+        if splits.contains(&Split::Train) || splits.contains(&Split::Val) {
+            report.test_images_with_twin_in_training += in_test;
         }
     }
     if counts != manifest.counts {

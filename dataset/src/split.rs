@@ -1,4 +1,4 @@
-//! Leak-free, stratified splits (DESIGN §3, §7).
+//! Leak-free, stratified splits (DESIGN §3, §7) — and, beside them, the paper's leaky one.
 //!
 //! The unit of splitting is the *source* image: its clean copy and every noisy copy share one
 //! split, so a blurred twin of a test image never sits in training (the paper's random split over
@@ -7,9 +7,13 @@
 //! stratum goes to the held-out set — so test and validation cover the whole steering range in the
 //! same proportions as training. Which source of a stratum is picked is decided by a hash of
 //! (seed, source id), so the result is a pure function of the seed and the set of sources.
+//!
+//! [`assign_images`] is the paper's protocol (§II-B, `--split paper`): every image file — clean or
+//! noisy — is drawn on its own, so the noisy twin of a test image usually lands in train. It
+//! exists to measure what that leak is worth, never as the default.
 
 use corridor_augment::seed::item_rng;
-use corridor_schema::Split;
+use corridor_schema::{Split, SplitProtocol};
 use rand::RngCore;
 use std::collections::BTreeMap;
 
@@ -22,11 +26,14 @@ pub struct SplitConfig {
     pub val_share: f64,
     /// Number of cross-validation folds over train + val (none when `None`).
     pub folds: Option<u32>,
+    /// Grouped by source ([`assign`], the default) or the paper's image-level split
+    /// ([`assign_images`]).
+    pub protocol: SplitProtocol,
 }
 
 impl Default for SplitConfig {
     fn default() -> Self {
-        SplitConfig { seed: 0, test_share: 0.1, val_share: 0.1, folds: None }
+        SplitConfig { seed: 0, test_share: 0.1, val_share: 0.1, folds: None, protocol: SplitProtocol::Grouped }
     }
 }
 
@@ -108,6 +115,42 @@ pub fn assign(sources: &[(String, f64)], cfg: &SplitConfig) -> BTreeMap<String, 
     out
 }
 
+/// The paper's image-level random split (§II-B): each file of `files` (clean and noisy images
+/// alike) is ranked by a hash of (seed, file name) — a uniformly random permutation — and the
+/// first round(n · test share) files are test, the next round((n − n_test) · val share) val, the
+/// rest train. Nothing keeps an image with its source: that is the point. With folds, train + val
+/// are ranked by a second hash and dealt round-robin, so fold sizes differ by at most one.
+/// A pure function of the seed and the set of names (not their order). Names must be unique.
+pub fn assign_images(files: &[String], cfg: &SplitConfig) -> BTreeMap<String, Assignment> {
+    let mut ranked: Vec<(u64, &str)> = files.iter().map(|f| (key(cfg.seed, f, "paper-split"), f.as_str())).collect();
+    ranked.sort();
+    let n = ranked.len();
+    let n_test = (n as f64 * cfg.test_share).round() as usize;
+    let n_val = ((n - n_test) as f64 * cfg.val_share).round() as usize;
+    let mut out = BTreeMap::new();
+    for (i, (_, f)) in ranked.iter().enumerate() {
+        let split = if i < n_test {
+            Split::Test
+        } else if i < n_test + n_val {
+            Split::Val
+        } else {
+            Split::Train
+        };
+        out.insert(f.to_string(), Assignment { split, fold: None });
+    }
+    if let Some(k) = cfg.folds {
+        let mut rest: Vec<(u64, &str)> =
+            ranked[n_test..].iter().map(|(_, f)| (key(cfg.seed, f, "paper-fold"), *f)).collect();
+        rest.sort();
+        for (rank, (_, f)) in rest.into_iter().enumerate() {
+            if let Some(a) = out.get_mut(f) {
+                a.fold = Some((rank % k as usize) as u32);
+            }
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -168,6 +211,55 @@ mod tests {
         }
         assert_eq!(per_fold.iter().sum::<usize>(), 450);
         assert!(per_fold.iter().all(|&c| c == 90), "{per_fold:?}");
+    }
+
+    fn files(n: usize) -> Vec<String> {
+        (0..n).map(|i| format!("images/img_{i:04}__{}.png", if i % 2 == 0 { "clean" } else { "motion" })).collect()
+    }
+
+    #[test]
+    fn paper_split_has_the_same_shares_per_image() {
+        let a = assign_images(&files(1000), &SplitConfig { protocol: SplitProtocol::Paper, ..Default::default() });
+        let count = |s: Split| a.values().filter(|x| x.split == s).count();
+        assert_eq!((count(Split::Train), count(Split::Val), count(Split::Test)), (810, 90, 100));
+    }
+
+    /// Image by image: of 500 (clean, noisy) pairs, the chance that both land in test is about
+    /// 1 %, that exactly one does about 18 % — so most test images have their twin outside test,
+    /// which is the paper's leak. (Independent draws: expect ≈ 90 split pairs and ≈ 5 joined.)
+    #[test]
+    fn paper_split_separates_twins() {
+        let f = files(1000);
+        let a = assign_images(&f, &SplitConfig { seed: 4, ..Default::default() });
+        let pairs = f.chunks(2).map(|p| (a[&p[0]].split == Split::Test, a[&p[1]].split == Split::Test));
+        let (mut one, mut both) = (0, 0);
+        for (c, n) in pairs {
+            one += usize::from(c != n);
+            both += usize::from(c && n);
+        }
+        assert!((60..=120).contains(&one) && both <= 15, "one {one}, both {both}");
+    }
+
+    #[test]
+    fn paper_split_is_deterministic_order_free_and_folds_balance() {
+        let mut f = files(203);
+        let cfg = SplitConfig { seed: 2, folds: Some(4), ..Default::default() };
+        let a = assign_images(&f, &cfg);
+        f.reverse();
+        assert_eq!(assign_images(&f, &cfg), a);
+        assert_ne!(assign_images(&f, &SplitConfig { seed: 3, ..cfg.clone() }), a);
+        let mut per_fold = [0usize; 4];
+        for x in a.values() {
+            match (x.split, x.fold) {
+                (Split::Test, None) => {}
+                (Split::Train | Split::Val, Some(k)) => per_fold[k as usize] += 1,
+                other => panic!("unexpected {other:?}"),
+            }
+        }
+        // 203 files: 20 test, 183 over four folds → 46, 46, 46, 45.
+        let mut sorted = per_fold;
+        sorted.sort();
+        assert_eq!(sorted, [45, 46, 46, 46]);
     }
 
     #[test]

@@ -10,11 +10,13 @@
 //!
 //! The flow: `infer` runs the CNN and TVS over every test and unreliable image →
 //! [`score::ImageResult`]s; `score` turns them (and the human judgments, `unreliable`) into a
-//! [`corridor_schema::MetricsFile`]; [`crate::report::write`] draws and writes the report.
+//! [`corridor_schema::MetricsFile`]; [`crate::report::write`] draws and writes the report;
+//! [`predictions`] writes the per-image results beside it (predictions.csv).
 
 pub mod ground_truth;
 pub mod infer;
 pub mod judgments;
+pub mod predictions;
 pub mod report;
 pub mod score;
 pub mod unreliable;
@@ -91,6 +93,7 @@ pub fn evaluate(
     });
     let report_html = crate::report::write(out, &metrics, &inferred.results, &strip)
         .with_context(|| format!("writing the report into {}", out.display()))?;
+    predictions::write(&out.join("predictions.csv"), &inferred.results, &metadata, ctx.lambda)?;
     Ok(EvalOutcome { report_html, metrics })
 }
 

@@ -74,7 +74,8 @@ pub struct MetadataRow {
     pub file_name: String,
     /// Clockwise-positive ω (rad/s); empty for the `unreliable` split.
     pub omega: Option<f64>,
-    /// The clean source image this row derives from; a source never spans two splits.
+    /// The clean source image this row derives from. Under the grouped protocol (the default) a
+    /// source never spans two splits; under the paper's it may ([`SplitProtocol`]).
     pub source_id: String,
     pub noise: Noise,
     /// The noise's parameters as a JSON object (`{}` for clean).
@@ -118,6 +119,34 @@ pub struct AugmentRow {
 
 pub const AUGMENT_COLUMNS: &[&str] = &["file_name", "source_id", "noise", "noise_params", "omega"];
 
+/// How `corridor build` assigned images to train / val / test (DESIGN §3, §6).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SplitProtocol {
+    /// By source image, stratified by ω: a noisy copy always sits with its clean source, so no
+    /// twin of a test image is trained on (ours; the default).
+    #[default]
+    Grouped,
+    /// The paper's (§II-B): every clean and noisy image drawn into train / val / test on its own,
+    /// so a noisy twin of a test image may sit in train — a leak, kept to reproduce the paper.
+    Paper,
+}
+
+impl SplitProtocol {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            SplitProtocol::Grouped => "grouped",
+            SplitProtocol::Paper => "paper",
+        }
+    }
+}
+
+impl fmt::Display for SplitProtocol {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// `dataset.json`: what was built, from what, and the checksum of every file.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct DatasetManifest {
@@ -125,6 +154,9 @@ pub struct DatasetManifest {
     pub seed: u64,
     pub profile: String,
     pub tool_version: String,
+    /// How the images were split; `grouped` when absent (manifests written before the field).
+    #[serde(default)]
+    pub split_protocol: SplitProtocol,
     /// split → noise → number of images.
     pub counts: BTreeMap<String, BTreeMap<String, usize>>,
     /// path relative to the dataset folder → lowercase hex sha256.
@@ -168,6 +200,26 @@ mod tests {
         let text = std::fs::read_to_string(&p).unwrap();
         assert!(text.starts_with("file_name,omega,source_id,noise,noise_params,split,fold\n"), "{text}");
         assert_eq!(read_metadata(&p).unwrap(), rows);
+    }
+
+    /// A manifest written before `split_protocol` existed reads as grouped; a paper one keeps its
+    /// protocol through a round trip; an unknown protocol is an error naming the field's value.
+    #[test]
+    fn split_protocol_defaults_to_grouped_and_round_trips() {
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("dataset.json");
+        let old = r#"{"schema_version":1,"seed":3,"profile":"paper","tool_version":"0.1.0","counts":{},"files":{}}"#;
+        std::fs::write(&p, old).unwrap();
+        let m = read_manifest(&p).unwrap();
+        assert_eq!((m.seed, m.split_protocol), (3, SplitProtocol::Grouped));
+        let paper = DatasetManifest { split_protocol: SplitProtocol::Paper, ..m };
+        let json = serde_json::to_string(&paper).unwrap();
+        assert!(json.contains(r#""split_protocol":"paper""#), "{json}");
+        std::fs::write(&p, &json).unwrap();
+        assert_eq!(read_manifest(&p).unwrap(), paper);
+        std::fs::write(&p, json.replace(r#""split_protocol":"paper""#, r#""split_protocol":"random""#)).unwrap();
+        let err = read_manifest(&p).unwrap_err().to_string();
+        assert!(err.contains("random"), "{err}");
     }
 
     #[test]

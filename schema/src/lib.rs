@@ -6,6 +6,7 @@
 //! `trainer` never depend on the root package (DESIGN §5).
 
 pub mod annotation;
+pub mod cv;
 pub mod dataset;
 pub mod error;
 pub mod image_io;
@@ -13,10 +14,11 @@ pub mod io;
 pub mod judgment;
 pub mod labels;
 pub mod metrics;
+pub mod predictions;
 pub mod truth;
 
 pub use annotation::{AnnotationRecord, Intrinsics, Marks, Op, Segments, Status, read_journal};
-pub use dataset::{AugmentRow, DatasetManifest, MetadataRow, Noise, Split};
+pub use dataset::{AugmentRow, DatasetManifest, MetadataRow, Noise, Split, SplitProtocol};
 pub use error::{Located, SchemaError};
 pub use judgment::{Choice, JudgmentRow};
 pub use labels::LabelRow;

@@ -5,6 +5,7 @@ use super::augment::NoiseArgs;
 use anyhow::Result;
 use corridor_dataset::build::{BuildOptions, build};
 use corridor_dataset::split::SplitConfig;
+use corridor_schema::SplitProtocol;
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -17,9 +18,18 @@ Splits are by source image (a noisy copy always sits with its clean source) and 
 the default is the paper's 90/10 then 10 % of train for validation. Test images get all four \
 noises, train/val images one seeded noise; unreliable images go to split `unreliable` with no ω. \
 Unreadable images are named in the summary and skipped; the rest is built.\n\n\
+--split paper reproduces the paper's protocol (§II-B) instead, to measure what it is worth: every \
+source still gets its clean image and its one seeded noise (the paper's clean + noisy pool), and \
+each of those image files is drawn into test / val / train on its own, by a hash of (seed, file \
+name), with the same shares (10 % test, then 10 % of the rest val). A noisy twin of a test image \
+therefore usually sits in train: the dataset leaks by design, dataset.json records split_protocol \
+paper and `corridor check` reports the leak as expected. For full per-noise test sets, a source \
+whose clean image drew test also gets its other three noises in test. With --folds, the folds are \
+dealt per image too.\n\n\
 The dataset is written to OUT.tmp-<pid> and renamed at the end; an existing OUT is only replaced \
 with --force.\n\nExample:\n  corridor build sample_data --out runs/dataset --seed 1\n  \
-corridor check runs/dataset")]
+corridor check runs/dataset\n  \
+corridor build sample_data --out runs/paper-split --split paper   # the paper's leaky protocol")]
 pub struct Args {
     /// Source folder: images/, annotations.jsonl [, judgments.csv]
     pub source_dir: PathBuf,
@@ -40,6 +50,10 @@ pub struct Args {
     /// Also assign K cross-validation folds over train + val (the `fold` column)
     #[arg(long)]
     pub folds: Option<u32>,
+    /// How to split: `grouped` (by source image, leak-free) or `paper` (each image on its own, as
+    /// the paper did: noisy twins of test images land in train)
+    #[arg(long, value_enum, default_value = "grouped")]
+    pub split: SplitArg,
     /// Replace OUT if it exists
     #[arg(long)]
     pub force: bool,
@@ -49,18 +63,49 @@ pub struct Args {
     pub noise: NoiseArgs,
 }
 
+/// The split protocol on the command line (maps onto [`SplitProtocol`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum SplitArg {
+    /// By source image, stratified by ω: no twin of a test image is trained on
+    Grouped,
+    /// The paper's image-level random split: noisy twins of test images land in train
+    Paper,
+}
+
+impl From<SplitArg> for SplitProtocol {
+    fn from(s: SplitArg) -> SplitProtocol {
+        match s {
+            SplitArg::Grouped => SplitProtocol::Grouped,
+            SplitArg::Paper => SplitProtocol::Paper,
+        }
+    }
+}
+
 pub fn run(a: Args) -> Result<ExitCode> {
     let opts = BuildOptions {
         profile: a.profile.profile().map_err(anyhow::Error::msg)?,
         intrinsics: a.profile.intrinsics().map_err(anyhow::Error::msg)?,
-        split: SplitConfig { seed: a.seed, test_share: a.test_share, val_share: a.val_share, folds: a.folds },
+        split: SplitConfig {
+            seed: a.seed,
+            test_share: a.test_share,
+            val_share: a.val_share,
+            folds: a.folds,
+            protocol: a.split.into(),
+        },
         noise: a.noise.config()?,
         force: a.force,
         progress: true,
+        all_noises: false,
     };
     let t = Instant::now();
     let summary = a.threads.pool()?.install(|| build(&a.source_dir, &a.out, &opts))?;
     eprint!("{}", summary.render());
+    if opts.split.protocol == SplitProtocol::Paper {
+        let c = corridor_dataset::check::check(&a.out);
+        if let Some(note) = c.protocol_note() {
+            eprintln!("{note}");
+        }
+    }
     eprintln!("built in {:.1} s", t.elapsed().as_secs_f64());
     Ok(ExitCode::SUCCESS)
 }

@@ -11,6 +11,7 @@ mod augment;
 mod bench;
 mod build;
 mod check;
+mod cv;
 mod deep_feature;
 mod drive;
 mod eval;
@@ -53,6 +54,8 @@ pub enum Command {
     Build(build::Args),
     /// Verify a dataset's checksums, schema and split integrity
     Check(check::Args),
+    /// K-fold cross-validation (paper §II-C): K trainings, each scored on its held-out fold
+    Cv(cv::Args),
     /// Throughput of a stage on this machine (img/s)
     Bench(bench::Args),
     /// Render synthetic corridors with exact VP, median line, edges and ω
@@ -81,6 +84,7 @@ pub fn main() -> ExitCode {
         Command::Augment(a) => augment::run(a),
         Command::Build(a) => build::run(a),
         Command::Check(a) => check::run(a),
+        Command::Cv(a) => cv::run(a),
         Command::Bench(a) => bench::run(a),
         Command::Synth(a) => synth::run(a),
         Command::Drive(a) => drive::run(a),

@@ -32,7 +32,7 @@ pub fn escape(s: &str) -> String {
 
 /// A number to `digits` decimals; `—` when undefined. A value that rounds to zero prints
 /// without a sign (no "-0.000").
-fn num(v: Option<f64>, digits: usize) -> String {
+pub(crate) fn num(v: Option<f64>, digits: usize) -> String {
     match v {
         Some(v) => unsigned_zero(format!("{v:.digits$}")),
         None => "—".into(),
@@ -43,11 +43,11 @@ fn unsigned_zero(s: String) -> String {
     if s.starts_with('-') && s[1..].chars().all(|c| c == '0' || c == '.') { s[1..].to_string() } else { s }
 }
 
-fn pct(v: Option<f64>) -> String {
+pub(crate) fn pct(v: Option<f64>) -> String {
     v.map(|v| format!("{:.2} %", v * 100.0)).unwrap_or_else(|| "—".into())
 }
 
-fn with_ci(v: Option<f64>, ci: Option<[f64; 2]>, digits: usize) -> String {
+pub(crate) fn with_ci(v: Option<f64>, ci: Option<[f64; 2]>, digits: usize) -> String {
     match (v, ci) {
         (Some(v), Some([a, b])) => {
             format!("{}<br><small>[{}, {}]</small>", num(Some(v), digits), num(Some(a), digits), num(Some(b), digits))
@@ -68,7 +68,7 @@ fn regression_cells(r: Option<&Regression>) -> String {
     }
 }
 
-const STYLE: &str = "body{font-family:system-ui,'DejaVu Sans',sans-serif;margin:24px auto;max-width:1200px;\
+pub(crate) const STYLE: &str = "body{font-family:system-ui,'DejaVu Sans',sans-serif;margin:24px auto;max-width:1200px;\
 color:#222;line-height:1.4}h1{margin-bottom:4px}h2{margin-top:32px;border-bottom:1px solid #ccc}\
 table{border-collapse:collapse;margin:8px 0;font-size:13px}td,th{border:1px solid #ccc;padding:4px 8px;text-align:right}td{white-space:nowrap}\
 th{background:#f3f3f3}td:first-child,th:first-child{text-align:left}small{color:#666}\
@@ -76,7 +76,7 @@ th{background:#f3f3f3}td:first-child,th:first-child{text-align:left}small{color:
 figcaption{font-size:13px;color:#444;max-width:720px}.key{font-size:20px}\
 .sw{display:inline-block;width:14px;height:14px;vertical-align:middle;border:1px solid #333}";
 
-fn figure(out: &mut String, f: &Figure) {
+pub(crate) fn figure(out: &mut String, f: &Figure) {
     let _ = write!(
         out,
         "<figure><img alt=\"{}\" src=\"data:image/png;base64,{}\"><figcaption><b>{}</b> {}</figcaption></figure>",

@@ -2,6 +2,7 @@
 //! (imageproc), and a self-contained report.html, all written next to metrics.json.
 
 pub mod arrows;
+pub mod folds;
 pub mod html;
 pub mod loss_curve;
 pub mod plots;

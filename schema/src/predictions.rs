@@ -1,0 +1,105 @@
+//! `predictions.csv`: one row per evaluated image, written by `corridor eval` (and each fold of
+//! `corridor cv`) next to metrics.json, so every number of the report can be recomputed with no
+//! code of ours (pandas + scikit-learn: `tests/interop/predictions_check.py` does exactly that).
+
+use crate::dataset::{Noise, Split};
+use crate::error::SchemaError;
+use serde::{Deserialize, Serialize};
+use std::path::Path;
+
+/// One evaluated image (test or unreliable split). Empty cells are undefined values: no label
+/// (unreliable images), no TVS answer (NIL), no pixel position (labels not in paper units).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PredictionRow {
+    /// As in metadata.csv (relative to the dataset folder).
+    pub file_name: String,
+    pub source_id: String,
+    pub split: Split,
+    pub noise: Noise,
+    /// The label, rad/s clockwise-positive; empty on unreliable images.
+    pub omega_true: Option<f64>,
+    pub omega_cnn: f64,
+    /// TVS's ω; empty when it returned NIL.
+    pub omega_tvs: Option<f64>,
+    /// `ok` (VP and median line found), `nil`, or another status the TVS reports.
+    pub tvs_status: String,
+    /// Why TVS returned NIL; empty otherwise.
+    pub tvs_reason: String,
+    /// The vanishing point's u in the image's pixels: the ground truth, where it comes from
+    /// (`labels`: the annotated VP, `deep_feature`: the label's ω through eq. 9), the CNN's (its ω
+    /// through eq. 9) and TVS's own VP — the columns metrics.json's `x_v` errors are made of.
+    pub x_v_true_px: Option<f64>,
+    pub x_v_true_from: String,
+    pub x_v_cnn_px: Option<f64>,
+    pub x_v_tvs_px: Option<f64>,
+}
+
+pub const PREDICTION_COLUMNS: &[&str] = &[
+    "file_name",
+    "source_id",
+    "split",
+    "noise",
+    "omega_true",
+    "omega_cnn",
+    "omega_tvs",
+    "tvs_status",
+    "tvs_reason",
+    "x_v_true_px",
+    "x_v_true_from",
+    "x_v_cnn_px",
+    "x_v_tvs_px",
+];
+
+/// Read predictions.csv, rejecting any other column set.
+pub fn read_predictions(path: &Path) -> Result<Vec<PredictionRow>, SchemaError> {
+    crate::io::read_csv(path, PREDICTION_COLUMNS)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trip_with_empty_cells_and_exact_floats() {
+        let rows = vec![
+            PredictionRow {
+                file_name: "images/a__clean.png".into(),
+                source_id: "a".into(),
+                split: Split::Test,
+                noise: Noise::Clean,
+                omega_true: Some(0.1 + 0.2),
+                omega_cnn: -1.0 / 3.0,
+                omega_tvs: None,
+                tvs_status: "nil".into(),
+                tvs_reason: "no consistent VP".into(),
+                x_v_true_px: Some(112.5),
+                x_v_true_from: "labels".into(),
+                x_v_cnn_px: Some(100.0),
+                x_v_tvs_px: None,
+            },
+            PredictionRow {
+                file_name: "images/u__clean.png".into(),
+                source_id: "u".into(),
+                split: Split::Unreliable,
+                noise: Noise::Clean,
+                omega_true: None,
+                omega_cnn: 0.25,
+                omega_tvs: Some(0.5),
+                tvs_status: "ok".into(),
+                tvs_reason: String::new(),
+                x_v_true_px: None,
+                x_v_true_from: String::new(),
+                x_v_cnn_px: None,
+                x_v_tvs_px: Some(300.0),
+            },
+        ];
+        let dir = tempfile::tempdir().unwrap();
+        let p = dir.path().join("predictions.csv");
+        crate::io::write_csv_atomic(&p, &rows).unwrap();
+        let text = std::fs::read_to_string(&p).unwrap();
+        assert!(text.starts_with(&(PREDICTION_COLUMNS.join(",") + "\n")), "{text}");
+        // Floats print as the shortest string that reads back to the same f64.
+        assert!(text.contains(",0.30000000000000004,-0.3333333333333333,,nil,"), "{text}");
+        assert_eq!(read_predictions(&p).unwrap(), rows);
+    }
+}
