@@ -1,0 +1,98 @@
+#!/usr/bin/env python3
+"""Recompute metrics.json from predictions.csv with pandas + scikit-learn, no code of ours.
+
+Usage: python3 tests/interop/predictions_check.py REPORT_DIR
+REPORT_DIR is what `corridor eval --out` (or a `corridor cv` fold's report/) wrote. For every test
+set of metrics.json: n, the CNN's R² / MAE / RMSE, TVS's NIL rate and reasons, TVS and the CNN on
+the images TVS answered, TVS with NIL = straight, and the x_v pixel errors; on the unreliable
+split, the image count and TVS's NIL rate. Prints one JSON line; exits non-zero on any mismatch.
+"""
+import json
+import math
+import os
+import sys
+
+import numpy as np
+import pandas as pd
+from sklearn.metrics import mean_absolute_error, mean_squared_error, r2_score
+
+
+def close(a, b, what):
+    if a is None or b is None:
+        assert a is None and b is None, (what, a, b)
+        return
+    assert math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12), (what, a, b)
+
+
+def regression(truth, pred):
+    """R² (None for a constant truth, as metrics.json has it), MAE, RMSE, n."""
+    r2 = None if np.ptp(truth) == 0 else float(r2_score(truth, pred))
+    return {
+        "n": len(truth),
+        "r2": r2,
+        "mae": float(mean_absolute_error(truth, pred)),
+        "rmse": math.sqrt(mean_squared_error(truth, pred)),
+    }
+
+
+def check_regression(got, want, what):
+    assert got["n"] == want["n"], (what, got["n"], want["n"])
+    for k in ("r2", "mae", "rmse"):
+        close(got[k], want[k], f"{what}.{k}")
+
+
+def mean_or_none(s):
+    return None if len(s) == 0 else float(s.mean())
+
+
+def main(report):
+    p = pd.read_csv(os.path.join(report, "predictions.csv"), keep_default_na=False, na_values=[""])
+    with open(os.path.join(report, "metrics.json")) as f:
+        m = json.load(f)
+    checked = []
+    for t in m["test_sets"]:
+        d = p[(p["split"] == "test") & (p["noise"] == t["noise"]) & p["omega_true"].notna()]
+        assert len(d) == t["n_images"], (t["noise"], len(d), t["n_images"])
+        check_regression(regression(d["omega_true"], d["omega_cnn"]), t["cnn"], f"{t['noise']}.cnn")
+
+        tvs = t["tvs"]
+        answered = d[d["omega_tvs"].notna()]
+        nil = d[d["omega_tvs"].isna()]
+        close(len(nil) / len(d), tvs["nil_rate"], f"{t['noise']}.tvs.nil_rate")
+        assert nil["tvs_reason"].value_counts().to_dict() == tvs["nil_reasons"], (nil["tvs_reason"], tvs)
+        if len(answered):
+            a = answered
+            check_regression(regression(a["omega_true"], a["omega_tvs"]), tvs["answered"], "tvs.answered")
+            check_regression(regression(a["omega_true"], a["omega_cnn"]), tvs["cnn_on_answered"], "cnn_on_answered")
+        else:
+            assert tvs["answered"] is None and tvs["cnn_on_answered"] is None
+        straight = regression(d["omega_true"], d["omega_tvs"].fillna(0.0))["r2"]
+        close(straight, tvs["r2_nil_as_straight"], "r2_nil_as_straight")
+
+        x = t["x_v"]
+        both = d[d["x_v_true_px"].notna() & d["x_v_cnn_px"].notna()]
+        cnn_err = (both["x_v_cnn_px"] - both["x_v_true_px"]).abs()
+        assert len(cnn_err) == x["n"], (len(cnn_err), x["n"])
+        close(mean_or_none(cnn_err), x["cnn_mae_px"], "x_v.cnn_mae_px")
+        close(None if len(cnn_err) == 0 else float(np.median(cnn_err)), x["cnn_median_px"], "x_v.cnn_median_px")
+        tv = d[d["x_v_tvs_px"].notna() & d["x_v_true_px"].notna()]
+        tvs_err = (tv["x_v_tvs_px"] - tv["x_v_true_px"]).abs()
+        close(mean_or_none(tvs_err), x["tvs_mae_px"], "x_v.tvs_mae_px")
+        close(None if len(tvs_err) == 0 else float(np.median(tvs_err)), x["tvs_median_px"], "x_v.tvs_median_px")
+        same = tv[tv["x_v_cnn_px"].notna()]
+        close(mean_or_none((same["x_v_cnn_px"] - same["x_v_true_px"]).abs()), x["cnn_mae_px_on_tvs_answered"], "x_v.same")
+        froms = set(d["x_v_true_from"].dropna())
+        if froms:
+            assert froms == {x["ground_truth"]}, (froms, x["ground_truth"])
+        checked.append({"noise": t["noise"], "n": len(d), "r2": t["cnn"]["r2"]})
+
+    u = m.get("unreliable")
+    if u is not None:
+        d = p[p["split"] == "unreliable"]
+        assert len(d) == u["n_images"], (len(d), u["n_images"])
+        close(float(d["omega_tvs"].isna().mean()), u["tvs_nil_rate"], "unreliable.tvs_nil_rate")
+    print(json.dumps({"rows": len(p), "test_sets": checked}))
+
+
+if __name__ == "__main__":
+    main(sys.argv[1])
