@@ -6,9 +6,11 @@
 //! - Decode + augment: every source is decoded once and written as its clean copy plus the one
 //!   noise seeded from (seed, source id) — the paper's protocol for train/val. An unreadable image
 //!   is named in the summary and skipped.
-//! - Split: the readable reliable sources, by source image, stratified by ω ([`crate::split`]).
-//!   Test sources are decoded again for the other three noises, so the test split holds the clean
-//!   image + all four noises of each test source (a full test set per noise).
+//! - Split: the readable reliable sources, by source image, stratified by ω ([`crate::split`]);
+//!   or, with the paper's protocol, every written image (clean + its seeded noise) on its own
+//!   ([`crate::split::assign_images`]). Sources whose clean image is in test are decoded again
+//!   for the other three noises, which follow the clean image's split, so the test split holds
+//!   the clean image + all four noises of each test source (a full test set per noise).
 //! - Export: flat `images/<source>__<noise>.png` (PNG, fast settings), `metadata.csv`
 //!   (Hugging Face `imagefolder`: `file_name` first), `dataset.json` (counts + sha256 of every
 //!   file). Everything is written into `DATASET.tmp-<pid>` and renamed at the end, so a crash or
@@ -16,7 +18,7 @@
 //!
 //! Every output is a pure function of (source, seed, options): any `--threads` gives the same bytes.
 
-use crate::split::{Assignment, SplitConfig, assign};
+use crate::split::{Assignment, SplitConfig, assign, assign_images};
 use anyhow::{Context, Result, bail};
 use corridor_augment::pipeline::{augment_noises, file_stem_of, output_name, source_id_of};
 use corridor_augment::seed::choose_noise;
@@ -24,7 +26,7 @@ use corridor_augment::{NoiseConfig, NoiseParams, encode_png_fast};
 use corridor_core::control::LabelProfile;
 use corridor_core::label::label_journal;
 use corridor_schema::image_io::{load_rgb, sha256_hex};
-use corridor_schema::{DatasetManifest, Intrinsics, MetadataRow, Noise, SCHEMA_VERSION, Split, Status};
+use corridor_schema::{DatasetManifest, Intrinsics, MetadataRow, Noise, SCHEMA_VERSION, Split, SplitProtocol, Status};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::collections::{BTreeMap, BTreeSet};
@@ -42,6 +44,9 @@ pub struct BuildOptions {
     pub force: bool,
     /// Draw progress bars on stderr.
     pub progress: bool,
+    /// Give every reliable source all four noises, not only the test sources (`corridor cv`:
+    /// each fold is held out once, so each needs a full test set per noise).
+    pub all_noises: bool,
 }
 
 /// What a build produced and what it left out.
@@ -170,26 +175,40 @@ pub fn build(source: &Path, out: &Path, opts: &BuildOptions) -> Result<BuildSumm
             }
         }
 
-        // 3. Split the readable reliable sources by ω; an unreadable image never takes a test slot.
+        // 3. Split the readable reliable sources by ω (or, the paper's protocol, each written image
+        //    on its own); an unreadable image never takes a test slot.
         let reliable: Vec<(String, f64)> = ok.iter().filter_map(|s| s.omega.map(|w| (s.id.clone(), w))).collect();
-        let assignment = assign(&reliable, &opts.split);
+        let grouped = opts.split.protocol == SplitProtocol::Grouped;
+        let assignment = if grouped {
+            assign(&reliable, &opts.split)
+        } else {
+            let files: Vec<String> =
+                rows.iter().filter(|r| r.0.split != Split::Unreliable).map(|r| r.0.file_name.clone()).collect();
+            assign_images(&files, &opts.split)
+        };
+        // Where each source's clean image went: its other noises follow it.
+        let mut clean_of: BTreeMap<String, Assignment> = BTreeMap::new();
         for (row, _, _) in &mut rows {
-            if let Some(a) = assignment.get(&row.source_id) {
+            if let Some(a) = assignment.get(if grouped { &row.source_id } else { &row.file_name }) {
                 row.split = a.split;
                 row.fold = a.fold;
+                if row.noise == Noise::Clean {
+                    clean_of.insert(row.source_id.clone(), *a);
+                }
             }
         }
 
-        // 4. Test sources: the other three noises, so each noise has a full test set.
-        let test: Vec<&Source> =
-            ok.iter().copied().filter(|s| assignment.get(&s.id).is_some_and(|a| a.split == Split::Test)).collect();
+        // 4. Test sources (every source with `all_noises`): the other three noises, so each noise
+        //    has a full test set.
+        let full = |a: &Assignment| opts.all_noises || a.split == Split::Test;
+        let test: Vec<&Source> = ok.iter().copied().filter(|s| clean_of.get(&s.id).is_some_and(full)).collect();
         let test_bar = bar(opts.progress, test.len() as u64, "test set");
         let results: Vec<Result<Written, String>> = test
             .par_iter()
             .map(|s| {
                 let chosen = choose_noise(opts.split.seed, &s.id);
                 let others: Vec<Noise> = Noise::NOISY.into_iter().filter(|n| *n != chosen).collect();
-                let s = Source { assignment: assignment[&s.id], ..(*s).clone() };
+                let s = Source { assignment: clean_of[&s.id], ..(*s).clone() };
                 let r = write_copies(source, &tmp, &s, &others, false, opts);
                 test_bar.inc(1);
                 r
@@ -227,6 +246,7 @@ pub fn build(source: &Path, out: &Path, opts: &BuildOptions) -> Result<BuildSumm
             seed: opts.split.seed,
             profile: opts.profile.name.clone(),
             tool_version: corridor_core::TOOL_VERSION.to_string(),
+            split_protocol: opts.split.protocol,
             counts,
             files,
         };
