@@ -23,27 +23,9 @@ pub enum DeviceArg {
     Wgpu,
 }
 
+/// The hyperparameter and device flags `corridor train` and `corridor cv` share.
 #[derive(Debug, clap::Args)]
-#[command(after_help = "Defaults are the paper's: ResNet-18 at 224×224, MSE, SGD lr 0.005, momentum 0.9 \
-(dampening 0), weight decay 0.005, batch 8, 40 epochs. Reads metadata.csv's train and val rows; writes \
-RUN/config.json, RUN/log.csv, RUN/loss.png, a checkpoint per epoch and RUN/best.bpk (lowest val loss).\n\n\
-Examples:\n  corridor train dataset --out runs/small --model small --epochs 5 --input-size 64\n  \
-corridor train dataset --out runs/paper --weights resnet18_imagenet.safetensors\n  \
-corridor train dataset --out runs/paper --resume          # continue after an interruption\n  \
-corridor train my_photos_dataset --out runs/mine --init models/synth --epochs 5   # fine-tune\n  \
-corridor train dataset --out runs/aug --hflip --jitter 0.3 --saturation 0.3 --hue 0.05 --gamma 0.3 \
---grayscale 0.1 --noise 0.03 --blur 1.5\n  \
-cargo run --release --features cuda -- train dataset --out runs/gpu --device cuda")]
-pub struct Args {
-    /// The dataset folder (metadata.csv, dataset.json, images/), as `corridor build` writes it
-    pub dataset: PathBuf,
-    /// Skip hashing the images before training (metadata, splits and file presence are still
-    /// checked): for huge datasets already verified with `corridor check`
-    #[arg(long)]
-    pub no_verify: bool,
-    /// The run folder to create (or to continue with --resume)
-    #[arg(long)]
-    pub out: PathBuf,
+pub struct TrainFlags {
     #[arg(long, value_enum, default_value = "resnet18")]
     pub model: ModelArg,
     #[arg(long, default_value_t = 40)]
@@ -60,22 +42,12 @@ pub struct Args {
     /// Images are resized to SIZE×SIZE
     #[arg(long, default_value_t = 224)]
     pub input_size: u32,
-    /// Seeds the initial weights, the batch order and the augmentation
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
     /// ImageNet ResNet-18 weights in torchvision names (safetensors; see
     /// trainer/scripts/export_resnet18_safetensors.py). Without it the model starts from scratch.
     #[arg(long)]
     pub weights: Option<PathBuf>,
     #[arg(long, value_enum, default_value = "cpu")]
     pub device: DeviceArg,
-    /// Continue RUN from its last checkpoint (same settings; --epochs may grow)
-    #[arg(long)]
-    pub resume: bool,
-    /// Start from the best weights of another run (same --model and --input-size), e.g. to
-    /// fine-tune a synthetic model on your own annotated photos. Excludes --weights.
-    #[arg(long, value_name = "RUN")]
-    pub init: Option<PathBuf>,
     /// Train-time augmentation: mirror half the images and negate their ω
     #[arg(long)]
     pub hflip: bool,
@@ -100,6 +72,80 @@ pub struct Args {
     /// Train-time augmentation: Gaussian blur, σ from U(0, B) pixels of the input size
     #[arg(long, default_value_t = 0.0, value_name = "B")]
     pub blur: f32,
+}
+
+impl TrainFlags {
+    /// The hyperparameters these flags ask for (seed and `--init` are the caller's).
+    pub fn config(&self, seed: u64) -> TrainConfig {
+        TrainConfig {
+            model: match self.model {
+                ModelArg::Resnet18 => ModelKind::Resnet18,
+                ModelArg::Small => ModelKind::Small,
+            },
+            epochs: self.epochs,
+            batch: self.batch,
+            lr: self.lr,
+            momentum: self.momentum,
+            weight_decay: self.weight_decay,
+            input_size: self.input_size,
+            seed,
+            weights: self.weights.clone(),
+            augment: Augment {
+                hflip: self.hflip,
+                jitter: self.jitter,
+                saturation: self.saturation,
+                hue: self.hue,
+                gamma: self.gamma,
+                grayscale: self.grayscale,
+                noise: self.noise,
+                blur: self.blur,
+            },
+            ..TrainConfig::default()
+        }
+    }
+
+    pub fn device(&self) -> DeviceChoice {
+        match self.device {
+            DeviceArg::Cpu => DeviceChoice::Cpu,
+            DeviceArg::Cuda => DeviceChoice::Cuda,
+            DeviceArg::Wgpu => DeviceChoice::Wgpu,
+        }
+    }
+}
+
+#[derive(Debug, clap::Args)]
+#[command(after_help = "Defaults are the paper's: ResNet-18 at 224×224, MSE, SGD lr 0.005, momentum 0.9 \
+(dampening 0), weight decay 0.005, batch 8, 40 epochs. Reads metadata.csv's train and val rows; writes \
+RUN/config.json, RUN/log.csv, RUN/loss.png, a checkpoint per epoch and RUN/best.bpk (lowest val loss).\n\n\
+Examples:\n  corridor train dataset --out runs/small --model small --epochs 5 --input-size 64\n  \
+corridor train dataset --out runs/paper --weights resnet18_imagenet.safetensors\n  \
+corridor train dataset --out runs/paper --resume          # continue after an interruption\n  \
+corridor train my_photos_dataset --out runs/mine --init models/synth --epochs 5   # fine-tune\n  \
+corridor train dataset --out runs/aug --hflip --jitter 0.3 --saturation 0.3 --hue 0.05 --gamma 0.3 \
+--grayscale 0.1 --noise 0.03 --blur 1.5\n  \
+cargo run --release --features cuda -- train dataset --out runs/gpu --device cuda")]
+pub struct Args {
+    /// The dataset folder (metadata.csv, dataset.json, images/), as `corridor build` writes it
+    pub dataset: PathBuf,
+    /// Skip hashing the images before training (metadata, splits and file presence are still
+    /// checked): for huge datasets already verified with `corridor check`
+    #[arg(long)]
+    pub no_verify: bool,
+    /// The run folder to create (or to continue with --resume)
+    #[arg(long)]
+    pub out: PathBuf,
+    #[command(flatten)]
+    pub train: TrainFlags,
+    /// Seeds the initial weights, the batch order and the augmentation
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Continue RUN from its last checkpoint (same settings; --epochs may grow)
+    #[arg(long)]
+    pub resume: bool,
+    /// Start from the best weights of another run (same --model and --input-size), e.g. to
+    /// fine-tune a synthetic model on your own annotated photos. Excludes --weights.
+    #[arg(long, value_name = "RUN")]
+    pub init: Option<PathBuf>,
     /// No progress bar
     #[arg(long)]
     pub quiet: bool,
@@ -123,41 +169,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
             a.dataset.display()
         );
     }
-    let cfg = TrainConfig {
-        model: match a.model {
-            ModelArg::Resnet18 => ModelKind::Resnet18,
-            ModelArg::Small => ModelKind::Small,
-        },
-        epochs: a.epochs,
-        batch: a.batch,
-        lr: a.lr,
-        momentum: a.momentum,
-        weight_decay: a.weight_decay,
-        input_size: a.input_size,
-        seed: a.seed,
-        weights: a.weights,
-        init: a.init,
-        augment: Augment {
-            hflip: a.hflip,
-            jitter: a.jitter,
-            saturation: a.saturation,
-            hue: a.hue,
-            gamma: a.gamma,
-            grayscale: a.grayscale,
-            noise: a.noise,
-            blur: a.blur,
-        },
-        ..TrainConfig::default()
-    };
-    let ctl = RunControl {
-        resume: a.resume,
-        progress: !a.quiet,
-        device: match a.device {
-            DeviceArg::Cpu => DeviceChoice::Cpu,
-            DeviceArg::Cuda => DeviceChoice::Cuda,
-            DeviceArg::Wgpu => DeviceChoice::Wgpu,
-        },
-    };
+    let cfg = TrainConfig { init: a.init, ..a.train.config(a.seed) };
+    let ctl = RunControl { resume: a.resume, progress: !a.quiet, device: a.train.device() };
     if cfg.weights.is_none() && cfg.init.is_none() && !ctl.resume {
         eprintln!("no --weights: {} starts from random initialisation", cfg.model.as_str());
     }
