@@ -40,6 +40,7 @@ fn record(image: &str, status: Status, vp: Option<[f64; 2]>) -> String {
         intrinsics: None,
         origin: None,
         elapsed_ms: None,
+        partial: None,
         op: Default::default(),
     };
     serde_json::to_string(&r).unwrap()

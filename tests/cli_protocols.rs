@@ -115,8 +115,11 @@ fn paper_split_puts_noisy_twins_of_test_sources_in_train_and_grouped_never_does(
     let count = |s: Split| pool.iter().filter(|r| r.split == s).count();
     assert_eq!((count(Split::Test), count(Split::Val), count(Split::Train)), (12, 11, 97));
     // The leak: test sources with an image in train. Expected ≈ 12 × 0.9; at least a few.
-    let leaky: Vec<&String> =
-        by_source.iter().filter(|(_, s)| s.contains(&Split::Test) && s.contains(&Split::Train)).map(|(k, _)| k).collect();
+    let leaky: Vec<&String> = by_source
+        .iter()
+        .filter(|(_, s)| s.contains(&Split::Test) && s.contains(&Split::Train))
+        .map(|(k, _)| k)
+        .collect();
     assert!(leaky.len() >= 5, "{leaky:?}");
     // Every clean test image still has all four noises (the other three in test).
     for (id, s) in &clean_split {
@@ -147,7 +150,9 @@ fn paper_split_puts_noisy_twins_of_test_sources_in_train_and_grouped_never_does(
 fn pandas_check(report: &Path) {
     let has = Command::new("python3").args(["-c", "import pandas, sklearn"]).output().is_ok_and(|o| o.status.success());
     if !has {
-        eprintln!("SKIP pandas check: python3 with pandas and scikit-learn not available (pip install pandas scikit-learn)");
+        eprintln!(
+            "SKIP pandas check: python3 with pandas and scikit-learn not available (pip install pandas scikit-learn)"
+        );
         return;
     }
     let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/interop/predictions_check.py");
@@ -202,7 +207,8 @@ fn cv_folds_partition_the_sources_resume_and_reproduce_with_pandas() {
     let mut seen: BTreeMap<String, u32> = BTreeMap::new();
     for k in 0..3 {
         let rows = held_out(&out, k);
-        let test: BTreeSet<&str> = rows.iter().filter(|r| r.split == Split::Test).map(|r| r.source_id.as_str()).collect();
+        let test: BTreeSet<&str> =
+            rows.iter().filter(|r| r.split == Split::Test).map(|r| r.source_id.as_str()).collect();
         assert!(rows.iter().filter(|r| r.split != Split::Test).all(|r| !test.contains(r.source_id.as_str())));
         // Held out with all five images each; trained on with clean + one noise.
         assert_eq!(rows.iter().filter(|r| r.split == Split::Test).count(), test.len() * 5);
@@ -287,7 +293,8 @@ fn paper_cv_deals_images_so_held_out_images_have_twins_in_training() {
     let mut twins = 0;
     for k in 0..3 {
         let rows = held_out(&out, k);
-        let train: BTreeSet<&str> = rows.iter().filter(|r| r.split != Split::Test).map(|r| r.source_id.as_str()).collect();
+        let train: BTreeSet<&str> =
+            rows.iter().filter(|r| r.split != Split::Test).map(|r| r.source_id.as_str()).collect();
         for r in rows.iter().filter(|r| r.split == Split::Test) {
             if r.noise == Noise::Clean || corridor_augment::seed::choose_noise(2, &r.source_id) == r.noise {
                 *held.entry(r.file_name.clone()).or_default() += 1;

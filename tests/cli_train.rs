@@ -43,6 +43,7 @@ fn write_manifest(dir: &Path, n_train: usize, n_val: usize) {
         seed: 0,
         profile: "paper".into(),
         tool_version: "test".into(),
+        split_protocol: Default::default(),
         counts,
         files,
     };

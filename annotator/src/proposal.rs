@@ -20,6 +20,9 @@ pub struct Proposal {
     pub sha256: String,
     /// Who proposed it (`tvs`).
     pub by: String,
+    /// TVS found the VP but not the median line (why): the median point is straight below the VP
+    /// and θ_v = 0 is an assumption, not a measurement — the panel says so.
+    pub partial: Option<String>,
 }
 
 impl Proposal {
@@ -34,7 +37,13 @@ impl Proposal {
             Status::Unreliable => ImageState::Unreliable,
             Status::Skipped | Status::Cleared => return None,
         };
-        Some(Proposal { state, edges: r.segments.clone(), sha256: r.sha256.clone(), by: r.annotator.clone() })
+        Some(Proposal {
+            state,
+            edges: r.segments.clone(),
+            sha256: r.sha256.clone(),
+            by: r.annotator.clone(),
+            partial: r.partial.clone(),
+        })
     }
 
     /// Whether this proposal was computed on the file whose hash is `sha256`.

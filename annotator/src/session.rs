@@ -600,6 +600,7 @@ impl Session {
             op,
             origin,
             elapsed_ms: Some(e.active_ms()),
+            partial: None,
         })
     }
 

@@ -230,9 +230,10 @@ impl AnnotateView {
         let ImageState::Annotated(m) = &p.state else { return None };
         let meta = s.current_meta()?;
         let omega = marks_points(m, meta.height).ok().and_then(|(vp, md)| features_of(vp, md, meta, s.profile()).ok());
+        let missing = if p.partial.is_some() { ", θ_v missing" } else { "" };
         let label = match omega {
-            Some((_, w)) => format!("proposal ({}) ω {:+.3} · Enter accepts", p.by, w.0),
-            None => format!("proposal ({}) · Enter accepts", p.by),
+            Some((_, w)) => format!("proposal ({}) ω {:+.3}{missing} · Enter accepts", p.by, w.0),
+            None => format!("proposal ({}){missing} · Enter accepts", p.by),
         };
         Some(ProposalOverlay { label, edges: p.edges.as_ref() })
     }
@@ -452,9 +453,16 @@ impl AnnotateView {
             (ImageState::Annotated(m), Some(meta)) => {
                 let law =
                     marks_points(m, meta.height).ok().and_then(|(vp, md)| features_of(vp, md, meta, s.profile()).ok());
-                match law {
-                    Some((f, w)) => ui.label(format!("Proposal ({}): ω {:+.3}, θ_v {:+.3}", p.by, w.0, f.theta_v)),
-                    None => ui.label(format!("Proposal ({}): no ω (VP outside the frame)", p.by)),
+                match (law, &p.partial) {
+                    (Some((_, w)), Some(why)) => ui.label(format!(
+                        "Proposal ({}): ω {:+.3} from the VP alone — θ_v missing ({why}): the median line is a guess \
+                         straight below the VP; drag its handle",
+                        p.by, w.0
+                    )),
+                    (Some((f, w)), None) => {
+                        ui.label(format!("Proposal ({}): ω {:+.3}, θ_v {:+.3}", p.by, w.0, f.theta_v))
+                    }
+                    (None, _) => ui.label(format!("Proposal ({}): no ω (VP outside the frame)", p.by)),
                 };
             }
             (ImageState::Unreliable, _) => {

@@ -512,6 +512,7 @@ fn write_proposals(dir: &Path, marks: &[(&str, [f64; 2], [f64; 2])]) {
             op: Op::Set,
             origin: None,
             elapsed_ms: None,
+            partial: None,
         };
         text.push_str(&serde_json::to_string(&r).unwrap());
         text.push('\n');
@@ -597,6 +598,29 @@ fn a_proposal_is_accepted_with_enter_edited_by_a_drag_and_replaced_by_clicks() {
         .unwrap();
     assert_eq!(rows.rows.len(), 2, "a.png and b.png; c.png was undone");
     assert!((rows.rows[0].omega - 0.823595).abs() < 2e-6, "{}", rows.rows[0].omega);
+}
+
+#[test]
+fn a_partial_proposal_says_theta_v_is_missing_and_is_accepted_as_it_is() {
+    use corridor_schema::Origin;
+    let dir = tempfile::tempdir().unwrap();
+    make_image(dir.path(), "b.png", 224, 224);
+    // TVS's partial answer: the VP of DESIGN §2's example 2, the median point straight below it.
+    write_proposals(dir.path(), &[("b.png", [70.0, 110.0], [70.0, 224.0])]);
+    let path = dir.path().join(corridor_schema::PROPOSALS_FILE);
+    let mut r: AnnotationRecord = serde_json::from_str(std::fs::read_to_string(&path).unwrap().trim()).unwrap();
+    r.partial = Some("no_floor_wall_pair".into());
+    std::fs::write(&path, serde_json::to_string(&r).unwrap() + "\n").unwrap();
+    let mut h = open(dir.path(), Mode::Annotate);
+    wait_image(&mut h);
+    h.get_by_label_contains("θ_v missing (no_floor_wall_pair)");
+    key(&mut h, Key::Enter);
+    let recs = journal(dir.path());
+    assert_eq!(recs.len(), 1);
+    assert_eq!(recs[0].origin, Some(Origin::Proposal));
+    assert!(close(recs[0].vp.unwrap(), [70.0, 110.0], 1e-6) && close(recs[0].median.unwrap(), [70.0, 224.0], 1e-6));
+    // The journal is the user's: the proposal's `partial` flag does not travel into it.
+    assert_eq!(recs[0].partial, None);
 }
 
 #[test]

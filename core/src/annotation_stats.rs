@@ -283,6 +283,7 @@ mod tests {
             op: Op::Set,
             origin: None,
             elapsed_ms: None,
+            partial: None,
         }
     }
 

@@ -122,7 +122,9 @@ pub fn check_with(dir: &Path, hash_images: bool) -> CheckReport {
             // unreliable source is never split (it has one clean image and no ω).
             Some(&(s, first))
                 if s != r.split
-                    && (protocol == SplitProtocol::Grouped || s == Split::Unreliable || r.split == Split::Unreliable) =>
+                    && (protocol == SplitProtocol::Grouped
+                        || s == Split::Unreliable
+                        || r.split == Split::Unreliable) =>
             {
                 report.problems.push(format!(
                     "{}: source `{}` is in split {} here and in split {s} at line {} (a leak{})",

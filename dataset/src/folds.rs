@@ -41,13 +41,7 @@ pub fn fold_count(rows: &[MetadataRow], metadata: &Path) -> Result<u32> {
 
 /// The rows of fold `k`'s view, in the input's order. `val_share` of the training pool goes to
 /// val (by source under the grouped protocol, by image under the paper's), seeded by `seed`.
-pub fn fold_rows(
-    rows: &[MetadataRow],
-    k: u32,
-    protocol: SplitProtocol,
-    seed: u64,
-    val_share: f64,
-) -> Vec<MetadataRow> {
+pub fn fold_rows(rows: &[MetadataRow], k: u32, protocol: SplitProtocol, seed: u64, val_share: f64) -> Vec<MetadataRow> {
     let training = |r: &MetadataRow| r.fold.is_some_and(|f| f != k) && r.split != Split::Unreliable && is_pool(r, seed);
     let val_cfg = SplitConfig { seed, test_share: 0.0, val_share, folds: None, protocol };
     let val: BTreeMap<String, Split> = match protocol {

@@ -17,6 +17,7 @@ use std::path::Path;
 fn tvs_status(t: &TvsOutcome) -> (&'static str, String) {
     match t {
         TvsOutcome::Answered { .. } => ("ok", String::new()),
+        TvsOutcome::Partial { reason, .. } => ("partial", reason.clone()),
         TvsOutcome::Nil { reason } => ("nil", reason.clone()),
     }
 }
@@ -24,8 +25,7 @@ fn tvs_status(t: &TvsOutcome) -> (&'static str, String) {
 /// One row per result, in the results' order (metadata order). `lambda` as in
 /// [`crate::score::ScoreContext`].
 pub fn rows(results: &[ImageResult], metadata: &[MetadataRow], lambda: Option<f64>) -> Vec<PredictionRow> {
-    let source: HashMap<&str, &str> =
-        metadata.iter().map(|r| (r.file_name.as_str(), r.source_id.as_str())).collect();
+    let source: HashMap<&str, &str> = metadata.iter().map(|r| (r.file_name.as_str(), r.source_id.as_str())).collect();
     // The score's rule for where the ground-truth VP comes from, per (split, noise) set.
     let mut all_labelled: BTreeMap<(Split, Noise), bool> = BTreeMap::new();
     for r in results.iter().filter(|r| r.truth.is_some()) {
@@ -42,10 +42,9 @@ pub fn rows(results: &[ImageResult], metadata: &[MetadataRow], lambda: Option<f6
                 (false, _, _) => (None, ""),
             };
             let (status, reason) = tvs_status(&r.tvs);
-            let x_tvs = match r.tvs {
-                TvsOutcome::Answered { vp_u, .. } => Some(vp_u),
-                TvsOutcome::Nil { .. } => None,
-            };
+            // A partial answer's ω (θ_v = 0) is not TVS's answer in the paper's sense: blank here
+            // like NIL, as in metrics.json's main figures; its status and reason say what it was.
+            let x_tvs = r.tvs.vp_u(false);
             PredictionRow {
                 file_name: r.file_name.clone(),
                 source_id: source.get(r.file_name.as_str()).copied().unwrap_or_default().to_string(),
@@ -117,7 +116,10 @@ mod tests {
             ["a", "b", "c", "d", "u"].iter().map(|n| meta(n, &format!("src_{n}"))).collect();
         let rows = rows(&results, &metadata, Some(100.0));
         assert_eq!(rows[0].source_id, "src_a");
-        assert_eq!((rows[0].tvs_status.as_str(), rows[0].omega_tvs, rows[0].x_v_tvs_px), ("ok", Some(0.5), Some(130.0)));
+        assert_eq!(
+            (rows[0].tvs_status.as_str(), rows[0].omega_tvs, rows[0].x_v_tvs_px),
+            ("ok", Some(0.5), Some(130.0))
+        );
         assert_eq!((rows[1].tvs_status.as_str(), rows[1].tvs_reason.as_str()), ("nil", "too few segments"));
         assert_eq!((rows[1].omega_tvs, rows[1].x_v_tvs_px), (None, None));
         // Clean set: every image annotated → the annotated VP.

@@ -125,7 +125,8 @@ pub fn summarize(per_fold: &[CvFold], pooled: &[(Noise, Vec<(f64, f64)>)]) -> Ve
         .map(|&noise| {
             let sets: Vec<&CvTestSet> =
                 per_fold.iter().filter_map(|f| f.test_sets.iter().find(|t| t.noise == noise)).collect();
-            let pick = |f: &dyn Fn(&CvTestSet) -> Option<f64>| -> Vec<f64> { sets.iter().filter_map(|t| f(t)).collect() };
+            let pick =
+                |f: &dyn Fn(&CvTestSet) -> Option<f64>| -> Vec<f64> { sets.iter().filter_map(|t| f(t)).collect() };
             let (truth, pred): (Vec<f64>, Vec<f64>) =
                 pooled.iter().filter(|(n, _)| *n == noise).flat_map(|(_, v)| v.iter().copied()).unzip();
             CvSummary {
@@ -219,6 +220,7 @@ pub fn cross_validate(source: &Path, out: &Path, cfg: &CvConfig) -> Result<CvOut
             force: false,
             progress: cfg.progress,
             all_noises: true,
+            unreliable_labels: Default::default(),
         };
         let summary = build(source, &dataset, &opts)?;
         eprint!("{}", summary.render());
@@ -230,13 +232,15 @@ pub fn cross_validate(source: &Path, out: &Path, cfg: &CvConfig) -> Result<CvOut
     let mut pooled: Vec<(Noise, Vec<(f64, f64)>)> = Vec::new();
     for k in 0..k_total {
         let dir = folds_dir.join(format!("fold-{k}"));
-        let (view, run, report, done) = (dir.join("dataset"), dir.join("run"), dir.join("report"), dir.join("fold.json"));
+        let (view, run, report, done) =
+            (dir.join("dataset"), dir.join("run"), dir.join("report"), dir.join("fold.json"));
         let tag = format!("[fold {}/{k_total}]", k + 1);
         let fold = if done.is_file() {
             eprintln!("{tag} complete ({} exists): skipped", done.display());
             skipped.push(k);
             let bytes = std::fs::read(&done).with_context(|| format!("reading {}", done.display()))?;
-            serde_json::from_slice::<CvFold>(&bytes).with_context(|| format!("{}: not a fold result", done.display()))?
+            serde_json::from_slice::<CvFold>(&bytes)
+                .with_context(|| format!("{}: not a fold result", done.display()))?
         } else {
             if !view.join("dataset.json").is_file() {
                 write_fold_view(&dataset, &view, k, cfg.val_share)?;
@@ -258,10 +262,8 @@ pub fn cross_validate(source: &Path, out: &Path, cfg: &CvConfig) -> Result<CvOut
                 &corridor_eval::report::loss_curve::loss_curve_hook,
             )
             .with_context(|| format!("training fold {k} into {}", run.display()))?;
-            let mut ecfg = EvalConfig {
-                annotations: annotations.is_file().then(|| annotations.clone()),
-                ..EvalConfig::default()
-            };
+            let mut ecfg =
+                EvalConfig { annotations: annotations.is_file().then(|| annotations.clone()), ..EvalConfig::default() };
             ecfg.bootstrap.seed = cfg.seed;
             ecfg.bootstrap.resamples = cfg.resamples;
             ecfg.infer.progress = cfg.progress;

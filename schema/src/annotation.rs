@@ -118,6 +118,11 @@ pub struct AnnotationRecord {
     /// throughput and QA (`corridor stats`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub elapsed_ms: Option<u64>,
+    /// Only in `proposals.jsonl`: TVS found the VP but not the median line, for this reason; the
+    /// proposed median point is straight below the VP (θ_v = 0 assumed, so ω comes from x_v
+    /// alone, eq. 4 with θ_v = 0). The annotator says θ_v is missing.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub partial: Option<String>,
 }
 
 fn is_set(op: &Op) -> bool {

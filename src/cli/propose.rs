@@ -7,7 +7,7 @@ use anyhow::{Context, Result, bail};
 use corridor_schema::folder::{FolderImage, list_images};
 use corridor_schema::image_io::{load_rgb, sha256_file};
 use corridor_schema::{AnnotationRecord, Intrinsics, Op, PROPOSALS_FILE, SCHEMA_VERSION, Segments, Status};
-use corridor_tvs::{NilReason, TvsConfig, tvs};
+use corridor_tvs::{NilReason, Status as TvsStatus, TvsConfig, tvs};
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
@@ -22,8 +22,10 @@ pub const PROPOSER: &str = "tvs";
 SOURCE_DIR (recursively, hidden folders skipped, as the annotator lists them) and writes \
 SOURCE_DIR/proposals.jsonl: one record per image in the journal's format (DESIGN §4) with annotator \
 \"tvs\" — status annotated with the VP, the median point and the floor–wall edges TVS used, or \
-status unreliable where TVS finds the VP outside the frame. Images TVS answers NIL for otherwise get \
-no proposal. The file is replaced atomically; records are in image order whatever --threads is.\n\n\
+status unreliable where TVS finds the VP outside the frame. A partial answer (the VP found, the median \
+line not) is proposed with its median point straight below the VP and `partial` set to the reason (θ_v = 0 \
+assumed; the annotator says θ_v is missing). Images TVS answers NIL for otherwise get no proposal. With \
+--intrinsics TVS runs its calibrated Manhattan search. The file is replaced atomically; records are in image order whatever --threads is.\n\n\
 corridor-annotator shows each proposal dashed with its ω: Enter accepts it unchanged (origin \
 \"proposal\"), dragging a handle edits it (\"proposal_edited\"), a click starts your own marks. \
 Proposals are never labels: label and build read only annotations.jsonl.\n\n\
@@ -92,10 +94,16 @@ fn propose_one(img: &FolderImage, intrinsics: Option<Intrinsics>, time: &str) ->
         op: Op::Set,
         origin: None,
         elapsed_ms: None,
+        partial: None,
     };
-    match tvs(&rgb, &TvsConfig::default()) {
+    // With intrinsics TVS runs its calibrated Manhattan search (issue 15).
+    match tvs(&rgb, &TvsConfig { intrinsics, ..TvsConfig::default() }) {
         Ok(f) => {
             r.status = Status::Annotated;
+            if let TvsStatus::Partial(why) = f.status {
+                // The VP without a median line: its median point is straight below the VP.
+                r.partial = Some(why.to_string());
+            }
             r.vp = Some([f.vp.u, f.vp.v]);
             r.median = Some([f.median_point.u, f.median_point.v]);
             r.segments = Some(Segments { left: f.segments.left, right: f.segments.right, ceiling: Vec::new() });
@@ -142,13 +150,16 @@ pub fn run(a: Args) -> Result<ExitCode> {
     bar.finish_and_clear();
     let (mut lines, mut unreliable, mut failed) = (String::new(), 0usize, 0usize);
     let mut nil: BTreeMap<String, usize> = BTreeMap::new();
-    let mut proposed = 0usize;
+    let (mut proposed, mut partial) = (0usize, 0usize);
     for o in outcomes {
         match o {
             Outcome::Proposed(r) => {
                 proposed += 1;
                 if r.status == Status::Unreliable {
                     unreliable += 1;
+                }
+                if r.partial.is_some() {
+                    partial += 1;
                 }
                 lines.push_str(&serde_json::to_string(&r)?);
                 lines.push('\n');
@@ -168,10 +179,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
         nil.iter().map(|(k, n)| format!("{k} {n}")).collect::<Vec<_>>().join(", ")
     };
     eprintln!(
-        "proposed {proposed} of {} images ({} VP + median point, {unreliable} unreliable); NIL: {nil_text}; \
-         unreadable {failed} → {} in {:.1} s",
+        "proposed {proposed} of {} images ({} VP + median point, {partial} VP with θ_v missing, {unreliable} \
+         unreliable); NIL: {nil_text}; unreadable {failed} → {} in {:.1} s",
         images.len(),
-        proposed - unreliable,
+        proposed - unreliable - partial,
         out.display(),
         start.elapsed().as_secs_f64()
     );

@@ -285,6 +285,7 @@ pub fn annotation(it: &Item, sha256: String) -> AnnotationRecord {
         intrinsics: Some(t.intrinsics),
         origin: None,
         elapsed_ms: None,
+        partial: None,
         op: Op::Set,
     }
 }

@@ -188,14 +188,17 @@ a fold trains on the clean image and the one seeded noise of every source of the
             );
         }
     }
-    h.push_str("</table><p>Every fold's own report (bootstrap intervals, scatter plots, per-image predictions.csv) is in \
-<code>folds/fold-N/report/</code>.</p><h2>Plots</h2><div class=\"figs\">");
+    h.push_str(
+        "</table><p>Every fold's own report (bootstrap intervals, scatter plots, per-image predictions.csv) is in \
+<code>folds/fold-N/report/</code>.</p><h2>Plots</h2><div class=\"figs\">",
+    );
     for f in [
         Figure {
             title: "R² per held-out fold.".into(),
-            caption: "The CNN on each fold's clean and single-noise held-out sets; the last group is the mean with ± 1 \
+            caption:
+                "The CNN on each fold's clean and single-noise held-out sets; the last group is the mean with ± 1 \
                       sample standard deviation. Values below −1 are cut at −1."
-                .into(),
+                    .into(),
             png: r2_png,
         },
         Figure {
@@ -221,9 +224,7 @@ pub fn write_protocols_report(out: &Path, p: &ProtocolsFile) -> Result<PathBuf> 
         .iter()
         .map(|&n| BarGroup {
             name: n.to_string(),
-            values: (0..p.protocols.len())
-                .map(|i| find(i, n).and_then(|t| Some((t.cnn.r2?, t.cnn.r2_ci))))
-                .collect(),
+            values: (0..p.protocols.len()).map(|i| find(i, n).and_then(|t| Some((t.cnn.r2?, t.cnn.r2_ci)))).collect(),
         })
         .collect();
     let lo = r2_floor(groups.iter().flat_map(|g| g.values.iter().flatten().map(|v| v.0)));
@@ -284,11 +285,8 @@ most test images have a twin in training. Each is scored on its own test set (cl
         let _ = write!(h, "<tr><td>{}</td>", d.noise);
         for i in 0..p.protocols.len() {
             let t = find(i, d.noise);
-            let _ = write!(
-                h,
-                "<td>{}</td>",
-                t.map(|t| with_ci(t.cnn.r2, t.cnn.r2_ci, 3)).unwrap_or_else(|| "—".into())
-            );
+            let _ =
+                write!(h, "<td>{}</td>", t.map(|t| with_ci(t.cnn.r2, t.cnn.r2_ci, 3)).unwrap_or_else(|| "—".into()));
         }
         let _ = write!(h, "<td><b>{}</b></td>", num(d.delta, 3));
         for i in 0..p.protocols.len() {
@@ -296,8 +294,10 @@ most test images have a twin in training. Each is scored on its own test set (cl
         }
         h.push_str("</tr>");
     }
-    h.push_str("</table><table><tr><th>protocol</th><th>train</th><th>val</th><th>test images</th><th>test images with a \
-twin in train/val</th><th>folder</th></tr>");
+    h.push_str(
+        "</table><table><tr><th>protocol</th><th>train</th><th>val</th><th>test images</th><th>test images with a \
+twin in train/val</th><th>folder</th></tr>",
+    );
     for r in &p.protocols {
         let _ = write!(
             h,
