@@ -225,7 +225,7 @@ fn build_is_leak_free_complete_deterministic_and_checkable() {
     let o = corridor(&["check", p(&leaked)]);
     assert_eq!(o.status.code(), Some(1));
     let err = stderr(&o);
-    assert!(err.contains("metadata.csv: sha256") && err.contains("(a leak)"), "{err}");
+    assert!(err.contains("metadata.csv: sha256") && err.contains("(a leak;"), "{err}");
 
     // An existing dataset is only replaced with --force.
     let o = build(&source, &b, "2", &[]);

@@ -52,43 +52,58 @@ fn propose_writes_tvs_answers_as_journal_records_the_same_at_any_thread_count() 
     ]));
     ok(&corridor(&["propose", p(&src), "--threads", "1"]));
     let one = proposals(&src);
-    ok(&corridor(&["propose", p(&src), "--threads", "2", "--intrinsics", "300,300,160,120"]));
+    ok(&corridor(&["propose", p(&src), "--threads", "2"]));
     let two = proposals(&src);
-    let strip = |r: &AnnotationRecord| AnnotationRecord { time: String::new(), intrinsics: None, ..r.clone() };
+    let strip = |r: &AnnotationRecord| AnnotationRecord { time: String::new(), ..r.clone() };
     assert_eq!(one.iter().map(strip).collect::<Vec<_>>(), two.iter().map(strip).collect::<Vec<_>>());
-    assert!(two.iter().all(|r| r.intrinsics.map(|k| (k.fx, k.cy)) == Some((300.0, 120.0))));
+    // With intrinsics TVS runs its calibrated search, and every record carries them.
+    ok(&corridor(&["propose", p(&src), "--intrinsics", "300,300,160,120"]));
+    let cal = proposals(&src);
+    assert!(cal.iter().all(|r| r.intrinsics.map(|k| (k.fx, k.cy)) == Some((300.0, 120.0))));
 
-    // Each image as `corridor tvs --json` answers it.
+    // Each image as `corridor tvs --json` answers it (with the same intrinsics or none).
     let mut images: Vec<String> = fs::read_dir(src.join("images"))
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
         .collect();
     images.sort();
-    let mut expected = Vec::new();
-    for name in &images {
-        let path = src.join("images").join(name);
-        let v: serde_json::Value = serde_json::from_str(ok(&corridor(&["tvs", p(&path), "--json"])).trim()).unwrap();
-        let rel = format!("images/{name}");
-        match (v["status"].as_str().unwrap(), v["reason"].as_str()) {
-            ("ok", _) => expected.push((
-                rel,
-                Status::Annotated,
-                Some([v["vp"][0].as_f64().unwrap(), v["vp"][1].as_f64().unwrap()]),
-                Some([v["median"][0].as_f64().unwrap(), v["median"][1].as_f64().unwrap()]),
-            )),
-            ("nil", Some("vp_outside_frame")) => expected.push((rel, Status::Unreliable, None, None)),
-            _ => {}
+    type Expected = (String, Status, Option<[f64; 2]>, Option<[f64; 2]>, Option<String>);
+    let expected_with = |extra: &[&str]| -> Vec<Expected> {
+        let mut expected = Vec::new();
+        for name in &images {
+            let path = src.join("images").join(name);
+            let mut args = vec!["tvs", p(&path), "--json"];
+            args.extend_from_slice(extra);
+            let v: serde_json::Value = serde_json::from_str(ok(&corridor(&args)).trim()).unwrap();
+            let rel = format!("images/{name}");
+            let point = |k: &str| Some([v[k][0].as_f64().unwrap(), v[k][1].as_f64().unwrap()]);
+            match (v["status"].as_str().unwrap(), v["reason"].as_str()) {
+                ("ok", _) => expected.push((rel, Status::Annotated, point("vp"), point("median"), None)),
+                ("partial", Some(why)) => {
+                    expected.push((rel, Status::Annotated, point("vp"), point("median"), Some(why.to_string())))
+                }
+                ("nil", Some("vp_outside_frame")) => expected.push((rel, Status::Unreliable, None, None, None)),
+                _ => {}
+            }
         }
+        expected
+    };
+    let got = |rs: &[AnnotationRecord]| -> Vec<Expected> {
+        rs.iter().map(|r| (r.image.clone(), r.status, r.vp, r.median, r.partial.clone())).collect()
+    };
+    assert_eq!(got(&one), expected_with(&[]));
+    assert_eq!(got(&cal), expected_with(&["--intrinsics", "300,300,160,120"]));
+    for r in one.iter().chain(&cal).filter(|r| r.partial.is_some()) {
+        let (vp, m) = (r.vp.unwrap(), r.median.unwrap());
+        assert_eq!(vp[0], m[0], "a partial proposal's median point is straight below its VP: {r:?}");
     }
-    let got: Vec<_> = one.iter().map(|r| (r.image.clone(), r.status, r.vp, r.median)).collect();
-    assert_eq!(got, expected);
     assert!(one.iter().any(|r| r.status == Status::Annotated), "TVS answered some synthetic corridors");
     for r in &one {
         assert_eq!(r.annotator, "tvs");
         assert_eq!(r.sha256, corridor_schema::image_io::sha256_file(&src.join(&r.image)).unwrap());
         assert_eq!((r.width, r.height), (320, 240));
         assert_eq!((r.origin, r.elapsed_ms), (None, None));
-        if r.status == Status::Annotated {
+        if r.status == Status::Annotated && r.partial.is_none() {
             let s = r.segments.as_ref().expect("the edges TVS used");
             assert!(!s.left.is_empty() || !s.right.is_empty());
         }
