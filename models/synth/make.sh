@@ -10,16 +10,17 @@ WORK=${1:-runs/models-synth}
 B=${CORRIDOR:-target/release/corridor}
 [ -x "$B" ] || cargo build --release
 mkdir -p "$WORK"
-# 6000 realistic corridors at 160×120 (JPEG q90), a quarter of them with the VP out of view.
+# 6000 realistic corridors at 160×120 (JPEG q90), a fifth of them with the VP out of view.
 "$B" synth --out "$WORK/src" --count 6000 --seed 14 --size 160x120 --look realistic \
-  --format jpg --jpeg-quality 90 --unreliable-share 0.25 --overwrite
+  --format jpg --jpeg-quality 90 --unreliable-share 0.2 --overwrite
 # Label + split + one noise per image; the unreliable frames get their exact ω, saturated at
 # the reliable range (issue 14.4, synth/src/labels.rs).
 "$B" build "$WORK/src" --out "$WORK/dataset" --seed 14 --synthetic-unreliable-labels --force
-# The small CNN at 128 px; mirrored copies (ω → −ω) and photometric augmentation.
+# The medium CNN at 128 px; mirrored copies (ω → −ω) and colour augmentation (no blur: with
+# it the small CNN lost 0.13 R² on sharp held-out renders, see README.md).
 rm -rf "$WORK/run"
-"$B" train "$WORK/dataset" --out "$WORK/run" --model small --input-size 128 --epochs 12 --batch 16 \
-  --hflip --jitter 0.3 --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 --noise 0.02 --blur 0.8 \
+"$B" train "$WORK/dataset" --out "$WORK/run" --model medium --input-size 128 --epochs 12 --batch 16 \
+  --hflip --jitter 0.3 --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 --noise 0.01 \
   --seed 14 --quiet
 # What `corridor predict` and `corridor train --init` read, plus the training record.
 for f in config.json best.bpk best.json log.csv loss.png; do cp "$WORK/run/$f" models/synth/; done

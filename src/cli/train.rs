@@ -11,6 +11,8 @@ pub enum ModelArg {
     Resnet18,
     /// A compact 3-stage CNN for quick runs
     Small,
+    /// A 5-stage CNN (63 px receptive field at 128 px): the bundled models/synth
+    Medium,
 }
 
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
@@ -81,6 +83,7 @@ impl TrainFlags {
             model: match self.model {
                 ModelArg::Resnet18 => ModelKind::Resnet18,
                 ModelArg::Small => ModelKind::Small,
+                ModelArg::Medium => ModelKind::Medium,
             },
             epochs: self.epochs,
             batch: self.batch,

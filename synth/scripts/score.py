@@ -4,7 +4,7 @@ image through `corridor predict RUN IMAGES --json`, against the exact ω of trut
 
     python3 synth/scripts/score.py RUN SYNTH_DIR [--corridor target/release/corridor] [--json]
 
-Prints, over the folder's reliable images (VP in the frame) and over all of them:
+Prints, over all the folder's images, its reliable ones (VP in the frame) and its unreliable ones:
   r2            R² of the predicted ω against truth.csv's ω (control law at the true VP)
   sign_acc      share of images with |yaw| > 5° whose predicted turn direction is right
   mirror_r2     R² of the prediction on the horizontally flipped image against −ω
@@ -76,6 +76,9 @@ def main():
     result = {"all": scores(rows, pred, flip)}
     if rel and len(rel) < len(rows):
         result["reliable"] = scores([rows[i] for i in rel], [pred[i] for i in rel], [flip[i] for i in rel])
+        unrel = [i for i in range(len(rows)) if rows[i]["reliable"] != "true"]
+        # The VP out of view: the turn direction is what matters (their raw ω can be huge).
+        result["unreliable"] = scores([rows[i] for i in unrel], [pred[i] for i in unrel], [flip[i] for i in unrel])
     if a.json:
         print(json.dumps(result))
     else:

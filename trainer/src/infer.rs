@@ -137,7 +137,7 @@ impl FoldedNet {
     pub fn fold(model: &Regressor, device: &Device) -> Self {
         match model {
             Regressor::Resnet18(m) => Self::fold_resnet(m, device),
-            Regressor::Small(m) => Self::fold_small(m, device),
+            Regressor::Small(m) | Regressor::Medium(m) => Self::fold_small(m, device),
         }
     }
 
@@ -237,7 +237,7 @@ impl CpuNet {
                 let (fc_w, fc_b) = head_host(&m.fc);
                 CpuNet::Resnet18 { stem: fold(&m.conv1, &m.bn1).engine(), blocks, fc_w, fc_b }
             }
-            Regressor::Small(m) => {
+            Regressor::Small(m) | Regressor::Medium(m) => {
                 let (fc_w, fc_b) = head_host(&m.fc);
                 CpuNet::Small {
                     stages: m.stages.iter().map(|s| fold(&s.conv, &s.bn).engine()).collect(),
@@ -406,7 +406,7 @@ mod tests {
 
     #[test]
     fn engine_matches_the_unfolded_burn_model() {
-        for (kind, size) in [(ModelKind::Small, 40), (ModelKind::Resnet18, 64)] {
+        for (kind, size) in [(ModelKind::Small, 40), (ModelKind::Medium, 64), (ModelKind::Resnet18, 64)] {
             let m = trained_like(kind, size);
             let d = Device::flex();
             let x = Tensor::<4>::random([2, 3, size, size], burn::tensor::Distribution::Normal(0.0, 1.0), &d);

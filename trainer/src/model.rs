@@ -23,6 +23,10 @@ pub enum ModelKind {
     Resnet18,
     /// Three conv–BN–ReLU stages and a 4×4 pooled head: fast, for tests and smoke runs.
     Small,
+    /// Five conv–BN–ReLU stages (16–128 channels) and the same 4×4 head: a 63 px receptive field
+    /// at 128 px, so each cell of the head sees a corridor's edges, not 15 px of texture; about
+    /// 1.6× the small CNN's work. The bundled `models/synth` (issue 14).
+    Medium,
 }
 
 impl ModelKind {
@@ -30,6 +34,7 @@ impl ModelKind {
         match self {
             ModelKind::Resnet18 => "resnet18",
             ModelKind::Small => "small",
+            ModelKind::Medium => "medium",
         }
     }
 }
@@ -208,6 +213,8 @@ impl Resnet18 {
 
 /// Channels of the small CNN's three stride-2 stages.
 pub const SMALL_WIDTHS: [usize; 3] = [16, 32, 64];
+/// Channels of the medium CNN's five stride-2 stages.
+pub const MEDIUM_WIDTHS: [usize; 5] = [16, 32, 64, 128, 128];
 /// The small CNN pools to this grid before its linear head. Not 1×1: global pooling would throw
 /// away *where* things are, and ω is about where the corridor goes.
 pub const SMALL_GRID: usize = 4;
@@ -229,9 +236,14 @@ pub struct SmallCnn {
 
 impl SmallCnn {
     pub fn new(seed: u64, device: &Device) -> Self {
+        Self::with_widths(seed, &SMALL_WIDTHS, device)
+    }
+
+    /// One 3×3 stride-2 conv–BN–ReLU stage per width, then the 4×4 head.
+    pub fn with_widths(seed: u64, widths: &[usize], device: &Device) -> Self {
         let mut c_in = 3;
         let mut stages = Vec::new();
-        for (i, &w) in SMALL_WIDTHS.iter().enumerate() {
+        for (i, &w) in widths.iter().enumerate() {
             stages.push(ConvBn {
                 conv: conv(seed, &format!("stages.{i}.conv"), c_in, w, 3, 2, 1, device),
                 bn: bn(w, device),
@@ -260,6 +272,7 @@ impl SmallCnn {
 pub enum Regressor {
     Resnet18(Resnet18),
     Small(SmallCnn),
+    Medium(SmallCnn),
 }
 
 impl Regressor {
@@ -267,6 +280,7 @@ impl Regressor {
         match kind {
             ModelKind::Resnet18 => Regressor::Resnet18(Resnet18::new(seed, device)),
             ModelKind::Small => Regressor::Small(SmallCnn::new(seed, device)),
+            ModelKind::Medium => Regressor::Medium(SmallCnn::with_widths(seed, &MEDIUM_WIDTHS, device)),
         }
     }
 
@@ -274,6 +288,7 @@ impl Regressor {
         match self {
             Regressor::Resnet18(_) => ModelKind::Resnet18,
             Regressor::Small(_) => ModelKind::Small,
+            Regressor::Medium(_) => ModelKind::Medium,
         }
     }
 
@@ -281,7 +296,7 @@ impl Regressor {
     pub fn forward(&self, x: Tensor<4>) -> Tensor<2> {
         match self {
             Regressor::Resnet18(m) => m.forward(x),
-            Regressor::Small(m) => m.forward(x),
+            Regressor::Small(m) | Regressor::Medium(m) => m.forward(x),
         }
     }
 }

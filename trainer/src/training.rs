@@ -163,6 +163,8 @@ impl TrainConfig {
         let min = match self.model {
             ModelKind::Resnet18 => 32,
             ModelKind::Small => 8,
+            // Five stride-2 stages: 32 px leaves one pixel for the head.
+            ModelKind::Medium => 32,
         };
         if self.input_size < min || self.input_size > 1024 {
             return bad(format!(
