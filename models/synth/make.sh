@@ -16,8 +16,9 @@ mkdir -p "$WORK"
 # Label + split + one noise per image; the unreliable frames get their exact ω, saturated at
 # the reliable range (issue 14.4, synth/src/labels.rs).
 "$B" build "$WORK/src" --out "$WORK/dataset" --seed 14 --synthetic-unreliable-labels --force
-# The medium CNN at 128 px; mirrored copies (ω → −ω) and colour augmentation (no blur: with
-# it the small CNN lost 0.13 R² on sharp held-out renders, see README.md).
+# The medium CNN at 128 px; mirrored copies (ω → −ω) and colour augmentation (no blur: the
+# previous recipe, the small CNN with --blur 0.8 --noise 0.02, scored lower on held-out
+# renders; models/synth/README.md).
 rm -rf "$WORK/run"
 "$B" train "$WORK/dataset" --out "$WORK/run" --model medium --input-size 128 --epochs 12 --batch 16 \
   --hflip --jitter 0.3 --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 --noise 0.01 \

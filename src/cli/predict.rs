@@ -21,6 +21,10 @@ pub struct Args {
     /// Print a JSON array of {image, omega}
     #[arg(long)]
     pub json: bool,
+    /// The raw network output only. By default a run trained with --hflip answers
+    /// (ω(image) − ω(mirrored image)) / 2: exactly mirror-symmetric, and more accurate
+    #[arg(long)]
+    pub no_mirror_average: bool,
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
@@ -29,6 +33,9 @@ pub fn run(a: Args) -> Result<ExitCode> {
     }
     let mut p = Predictor::load(&a.run).with_context(|| format!("loading the run {}", a.run.display()))?;
     p.batch = a.batch;
+    if a.no_mirror_average {
+        p.mirror_average = false;
+    }
     let mut results = Vec::with_capacity(a.images.len());
     let mut failed = 0usize;
     // Decode a batch at a time so memory stays bounded for long image lists. A file that does

@@ -14,18 +14,18 @@ B=${CORRIDOR:-target/release/corridor}
 [ -x "$B" ] || cargo build --release
 mkdir -p "$WORK"
 "$B" synth --out "$WORK/a" --count 2000 --seed 21 --size 160x120 --look realistic --family a \
-  --format jpg --jpeg-quality 90 --unreliable-share 0.25 --overwrite
+  --format jpg --jpeg-quality 90 --unreliable-share 0.2 --overwrite
 for f in a b; do
   "$B" synth --out "$WORK/test_$f" --count 300 --seed 22 --size 640x480 --look realistic --family $f \
     --format jpg --jpeg-quality 90 --unreliable-share 0.2 --overwrite
 done
-AUG="--hflip --jitter 0.3 --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 --noise 0.02 --blur 0.8"
+AUG="--hflip --jitter 0.3 --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 --noise 0.01"
 for arm in with without; do
   if [ $arm = with ]; then FLAG=--synthetic-unreliable-labels; else FLAG=; fi
   "$B" build "$WORK/a" --out "$WORK/ds_$arm" --seed 21 $FLAG --force
   rm -rf "$WORK/run_$arm"
   # shellcheck disable=SC2086
-  "$B" train "$WORK/ds_$arm" --out "$WORK/run_$arm" --model small --input-size 128 --epochs 8 --batch 16 \
+  "$B" train "$WORK/ds_$arm" --out "$WORK/run_$arm" --model medium --input-size 128 --epochs 8 --batch 16 \
     $AUG --seed 21 --quiet
   for f in a b; do
     python3 synth/scripts/score.py "$WORK/run_$arm" "$WORK/test_$f" --corridor "$B" --json > "$WORK/score_${arm}_$f.json"

@@ -43,6 +43,7 @@ def predict(corridor, run, paths):
 def scores(rows, pred, flip):
     omega = [float(r["omega"]) for r in rows]
     turning = [i for i, r in enumerate(rows) if abs(math.degrees(float(r["yaw_rad"]))) > 5.0]
+    avg = [(a - b) / 2 for a, b in zip(pred, flip)]
     right = sum(1 for i in turning if (pred[i] > 0) == (omega[i] > 0))
     return {
         "n": len(rows),
@@ -51,6 +52,12 @@ def scores(rows, pred, flip):
         "sign_n": len(turning),
         "mirror_r2": r2(flip, [-w for w in omega]),
         "mirror_gap": sum(abs(a + b) for a, b in zip(pred, flip)) / len(rows),
+        # What the image and its mirror agree on, (ω(x) − ω(flip x)) / 2: mirror-symmetric by
+        # construction (what `corridor predict` answers for a run trained with --hflip).
+        "mirror_avg_r2": r2(avg, omega),
+        "mirror_avg_sign_acc": sum(1 for i in turning if (avg[i] > 0) == (omega[i] > 0)) / len(turning)
+        if turning
+        else float("nan"),
     }
 
 

@@ -272,6 +272,17 @@ impl CpuNet {
     }
 }
 
+/// NHWC images (square, `size` wide, `c` channels) mirrored left–right.
+fn mirror_nhwc(data: &[f32], size: usize, c: usize) -> Vec<f32> {
+    let mut out = vec![0f32; data.len()];
+    for (dst, src) in out.chunks_exact_mut(size * c).zip(data.chunks_exact(size * c)) {
+        for (d, s) in dst.chunks_exact_mut(c).zip(src.chunks_exact(c).rev()) {
+            d.copy_from_slice(s);
+        }
+    }
+    out
+}
+
 /// Normalise one RGB8 image into NHWC floats (ImageNet mean/std, the engine's layout).
 fn normalise_nhwc(pixels: &[u8], out: &mut [f32]) {
     for (px, dst) in pixels.chunks_exact(3).zip(out.chunks_exact_mut(3)) {
@@ -291,6 +302,11 @@ pub struct Predictor {
     col: std::sync::Mutex<Vec<f32>>,
     /// Images per forward pass (memory stays bounded whatever the caller passes).
     pub batch: usize,
+    /// Answer (ω(x) − ω(mirror x)) / 2: for a run trained with `--hflip`, which taught it that a
+    /// mirrored corridor turns the other way, this makes the answer exactly mirror-symmetric and
+    /// averages two looks (on held-out renders: R² 0.758 → 0.817, turn direction 92.9 → 96.5 %,
+    /// models/synth/README.md). Twice the work. On by default for such runs ([`Self::load`]).
+    pub mirror_average: bool,
 }
 
 impl Clone for Predictor {
@@ -302,6 +318,7 @@ impl Clone for Predictor {
             kind: self.kind,
             col: std::sync::Mutex::new(Vec::new()),
             batch: self.batch,
+            mirror_average: self.mirror_average,
         }
     }
 }
@@ -315,7 +332,9 @@ impl Predictor {
             return Err(TrainerError::file(&best, "missing: the run has not finished an epoch"));
         }
         let model = load_model(&best, cfg.train.hyper.model, &Device::flex())?;
-        Ok(Self::from_model(&model, cfg.train.hyper.input_size))
+        let mut p = Self::from_model(&model, cfg.train.hyper.input_size);
+        p.mirror_average = cfg.train.hyper.augment.hflip;
+        Ok(p)
     }
 
     /// Wrap an in-memory model (random weights for benchmarks, or a just-trained one).
@@ -326,6 +345,7 @@ impl Predictor {
             kind: model.kind(),
             col: std::sync::Mutex::new(Vec::new()),
             batch: 8,
+            mirror_average: false,
         }
     }
 
@@ -358,8 +378,16 @@ impl Predictor {
         for chunk in pixels.chunks(self.batch.max(1)) {
             let mut data = vec![0f32; chunk.len() * per];
             data.par_chunks_mut(per).zip(chunk.par_iter()).for_each(|(dst, px)| normalise_nhwc(px, dst));
-            let x = Act { data, n: chunk.len(), h: size, w: size, c: 3 };
-            out.extend(self.forward_nhwc(x).into_iter().map(f64::from));
+            let n = chunk.len();
+            let mirrored = self.mirror_average.then(|| mirror_nhwc(&data, size, 3));
+            let omega = self.forward_nhwc(Act { data, n, h: size, w: size, c: 3 });
+            match mirrored {
+                Some(m) => {
+                    let back = self.forward_nhwc(Act { data: m, n, h: size, w: size, c: 3 });
+                    out.extend(omega.iter().zip(&back).map(|(a, b)| (f64::from(*a) - f64::from(*b)) / 2.0));
+                }
+                None => out.extend(omega.into_iter().map(f64::from)),
+            }
         }
         out
     }
@@ -402,6 +430,21 @@ mod tests {
         let x = Tensor::<4>::random([2, 3, size, size], burn::tensor::Distribution::Normal(0.3, 1.5), &ad);
         let _ = m.forward(x);
         m.valid()
+    }
+
+    #[test]
+    fn mirror_averaging_is_exactly_antisymmetric_and_the_mean_of_two_looks() {
+        let m = trained_like(ModelKind::Small, 24);
+        let plain = Predictor::from_model(&m, 24);
+        let tta = Predictor { mirror_average: true, ..plain.clone() };
+        let img =
+            image::RgbImage::from_fn(24, 24, |x, y| image::Rgb([(x * 10) as u8, (y * 7) as u8, ((x * y) % 251) as u8]));
+        let flipped = image::imageops::flip_horizontal(&img);
+        let (a, b) = (plain.predict(&[img.clone()]).unwrap()[0], plain.predict(&[flipped.clone()]).unwrap()[0]);
+        assert!((a + b).abs() > 1e-4, "a random model is not mirror-symmetric already: {a} {b}");
+        let t = tta.predict(&[img, flipped]).unwrap();
+        assert!((t[0] - (a - b) / 2.0).abs() < 1e-5, "{t:?} vs ({a} − {b}) / 2");
+        assert_eq!(t[0], -t[1], "mirrored image, negated ω");
     }
 
     #[test]
