@@ -440,7 +440,10 @@ mod tests {
         let img =
             image::RgbImage::from_fn(24, 24, |x, y| image::Rgb([(x * 10) as u8, (y * 7) as u8, ((x * y) % 251) as u8]));
         let flipped = image::imageops::flip_horizontal(&img);
-        let (a, b) = (plain.predict(&[img.clone()]).unwrap()[0], plain.predict(&[flipped.clone()]).unwrap()[0]);
+        let (a, b) = (
+            plain.predict(std::slice::from_ref(&img)).unwrap()[0],
+            plain.predict(std::slice::from_ref(&flipped)).unwrap()[0],
+        );
         assert!((a + b).abs() > 1e-4, "a random model is not mirror-symmetric already: {a} {b}");
         let t = tta.predict(&[img, flipped]).unwrap();
         assert!((t[0] - (a - b) / 2.0).abs() < 1e-5, "{t:?} vs ({a} − {b}) / 2");
