@@ -69,6 +69,34 @@ impl Controller for GtController {
     }
 }
 
+/// A perfect CNN: the exact training label of the frame (paper units, what `corridor synth`
+/// writes to truth.csv and a model learns) scaled by `omega_scale` like the model's answer.
+/// What `model:RUN` would reach with no estimation error — the ceiling of an image controller
+/// under these settings. No VP (camera facing ≥ 90° off the axis): back at `max_turn`, as `gt`.
+#[derive(Debug, Clone)]
+pub struct LabelController {
+    pub omega_scale: f64,
+    pub max_turn: OmegaCw,
+}
+
+impl Controller for LabelController {
+    fn name(&self) -> String {
+        "label".into()
+    }
+    fn needs_image(&self) -> bool {
+        false
+    }
+    fn decide(&mut self, obs: &Observation<'_>) -> Result<Decision> {
+        match obs.truth {
+            Ok(t) => Ok(Decision::Omega(OmegaCw(t.omega.0 * self.omega_scale))),
+            Err(TruthError::NoVanishingPoint) => {
+                Ok(Decision::Omega(OmegaCw(self.max_turn.0 * obs.pose.yaw_rad.signum())))
+            }
+            Err(e) => Ok(Decision::Nil(e.to_string())),
+        }
+    }
+}
+
 /// The traditional baseline on each rendered frame: TVS (line segments → VP → median line → ω,
 /// paper profile), or NIL when it finds no corridor (e.g. the VP is outside the frame). A
 /// partial answer (VP found, median line not: ω from x_v alone, θ_v = 0) steers like a full

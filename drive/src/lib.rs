@@ -17,7 +17,7 @@ pub mod metrics;
 pub mod sim;
 
 pub use chair::{ChairState, Mount};
-pub use controller::{Controller, Decision, GtController, Observation};
+pub use controller::{Controller, Decision, GtController, LabelController, Observation};
 pub use course::{CourseRanges, sample_course};
 pub use metrics::{RunMetrics, Summary};
 pub use sim::{NilPolicy, Outcome, RunResult, SimConfig, simulate};
@@ -223,6 +223,39 @@ mod tests {
         fn decide(&mut self, _: &Observation<'_>) -> Result<Decision> {
             Ok(Decision::Nil("no features".into()))
         }
+    }
+
+    /// The label controller answers the frame's truth.csv ω times the scale, turning towards the
+    /// corridor's axis, and turns back at `max_turn` when the camera faces away.
+    #[test]
+    fn the_label_controller_is_the_frames_exact_label_scaled() {
+        let scene = sample_course(1, 0, &CourseRanges::default(), 0.33).0;
+        let cfg = SimConfig::default();
+        let mut ctl = LabelController { omega_scale: 0.2, max_turn: OmegaCw(0.6) };
+        for (heading_deg, expect_turn_back) in [(30.0f64, false), (120.0, true)] {
+            let state = ChairState { x_m: 0.2, z_m: 2.0, heading_rad: heading_deg.to_radians() };
+            let pose = state.camera_pose(&cfg.mount);
+            let tr = corridor_synth::truth::truth(&scene, &pose, cfg.size);
+            let obs = Observation { scene: &scene, pose: &pose, size: cfg.size, truth: &tr, image: None };
+            let Decision::Omega(w) = ctl.decide(&obs).unwrap() else { panic!("NIL") };
+            match (&tr, expect_turn_back) {
+                (Ok(t), false) => {
+                    assert_eq!(w.0, t.omega.0 * 0.2);
+                    assert!(w.0.signum() == pose.yaw_rad.signum() && w.0 != 0.0, "{w:?} at yaw {}", pose.yaw_rad);
+                }
+                (Err(_), true) => assert_eq!(w.0, 0.6 * pose.yaw_rad.signum()),
+                other => panic!("unexpected {other:?}"),
+            }
+        }
+        // A perfect CNN under drive's defaults reaches the end of every corridor the model
+        // fails in (issue 14's 20 runs at seed 31 at full scale; here 5 quick ones).
+        let make = || Ok(Box::new(LabelController { omega_scale: 0.2, max_turn: OmegaCw(0.6) }) as Box<dyn Controller>);
+        let out = drive_all(
+            &DriveParams { runs: 5, seed: 31, sim: SimConfig::default(), course: CourseRanges::default() },
+            &make,
+        )
+        .unwrap();
+        assert_eq!(out.summary.reached_end, 5, "{:?}", out.summary);
     }
 
     #[test]

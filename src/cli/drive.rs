@@ -6,7 +6,8 @@ use corridor_core::camera::ImageSize;
 use corridor_core::control::{Gains, OmegaCw};
 use corridor_drive::controller::{ModelController, TvsController};
 use corridor_drive::{
-    Controller, CourseRanges, DriveParams, GtController, Mount, NilPolicy, SimConfig, drive_all, write_outputs,
+    Controller, CourseRanges, DriveParams, GtController, LabelController, Mount, NilPolicy, SimConfig, drive_all,
+    write_outputs,
 };
 use corridor_tvs::TvsConfig;
 use std::path::{Path, PathBuf};
@@ -33,7 +34,9 @@ Controllers: `gt` applies the control law (paper eq. 1–4, pseudo-inverse) to t
 normalized image coordinates, with h = the camera height and l = --l (l > 0: the camera ahead of \
 the axle, which also corrects the lateral offset; l = 0 aligns the heading only). `tvs` runs the \
 line-segment baseline on each rendered frame (NIL ⇒ --on-nil), `model:RUN` a trained CNN; both \
-output paper-unit ω (l = 0: heading only), scaled by --omega-scale.\n\n\
+output paper-unit ω (l = 0: heading only), scaled by --omega-scale. `label` is a perfect CNN: the \
+frame's exact training label (truth.csv's paper-unit ω) scaled the same way — the ceiling of \
+`model:RUN` under the same settings.\n\n\
 Writes DIR/runs.csv (one row of metrics per run), DIR/summary.json, DIR/trajectories.csv, \
 DIR/trajectories.png (top-down, one panel per run: green reached the end, red touched a wall, \
 orange stalled, grey timed out; the lateral axis is stretched) and, with --frames K, DIR/frames.png \
@@ -44,8 +47,9 @@ corridor drive --controller tvs --runs 10 --on-nil hold --out runs/drive_tvs\n  
 corridor drive --controller model:runs/paper --runs 10 --out runs/drive_cnn"
 )]
 pub struct Args {
-    /// Which controller drives: `gt` (exact features), `tvs` (the line-segment baseline on each
-    /// frame) or `model:RUN` (a run folder of `corridor train`)
+    /// Which controller drives: `gt` (exact features), `label` (the exact training label, a
+    /// perfect CNN), `tvs` (the line-segment baseline on each frame) or `model:RUN` (a run folder
+    /// of `corridor train`)
     #[arg(long, default_value = "gt")]
     pub controller: String,
     /// tvs and model: multiply their ω (paper units, ≈ 3.4·tan(heading) at 320 px / 60°) by this
@@ -139,6 +143,9 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let scale = a.omega_scale;
     let make: Box<dyn Fn() -> Result<Box<dyn Controller>> + Sync> = match a.controller.as_str() {
         "gt" => Box::new(move || Ok(Box::new(GtController { gains, max_turn }) as Box<dyn Controller>)),
+        "label" => {
+            Box::new(move || Ok(Box::new(LabelController { omega_scale: scale, max_turn }) as Box<dyn Controller>))
+        }
         "tvs" => Box::new(move || {
             Ok(Box::new(TvsController { config: TvsConfig::default(), omega_scale: scale }) as Box<dyn Controller>)
         }),
@@ -157,7 +164,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
                     }) as Box<dyn Controller>)
                 })
             }
-            _ => bail!("unknown --controller `{other}` (use gt, tvs or model:RUN_DIR)"),
+            _ => bail!("unknown --controller `{other}` (use gt, label, tvs or model:RUN_DIR)"),
         },
     };
     let threads = a.threads.count();
