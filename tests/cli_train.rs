@@ -166,3 +166,69 @@ fn predict_answers_the_readable_images_and_names_each_bad_one_once() {
     assert!(err.contains("--batch 64") && err.contains("18 train images"), "{err}");
     assert!(!dir.path().join("big").exists());
 }
+
+/// models/synth (issue 14.3) is a run folder `predict` and `train --init` accept: it steers the
+/// right way on sample_data's clearly turned frames (|yaw| > 0.2 rad, VP in view; truth.csv's ω
+/// sign, worked out from the geometry), answers a mirrored photo with exactly the opposite ω
+/// (mirror averaging), and fine-tunes from its weights.
+#[test]
+fn the_bundled_model_steers_mirrors_and_fine_tunes() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let model = root.join("models/synth");
+    let rows = corridor_schema::truth::read_truth(&root.join("sample_data/truth.csv")).unwrap();
+    let turned: Vec<(String, f64)> = rows
+        .iter()
+        .filter(|r| r.reliable && r.yaw_rad.abs() > 0.2)
+        .take(8)
+        .map(|r| (r.image.clone(), r.omega))
+        .collect();
+    assert_eq!(turned.len(), 8);
+    let dir = tempfile::tempdir().unwrap();
+    let mut args: Vec<std::path::PathBuf> = Vec::new();
+    for (i, (image, _)) in turned.iter().enumerate() {
+        let src = root.join("sample_data").join(image);
+        let flipped = dir.path().join(format!("mirror{i}.png"));
+        image::imageops::flip_horizontal(&image::open(&src).unwrap().to_rgb8()).save(&flipped).unwrap();
+        args.push(src);
+        args.push(flipped);
+    }
+    let out = corridor().arg("predict").arg(&model).args(&args).arg("--json").output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let w: Vec<f64> = v.as_array().unwrap().iter().map(|r| r["omega"].as_f64().unwrap()).collect();
+    for (i, (image, truth)) in turned.iter().enumerate() {
+        let (a, m) = (w[2 * i], w[2 * i + 1]);
+        assert_eq!(a.signum(), truth.signum(), "{image}: ω {a} but truth {truth}");
+        // The JPEG decoded vs its lossless mirror: the same pixels mirrored, so −ω to rounding.
+        assert!((a + m).abs() < 1e-3, "{image}: {a} vs mirrored {m}");
+    }
+
+    let data = dir.path().join("data");
+    make_dataset(&data);
+    let run = dir.path().join("tuned");
+    let out = corridor()
+        .arg("train")
+        .arg(&data)
+        .arg("--out")
+        .arg(&run)
+        .args(["--init"])
+        .arg(&model)
+        .args(["--model", "medium", "--input-size", "128", "--epochs", "1", "--quiet"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let cfg: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("config.json")).unwrap()).unwrap();
+    assert!(cfg["init_sha256"].as_str().is_some_and(|s| s.len() == 64), "{cfg}");
+    let out = corridor()
+        .arg("train")
+        .arg(&data)
+        .arg("--out")
+        .arg(dir.path().join("bad"))
+        .arg("--init")
+        .arg(&model)
+        .args(["--model", "small", "--input-size", "32", "--quiet"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1), "a small CNN cannot start from the medium one");
+}
