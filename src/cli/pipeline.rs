@@ -3,17 +3,9 @@
 use anyhow::Result;
 use corridor_pipeline::{DEFAULT_EPOCHS, DEFAULT_INPUT_SIZE, PipelineConfig};
 use corridor_schema::SplitProtocol;
-use corridor_trainer::ModelKind;
+use super::train::ModelArg;
 use std::path::PathBuf;
 use std::process::ExitCode;
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum Model {
-    /// The paper's ResNet-18 (slow on a CPU)
-    Resnet18,
-    /// A compact CNN for quick runs
-    Small,
-}
 
 /// Which split protocol(s) to run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -44,8 +36,8 @@ pub struct Args {
     /// Training epochs
     #[arg(long, default_value_t = DEFAULT_EPOCHS)]
     pub epochs: usize,
-    #[arg(long, value_enum, default_value_t = Model::Small)]
-    pub model: Model,
+    #[arg(long, value_enum, default_value_t = ModelArg::Small)]
+    pub model: ModelArg,
     /// Images are resized to N×N for the CNN
     #[arg(long, default_value_t = DEFAULT_INPUT_SIZE)]
     pub input_size: u32,
@@ -63,10 +55,7 @@ pub struct Args {
 pub fn run(a: Args) -> Result<ExitCode> {
     let cfg = PipelineConfig {
         epochs: a.epochs,
-        model: match a.model {
-            Model::Resnet18 => ModelKind::Resnet18,
-            Model::Small => ModelKind::Small,
-        },
+        model: a.model.into(),
         input_size: a.input_size,
         seed: a.seed,
         force: a.force,

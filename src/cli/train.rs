@@ -15,6 +15,16 @@ pub enum ModelArg {
     Medium,
 }
 
+impl From<ModelArg> for ModelKind {
+    fn from(m: ModelArg) -> ModelKind {
+        match m {
+            ModelArg::Resnet18 => ModelKind::Resnet18,
+            ModelArg::Small => ModelKind::Small,
+            ModelArg::Medium => ModelKind::Medium,
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, clap::ValueEnum)]
 pub enum DeviceArg {
     /// burn's pure-Rust flex CPU backend
@@ -80,11 +90,7 @@ impl TrainFlags {
     /// The hyperparameters these flags ask for (seed and `--init` are the caller's).
     pub fn config(&self, seed: u64) -> TrainConfig {
         TrainConfig {
-            model: match self.model {
-                ModelArg::Resnet18 => ModelKind::Resnet18,
-                ModelArg::Small => ModelKind::Small,
-                ModelArg::Medium => ModelKind::Medium,
-            },
+            model: self.model.into(),
             epochs: self.epochs,
             batch: self.batch,
             lr: self.lr,
