@@ -1,9 +1,9 @@
 //! `corridor pipeline`: the README's main job — build → train → eval in one command.
 
+use super::train::ModelArg;
 use anyhow::Result;
 use corridor_pipeline::{DEFAULT_EPOCHS, DEFAULT_INPUT_SIZE, PipelineConfig};
 use corridor_schema::SplitProtocol;
-use super::train::ModelArg;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
