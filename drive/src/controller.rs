@@ -60,12 +60,17 @@ impl Controller for GtController {
                 let f = features_from_pixels(t.vp, t.median, obs.size, &Camera::Normalized(t.intrinsics))?;
                 Ok(Decision::Omega(omega(&f, &self.gains, Form::Pinv)?))
             }
-            // Turned left (yaw > 0) ⇒ turn right (ω > 0), and vice versa.
-            Err(TruthError::NoVanishingPoint) => {
-                Ok(Decision::Omega(OmegaCw(self.max_turn.0 * obs.pose.yaw_rad.signum())))
-            }
-            Err(e) => Ok(Decision::Nil(e.to_string())),
+            Err(e) => Ok(without_vp(e, obs, self.max_turn)),
         }
+    }
+}
+
+/// A frame with no exact features: facing ≥ 90° away, turn back at `max_turn` — turned left
+/// (yaw > 0) ⇒ turn right (ω > 0), and vice versa; any other reason is NIL.
+fn without_vp(e: &TruthError, obs: &Observation<'_>, max_turn: OmegaCw) -> Decision {
+    match e {
+        TruthError::NoVanishingPoint => Decision::Omega(OmegaCw(max_turn.0 * obs.pose.yaw_rad.signum())),
+        e => Decision::Nil(e.to_string()),
     }
 }
 
@@ -89,10 +94,7 @@ impl Controller for LabelController {
     fn decide(&mut self, obs: &Observation<'_>) -> Result<Decision> {
         match obs.truth {
             Ok(t) => Ok(Decision::Omega(OmegaCw(t.omega.0 * self.omega_scale))),
-            Err(TruthError::NoVanishingPoint) => {
-                Ok(Decision::Omega(OmegaCw(self.max_turn.0 * obs.pose.yaw_rad.signum())))
-            }
-            Err(e) => Ok(Decision::Nil(e.to_string())),
+            Err(e) => Ok(without_vp(e, obs, self.max_turn)),
         }
     }
 }

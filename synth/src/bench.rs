@@ -15,14 +15,18 @@ const SIZE: ImageSize = ImageSize { width: 320, height: 240 };
 /// `(key, img/s)` figures.
 pub fn measure() -> Result<Vec<(String, f64)>> {
     let mut figures = Vec::new();
+    // Images per second rendering every image of `p` (no encoding).
+    let render_rate = |p: &SynthParams| -> Result<f64> {
+        let t = Instant::now();
+        let n = (0..p.count)
+            .into_par_iter()
+            .map(|i| item(p, i, true).map(|it| it.image.len()))
+            .collect::<Result<Vec<_>>>()?
+            .len();
+        Ok(n as f64 / t.elapsed().as_secs_f64())
+    };
     let p = SynthParams::new(48, 1, SIZE);
-    let t = Instant::now();
-    let n = (0..p.count)
-        .into_par_iter()
-        .map(|i| item(&p, i, true).map(|it| it.image.len()))
-        .collect::<Result<Vec<_>>>()?
-        .len();
-    figures.push(("render_320x240".to_string(), n as f64 / t.elapsed().as_secs_f64()));
+    figures.push(("render_320x240".to_string(), render_rate(&p)?));
 
     let t = Instant::now();
     let n = (0..p.count)
@@ -34,13 +38,7 @@ pub fn measure() -> Result<Vec<(String, f64)>> {
 
     // The realistic look (issue 14): the same 48 images' worth of rendering.
     let p = SynthParams { look: LookKind::Realistic, ranges: SynthParams::realistic_ranges(), ..p };
-    let t = Instant::now();
-    let n = (0..p.count)
-        .into_par_iter()
-        .map(|i| item(&p, i, true).map(|it| it.image.len()))
-        .collect::<Result<Vec<_>>>()?
-        .len();
-    figures.push(("render_realistic_320x240".to_string(), n as f64 / t.elapsed().as_secs_f64()));
+    figures.push(("render_realistic_320x240".to_string(), render_rate(&p)?));
 
     // The acceptance figure of issue 3: `corridor synth --count 200 --size 320x240`, end to end.
     for (format, key) in [(SynthFormat::Png, "synth_200_png_320x240"), (SynthFormat::Jpg, "synth_200_jpg_320x240")] {

@@ -179,6 +179,23 @@ pub fn sample(rng: &mut ChaCha8Rng, size: ImageSize, reliable: bool, r: &SynthRa
         roll_rad: uniform(rng, r.roll_deg).to_radians(),
         hfov_rad: uniform(rng, r.hfov_deg).to_radians(),
     };
+    choose_yaw(rng, &mut pose, size, reliable, Lens::PINHOLE);
+    let look = super::texture::sample_look(rng, width_m, height_m, length_m);
+    let mut occluders = Vec::new();
+    if rng.random_bool(OCCLUDER_CHANCE) {
+        let n = rng.random_range(1..=2);
+        for _ in 0..n {
+            occluders.push(sample_person(rng, width_m, length_m, pose.z_m));
+        }
+    }
+    (Scene { width_m, height_m, length_m, look, occluders }, pose)
+}
+
+/// Draw the camera's yaw: the VP (seen through `lens`) at least the margin inside the frame
+/// (`reliable`) or outside it. Failed draws are redrawn from the same stream (narrower after 32
+/// tries), so the result depends only on the stream; shared by the classic and realistic looks.
+pub(crate) fn choose_yaw(rng: &mut ChaCha8Rng, pose: &mut Pose, size: ImageSize, reliable: bool, lens: Lens) {
+    use ranges::*;
     let w = f64::from(size.width);
     let margin = VP_MARGIN_SHARE * w;
     // Yaw at which the VP meets the frame's side, ignoring pitch and roll; the check below
@@ -194,29 +211,18 @@ pub fn sample(rng: &mut ChaCha8Rng, size: ImageSize, reliable: bool, r: &SynthRa
             if rng.random_bool(0.5) { mag } else { -mag }
         };
         pose.yaw_rad = yaw;
-        let vp = CameraFrame::new(&pose, size).project_direction(V3::new(0.0, 0.0, 1.0));
+        let vp = CameraFrame::new(pose, size).with_lens(lens).project_direction(V3::new(0.0, 0.0, 1.0));
         let ok = match vp {
             Some(p) if reliable => p.u >= margin && p.u <= w - margin && p.v >= 0.0 && p.v <= f64::from(size.height),
             Some(p) => p.u < -margin || p.u > w + margin,
             None => false,
         };
         if ok {
-            break;
-        }
-        if attempt == 63 {
-            // Unreachable with the ranges above; a straight-ahead camera is always reliable.
-            pose.yaw_rad = if reliable { 0.0 } else { 60f64.to_radians() };
+            return;
         }
     }
-    let look = super::texture::sample_look(rng, width_m, height_m, length_m);
-    let mut occluders = Vec::new();
-    if rng.random_bool(OCCLUDER_CHANCE) {
-        let n = rng.random_range(1..=2);
-        for _ in 0..n {
-            occluders.push(sample_person(rng, width_m, length_m, pose.z_m));
-        }
-    }
-    (Scene { width_m, height_m, length_m, look, occluders }, pose)
+    // Unreachable with the ranges above; a straight-ahead camera is always reliable.
+    pose.yaw_rad = if reliable { 0.0 } else { 60f64.to_radians() };
 }
 
 /// A person-sized box 3–18 m ahead of the camera, clear of the walls.

@@ -55,9 +55,10 @@ pub fn unconstrained_paper_profile() -> LabelProfile {
     LabelProfile { require_vp_inside: false, ..LabelProfile::paper() }
 }
 
-/// The image of the 3-D line a + s·CORRIDOR_DIRECTION for s ∈ [0, length] (the corridor's
-/// extent), cut at the near plane and clipped to the frame.
-fn edge_segment(cam: &CameraFrame, size: ImageSize, a: V3, length: f64) -> Option<[f64; 4]> {
+/// Where the line a + s·CORRIDOR_DIRECTION (s ∈ [0, length]) comes into view: its depth at
+/// s = 0, the depth gained per metre, and the first s past the near plane (with a margin) —
+/// `None` when the line runs away from the camera's view or lies wholly behind it.
+fn visible_from(cam: &CameraFrame, a: V3, length: f64) -> Option<(f64, f64, f64)> {
     let depth0 = cam.fwd.dot(a - cam.origin);
     let rate = cam.fwd.dot(CORRIDOR_DIRECTION);
     if rate <= 0.0 {
@@ -65,9 +66,13 @@ fn edge_segment(cam: &CameraFrame, size: ImageSize, a: V3, length: f64) -> Optio
     }
     // Depth grows along the line; start where it first exceeds the near plane (with a margin).
     let s0 = ((2.0 * NEAR_M - depth0) / rate).max(0.0);
-    if s0 >= length {
-        return None;
-    }
+    (s0 < length).then_some((depth0, rate, s0))
+}
+
+/// The image of the 3-D line a + s·CORRIDOR_DIRECTION for s ∈ [0, length] (the corridor's
+/// extent), cut at the near plane and clipped to the frame.
+fn edge_segment(cam: &CameraFrame, size: ImageSize, a: V3, length: f64) -> Option<[f64; 4]> {
+    let (_, _, s0) = visible_from(cam, a, length)?;
     let p0 = cam.project(a + CORRIDOR_DIRECTION * s0)?;
     let p1 = cam.project(a + CORRIDOR_DIRECTION * length)?;
     clip_to_frame([p0.u, p0.v, p1.u, p1.v], size)
@@ -77,15 +82,7 @@ fn edge_segment(cam: &CameraFrame, size: ImageSize, a: V3, length: f64) -> Optio
 /// the frame (near end) to its far end, found on 256 samples evenly spaced in inverse depth
 /// (even in the image for a pinhole) and refined by bisection at the frame's border.
 fn curve_chord(cam: &CameraFrame, size: ImageSize, a: V3, length: f64) -> Option<[f64; 4]> {
-    let depth0 = cam.fwd.dot(a - cam.origin);
-    let rate = cam.fwd.dot(CORRIDOR_DIRECTION);
-    if rate <= 0.0 {
-        return None;
-    }
-    let s0 = ((2.0 * NEAR_M - depth0) / rate).max(0.0);
-    if s0 >= length {
-        return None;
-    }
+    let (depth0, rate, s0) = visible_from(cam, a, length)?;
     let (inv0, inv1) = (1.0 / (depth0 + rate * s0), 1.0 / (depth0 + rate * length));
     // Line parameter s at inverse-depth fraction q ∈ [0, 1].
     let s_at = |q: f64| ((1.0 / (inv0 + (inv1 - inv0) * q)) - depth0) / rate;

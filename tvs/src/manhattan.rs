@@ -30,7 +30,7 @@
 
 use super::TvsConfig;
 use super::segments::Seg;
-use super::vp::{to_pixel, weight};
+use super::vp::{distinct_lines, to_pixel, weight};
 use corridor_core::camera::{Intrinsics, Pixel};
 use corridor_core::geometry::vp_from_segments;
 
@@ -211,24 +211,6 @@ fn refine(p: &Prepared, k: &Intrinsics, mut dirs: [V3; 3], sin_max: f64) -> [V3;
     dirs
 }
 
-/// Distinct lines among `idx` for the homogeneous point `h` (as [`crate::vp`] counts them).
-fn distinct(segs: &[Seg], idx: &[usize], h: [f64; 3]) -> usize {
-    let mut keys: Vec<f64> = match to_pixel(h) {
-        Some(p) => idx.iter().map(|&i| (segs[i].mid[1] - p.v).atan2(segs[i].mid[0] - p.u).to_degrees()).collect(),
-        None => {
-            let n = [-h[1], h[0]];
-            let nn = n[0].hypot(n[1]).max(f64::MIN_POSITIVE);
-            idx.iter().map(|&i| (segs[i].mid[0] * n[0] + segs[i].mid[1] * n[1]) / nn).collect()
-        }
-    };
-    let gap = if to_pixel(h).is_some() { 0.5 } else { 2.0 };
-    keys.sort_by(f64::total_cmp);
-    if keys.is_empty() {
-        return 0;
-    }
-    1 + keys.windows(2).filter(|w| w[1] - w[0] > gap).count()
-}
-
 /// Histogram bins over the 90° of the circle ⊥ d₁ (1° each).
 const BINS: usize = 90;
 
@@ -329,7 +311,7 @@ pub fn search(segs: &[Seg], k: &Intrinsics, cfg: &TvsConfig) -> Option<Frame> {
     let corridor = horiz
         .iter()
         .copied()
-        .find(|&i| distinct(segs, &inliers[i], to_image(k, dirs[i])) >= 2 && support[i] >= min_support);
+        .find(|&i| distinct_lines(segs, &inliers[i], to_image(k, dirs[i])) >= 2 && support[i] >= min_support);
     Some(Frame { dirs, inliers, support, vertical, corridor, score, k: *k })
 }
 

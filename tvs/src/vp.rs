@@ -123,7 +123,7 @@ pub fn refine(segs: &[Seg], pool: &[usize], mut h: [f64; 3], sin_max: f64) -> ([
 
 /// Distinct lines among `idx`: inliers of one VP lie on rays through it, so rays closer than
 /// 0.5° (finite VP) or lines closer than 2 px (VP at infinity) are one line cut in fragments.
-fn distinct_lines(segs: &[Seg], idx: &[usize], h: [f64; 3]) -> usize {
+pub(crate) fn distinct_lines(segs: &[Seg], idx: &[usize], h: [f64; 3]) -> usize {
     let mut keys: Vec<f64> = match to_pixel(h) {
         Some(p) => idx.iter().map(|&i| (segs[i].mid[1] - p.v).atan2(segs[i].mid[0] - p.u).to_degrees()).collect(),
         None => {

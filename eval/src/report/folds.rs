@@ -30,11 +30,6 @@ fn mean_std(m: &MeanStd, digits: usize) -> String {
     }
 }
 
-/// The lower end of an R² axis: 0 or the lowest value, never below −1 (worse is cut).
-fn r2_floor(values: impl Iterator<Item = f64>) -> f64 {
-    values.fold(0.0_f64, f64::min).max(-1.0)
-}
-
 fn page_head(title: &str) -> String {
     format!(
         "<!DOCTYPE html><html lang=\"en\"><head><meta charset=\"utf-8\"><title>{}</title><style>{STYLE}</style>\
@@ -61,14 +56,11 @@ pub fn write_cv_report(out: &Path, cv: &CvFile) -> Result<PathBuf> {
         .collect();
     let whisker = |m: &MeanStd| m.mean.map(|a| (a, m.std.map(|s| [a - s, a + s])));
     groups.push(BarGroup { name: "mean ± sd".into(), values: cv.summary.iter().map(|s| whisker(&s.r2)).collect() });
-    let lo = r2_floor(groups.iter().flat_map(|g| g.values.iter().flatten().map(|v| v.0)));
     let series: Vec<(&str, RGBColor)> = noises.iter().map(|n| (n.as_str(), noise_colour(*n))).collect();
-    let r2_png = plots::grouped_bars_png(
+    let r2_png = plots::r2_bars_png(
         &format!("CNN R² on each held-out fold ({} folds, {} split)", cv.folds, cv.split_protocol),
-        "R²",
         &groups,
         &series,
-        (lo, 1.4),
         Some(("paper CNN ≈ 0.88", corridor_schema::metrics::PaperNumbers::PAPER.r2)),
     )?;
     write_atomic(&out.join("cv_r2.png"), &r2_png).context("writing cv_r2.png")?;
@@ -88,13 +80,10 @@ pub fn write_cv_report(out: &Path, cv: &CvFile) -> Result<PathBuf> {
     if let Some(c) = clean {
         tvs_groups.push(BarGroup { name: "mean ± sd".into(), values: vec![whisker(&c.r2), whisker(&c.tvs_r2)] });
     }
-    let lo = r2_floor(tvs_groups.iter().flat_map(|g| g.values.iter().flatten().map(|v| v.0)));
-    let tvs_png = plots::grouped_bars_png(
+    let tvs_png = plots::r2_bars_png(
         "Clean held-out images: CNN beside TVS (on the images it answered)",
-        "R²",
         &tvs_groups,
         &[("CNN", plots::CNN_COLOUR), ("TVS (answered)", plots::TVS_COLOUR)],
-        (lo, 1.4),
         None,
     )?;
     write_atomic(&out.join("cv_tvs.png"), &tvs_png).context("writing cv_tvs.png")?;
@@ -227,16 +216,13 @@ pub fn write_protocols_report(out: &Path, p: &ProtocolsFile) -> Result<PathBuf> 
             values: (0..p.protocols.len()).map(|i| find(i, n).and_then(|t| Some((t.cnn.r2?, t.cnn.r2_ci)))).collect(),
         })
         .collect();
-    let lo = r2_floor(groups.iter().flat_map(|g| g.values.iter().flatten().map(|v| v.0)));
     let colours = [plots::CNN_COLOUR, RGBColor(200, 60, 60)];
     let names: Vec<String> = p.protocols.iter().map(|r| format!("{} split", r.protocol)).collect();
     let series: Vec<(&str, RGBColor)> = names.iter().zip(colours).map(|(n, c)| (n.as_str(), c)).collect();
-    let png = plots::grouped_bars_png(
+    let png = plots::r2_bars_png(
         "CNN R² per test set: leak-free (grouped) vs the paper's split",
-        "R²",
         &groups,
         &series,
-        (lo, 1.4),
         Some(("paper CNN ≈ 0.88", corridor_schema::metrics::PaperNumbers::PAPER.r2)),
     )?;
     write_atomic(&out.join("protocols_r2.png"), &png).context("writing protocols_r2.png")?;

@@ -46,24 +46,14 @@ pub fn write(out: &Path, m: &MetricsFile, results: &[ImageResult], strip: &[Stri
             ],
         })
         .collect();
-    let r2_lo = m
-        .test_sets
-        .iter()
-        .flat_map(|t| [t.cnn.r2, t.tvs.answered.and_then(|a| a.r2), t.tvs.r2_nil_as_straight])
-        .flatten()
-        .fold(0.0_f64, f64::min)
-        .max(-1.0);
-    let png = plots::grouped_bars_png(
+    let png = plots::r2_bars_png(
         "R² of ω per test set (95 % bootstrap intervals)",
-        "R²",
         &groups,
         &[
             ("CNN", plots::CNN_COLOUR),
             ("TVS (answered)", plots::TVS_COLOUR),
             ("TVS (NIL = straight)", plotters::style::RGBColor(150, 120, 40)),
         ],
-        // Headroom above R² = 1 for the legend.
-        (r2_lo, 1.4),
         Some(("paper CNN ≈ 0.88", m.paper.r2)),
     )?;
     write_png(out, "r2_by_test_set.png", &png)?;

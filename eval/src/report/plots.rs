@@ -177,6 +177,18 @@ pub struct BarGroup {
     pub values: Vec<Option<(f64, Option<[f64; 2]>)>>,
 }
 
+/// An R² chart of [`grouped_bars_png`]: the axis from 0 (or the lowest bar, never below −1:
+/// worse is cut) to 1.4, headroom above R² = 1 for the legend.
+pub fn r2_bars_png(
+    title: &str,
+    groups: &[BarGroup],
+    series: &[(&str, RGBColor)],
+    reference: Option<(&str, f64)>,
+) -> Result<Vec<u8>> {
+    let lo = groups.iter().flat_map(|g| g.values.iter().flatten().map(|v| v.0)).fold(0.0_f64, f64::min).max(-1.0);
+    grouped_bars_png(title, "R²", groups, series, (lo, 1.4), reference)
+}
+
 /// Grouped bars with interval whiskers and an optional dashed reference line (the paper's
 /// figure). `series` names and colours the bars of each group in order.
 pub fn grouped_bars_png(

@@ -127,16 +127,19 @@ fn bounds(s: &Shape) -> (V3, V3) {
     }
 }
 
-/// Whether the ray meets the box [lo, hi] for some t in (0, t_max).
-fn meets_box(lo: V3, hi: V3, o: V3, d: V3, t_max: f64) -> bool {
+/// The ray's (entry, exit) t through the box [lo, hi]'s x, y and z slabs.
+fn slabs(lo: V3, hi: V3, o: V3, d: V3) -> [(f64, f64); 3] {
     let slab = |lo: f64, hi: f64, o: f64, d: f64| {
         let inv = 1.0 / d;
         let (t1, t2) = ((lo - o) * inv, (hi - o) * inv);
         if t1 < t2 { (t1, t2) } else { (t2, t1) }
     };
-    let (xa, xb) = slab(lo.x, hi.x, o.x, d.x);
-    let (ya, yb) = slab(lo.y, hi.y, o.y, d.y);
-    let (za, zb) = slab(lo.z, hi.z, o.z, d.z);
+    [slab(lo.x, hi.x, o.x, d.x), slab(lo.y, hi.y, o.y, d.y), slab(lo.z, hi.z, o.z, d.z)]
+}
+
+/// Whether the ray meets the box [lo, hi] for some t in (0, t_max).
+fn meets_box(lo: V3, hi: V3, o: V3, d: V3, t_max: f64) -> bool {
+    let [(xa, xb), (ya, yb), (za, zb)] = slabs(lo, hi, o, d);
     let enter = xa.max(ya).max(za).max(0.0);
     let exit = xb.min(yb).min(zb).min(t_max);
     enter <= exit
@@ -251,14 +254,7 @@ pub fn intersect(s: &Shape, o: V3, d: V3, t_max: f64) -> Option<(f64, V3)> {
     const EPS: f64 = 1e-9;
     match *s {
         Shape::Box { lo, hi } => {
-            let slab = |lo: f64, hi: f64, o: f64, d: f64| {
-                let inv = 1.0 / d;
-                let (t1, t2) = ((lo - o) * inv, (hi - o) * inv);
-                if t1 < t2 { (t1, t2) } else { (t2, t1) }
-            };
-            let (xa, xb) = slab(lo.x, hi.x, o.x, d.x);
-            let (ya, yb) = slab(lo.y, hi.y, o.y, d.y);
-            let (za, zb) = slab(lo.z, hi.z, o.z, d.z);
+            let [(xa, xb), (ya, yb), (za, zb)] = slabs(lo, hi, o, d);
             let enter = xa.max(ya).max(za);
             let exit = xb.min(yb).min(zb);
             if !(enter <= exit && enter > EPS && enter < t_max) {

@@ -7,9 +7,8 @@ use super::domain::{Domain, Family};
 use super::props::{Mat, Prop, Props, Shape};
 use super::*;
 use crate::lens::Lens;
-use crate::scene::{CameraFrame, Pose, Scene, ranges::VP_MARGIN_SHARE, ranges::WALL_CLEARANCE_M};
+use crate::scene::{Pose, Scene, choose_yaw, ranges::WALL_CLEARANCE_M};
 use crate::texture::{Look, Rgb, lerp, near, random_colour, scale};
-use crate::truth::CORRIDOR_DIRECTION;
 use crate::vec3::V3;
 use corridor_core::camera::ImageSize;
 use corridor_schema::SynthRanges;
@@ -170,34 +169,6 @@ pub fn sample(rng: &mut ChaCha8Rng, size: ImageSize, reliable: bool, r: &SynthRa
     choose_yaw(rng, &mut pose, size, reliable, lens);
     let real = sample_look(rng, size, width_m, height_m, length_m, &pose, lens, dom);
     (Scene { width_m, height_m, length_m, look: Look::realistic(real), occluders: vec![] }, pose)
-}
-
-/// The classic sampler's yaw rule, on the distorted VP.
-fn choose_yaw(rng: &mut ChaCha8Rng, pose: &mut Pose, size: ImageSize, reliable: bool, lens: Lens) {
-    let w = f64::from(size.width);
-    let margin = VP_MARGIN_SHARE * w;
-    let edge_yaw = (w / 2.0 / pose.intrinsics(size).fx).atan();
-    for attempt in 0..64 {
-        let yaw = if reliable {
-            let max = edge_yaw * if attempt < 32 { 0.92 } else { 0.5 };
-            rng.random_range(-max..=max)
-        } else {
-            let lo = edge_yaw + 3f64.to_radians();
-            let mag = rng.random_range(lo..=crate::scene::ranges::UNRELIABLE_MAX_YAW_DEG.to_radians().max(lo + 0.05));
-            if rng.random_bool(0.5) { mag } else { -mag }
-        };
-        pose.yaw_rad = yaw;
-        let vp = CameraFrame::new(pose, size).with_lens(lens).project_direction(CORRIDOR_DIRECTION);
-        let ok = match vp {
-            Some(p) if reliable => p.u >= margin && p.u <= w - margin && p.v >= 0.0 && p.v <= f64::from(size.height),
-            Some(p) => p.u < -margin || p.u > w + margin,
-            None => false,
-        };
-        if ok {
-            return;
-        }
-    }
-    pose.yaw_rad = if reliable { 0.0 } else { 60f64.to_radians() };
 }
 
 /// What stands against a wall over [z0, z1] (features and props), to keep things apart.
