@@ -256,6 +256,18 @@ fn gaussian_blur(img: &mut [f32], size: usize, sigma: f32) {
     }
 }
 
+/// Mirror interleaved images (rows `width` pixels of `c` channels) left–right, in place: the
+/// training's `--hflip` and the predictor's mirror averaging use this one symmetry.
+pub(crate) fn mirror_rows<T>(data: &mut [T], width: usize, c: usize) {
+    for row in data.chunks_exact_mut(width * c) {
+        for x in 0..width / 2 {
+            for k in 0..c {
+                row.swap(x * c + k, (width - 1 - x) * c + k);
+            }
+        }
+    }
+}
+
 /// Apply the augmentation to an RGB8 image; returns the augmented pixels and the sign ω takes
 /// (−1 when mirrored). The draws happen in a fixed order, each only when its operation is on,
 /// so a run with only `hflip`/`jitter` sees the same stream as before the other operations
@@ -264,13 +276,7 @@ pub(crate) fn augment_pixels(pixels: &[u8], size: usize, aug: &Augment, rng: &mu
     let mut out = pixels.to_vec();
     let mut sign = 1.0;
     if aug.hflip && rng.random::<bool>() {
-        for row in out.chunks_exact_mut(size * 3) {
-            for x in 0..size / 2 {
-                for c in 0..3 {
-                    row.swap(x * 3 + c, (size - 1 - x) * 3 + c);
-                }
-            }
-        }
+        mirror_rows(&mut out, size, 3);
         sign = -1.0;
     }
     if !aug.photometric() {

@@ -272,17 +272,6 @@ impl CpuNet {
     }
 }
 
-/// NHWC images (square, `size` wide, `c` channels) mirrored left–right.
-fn mirror_nhwc(data: &[f32], size: usize, c: usize) -> Vec<f32> {
-    let mut out = vec![0f32; data.len()];
-    for (dst, src) in out.chunks_exact_mut(size * c).zip(data.chunks_exact(size * c)) {
-        for (d, s) in dst.chunks_exact_mut(c).zip(src.chunks_exact(c).rev()) {
-            d.copy_from_slice(s);
-        }
-    }
-    out
-}
-
 /// Normalise one RGB8 image into NHWC floats (ImageNet mean/std, the engine's layout).
 fn normalise_nhwc(pixels: &[u8], out: &mut [f32]) {
     for (px, dst) in pixels.chunks_exact(3).zip(out.chunks_exact_mut(3)) {
@@ -379,7 +368,11 @@ impl Predictor {
             let mut data = vec![0f32; chunk.len() * per];
             data.par_chunks_mut(per).zip(chunk.par_iter()).for_each(|(dst, px)| normalise_nhwc(px, dst));
             let n = chunk.len();
-            let mirrored = self.mirror_average.then(|| mirror_nhwc(&data, size, 3));
+            let mirrored = self.mirror_average.then(|| {
+                let mut m = data.clone();
+                crate::data::mirror_rows(&mut m, size, 3);
+                m
+            });
             let omega = self.forward_nhwc(Act { data, n, h: size, w: size, c: 3 });
             match mirrored {
                 Some(m) => {
