@@ -112,7 +112,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let summary = a.threads.pool()?.install(|| build(&a.source_dir, &a.out, &opts))?;
     eprint!("{}", summary.render());
     if opts.split.protocol == SplitProtocol::Paper {
-        let c = corridor_dataset::check::check(&a.out);
+        // Only the split's leak figures: the images were hashed as they were written.
+        let c = corridor_dataset::check::check_with(&a.out, false);
         if let Some(note) = c.protocol_note() {
             eprintln!("{note}");
         }
