@@ -199,8 +199,11 @@ fn killed_and_interrupted_builds_leave_nothing_half_written() {
         std::thread::sleep(Duration::from_millis(next() % full));
         let _ = Command::new("kill").arg(signal).arg(child.id().to_string()).status();
         let status = child.wait().unwrap();
-        if signal == "-INT" && !status.success() {
-            // An interrupted build cleans up after itself at once.
+        // Killed by SIGINT itself: it arrived before the process installed its handler (it never
+        // started building, and an earlier round's SIGKILL leftover is for the next build to
+        // remove). Otherwise an interrupted build cleans up after itself at once.
+        let died_of_the_signal = std::os::unix::process::ExitStatusExt::signal(&status).is_some();
+        if signal == "-INT" && !status.success() && !died_of_the_signal {
             assert!(leftovers(dir.path()).is_empty(), "round {round}: {:?}", leftovers(dir.path()));
         }
         if ds.exists() {
