@@ -145,3 +145,53 @@ fn an_unreadable_image_is_named_and_exits_1_after_the_others() {
     // No image at all is a usage error.
     assert_eq!(corridor(&["tvs"]).status.code(), Some(2));
 }
+
+/// `path` re-encoded as a JPEG carrying EXIF `FocalLengthIn35mmFilm = f35_mm`: APP1 "Exif" with a
+/// little-endian TIFF block whose IFD0 points to an Exif IFD of that one SHORT entry.
+fn jpeg_with_35mm_focal(path: &Path, out: &Path, f35_mm: u16) {
+    let mut jpg = Vec::new();
+    image::open(path).unwrap().write_to(&mut std::io::Cursor::new(&mut jpg), image::ImageFormat::Jpeg).unwrap();
+    let le16 = |x: u16| x.to_le_bytes();
+    let le32 = |x: u32| x.to_le_bytes();
+    let mut app1 = b"Exif\0\0II*\0".to_vec();
+    app1.extend(le32(8));
+    app1.extend([&le16(1)[..], &le16(0x8769), &le16(4), &le32(1), &le32(26), &le32(0)].concat());
+    app1.extend([&le16(1)[..], &le16(0xA405), &le16(3), &le32(1), &le16(f35_mm), &le16(0), &le32(0)].concat());
+    let mut bytes = vec![0xFF, 0xD8, 0xFF, 0xE1];
+    bytes.extend(((app1.len() + 2) as u16).to_be_bytes());
+    bytes.extend(app1);
+    bytes.extend(&jpg[2..]);
+    std::fs::write(out, bytes).unwrap();
+}
+
+/// A photo whose EXIF gives its focal length gets the calibrated search with exactly the answer
+/// `--intrinsics` gives for that focal length and the image centre (CIPA's diagonal rule:
+/// 30 mm on a 320 × 240 image is 30 · 400 / 43.2666 px); `--no-exif` and `--intrinsics` win.
+#[test]
+fn a_focal_length_in_exif_turns_on_the_calibrated_search() {
+    let dir = tempfile::tempdir().unwrap();
+    let png = save(dir.path(), "c.png", Pixel::new(175.0, 112.0), 5);
+    let jpg = dir.path().join("c.jpg");
+    jpeg_with_35mm_focal(&png, &jpg, 30);
+    let f = 30.0 * 400.0 / 43.266_615_305_567_87;
+    let run = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec!["tvs", jpg.to_str().unwrap(), "--json"];
+        args.extend_from_slice(extra);
+        let o = corridor(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        serde_json::from_str(stdout(&o).trim()).unwrap()
+    };
+    let exif = run(&[]);
+    assert_eq!(exif["intrinsics_source"], "exif", "{exif}");
+    assert_eq!(exif["vp_source"], "calibrated", "{exif}");
+    let flag = run(&["--intrinsics", &format!("{f},{f},160,120")]);
+    assert_eq!(flag["intrinsics_source"], "flag");
+    for key in ["status", "vp", "median", "theta_v", "omega", "vp_source"] {
+        assert_eq!(exif[key], flag[key], "{key}: {exif} vs {flag}");
+    }
+    let (u, v) = (exif["vp"][0].as_f64().unwrap(), exif["vp"][1].as_f64().unwrap());
+    assert!((u - 175.0).abs() < 2.0 && (v - 112.0).abs() < 2.0, "vp ({u}, {v})");
+    let plain = run(&["--no-exif"]);
+    assert_eq!(plain["intrinsics_source"], serde_json::Value::Null);
+    assert_ne!(plain["vp_source"], "calibrated", "{plain}");
+}

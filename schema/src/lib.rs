@@ -9,6 +9,7 @@ pub mod annotation;
 pub mod cv;
 pub mod dataset;
 pub mod error;
+pub mod exif;
 pub mod folder;
 pub mod image_io;
 pub mod io;

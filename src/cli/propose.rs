@@ -4,8 +4,9 @@
 
 use super::args::ThreadsArg;
 use anyhow::{Context, Result, bail};
+use corridor_schema::exif::intrinsics_from_exif;
 use corridor_schema::folder::{FolderImage, list_images};
-use corridor_schema::image_io::{load_rgb, sha256_file};
+use corridor_schema::image_io::{decode_rgb, read_capped, sha256_hex};
 use corridor_schema::{AnnotationRecord, Intrinsics, Op, PROPOSALS_FILE, SCHEMA_VERSION, Segments, Status};
 use corridor_tvs::{NilReason, Status as TvsStatus, TvsConfig, tvs};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -25,7 +26,7 @@ SOURCE_DIR/proposals.jsonl: one record per image in the journal's format (DESIGN
 status unreliable where TVS finds the VP outside the frame. A partial answer (the VP found, the median \
 line not) is proposed with its median point straight below the VP and `partial` set to the reason (θ_v = 0 \
 assumed; the annotator says θ_v is missing). Images TVS answers NIL for otherwise get no proposal. With \
---intrinsics TVS runs its calibrated Manhattan search. The file is replaced atomically; records are in image order whatever --threads is.\n\n\
+--intrinsics (or a focal length in a photo's EXIF) TVS runs its calibrated Manhattan search. The file is replaced atomically; records are in image order whatever --threads is.\n\n\
 corridor-annotator shows each proposal dashed with its ω: Enter accepts it unchanged (origin \
 \"proposal\"), dragging a handle edits it (\"proposal_edited\"), a click starts your own marks. \
 Proposals are never labels: label and build read only annotations.jsonl.\n\n\
@@ -70,14 +71,13 @@ enum Outcome {
 }
 
 fn propose_one(img: &FolderImage, intrinsics: Option<Intrinsics>, time: &str) -> Outcome {
-    let rgb = match load_rgb(&img.path) {
-        Ok(rgb) => rgb,
+    let (bytes, rgb) = match read_capped(&img.path).and_then(|b| decode_rgb(&img.path, &b).map(|rgb| (b, rgb))) {
+        Ok(x) => x,
         Err(e) => return Outcome::Unreadable(e.to_string()),
     };
-    let sha256 = match sha256_file(&img.path) {
-        Ok(h) => h,
-        Err(e) => return Outcome::Unreadable(e.to_string()),
-    };
+    let sha256 = sha256_hex(&bytes);
+    // Without --intrinsics, a photo's EXIF focal length (principal point at the centre).
+    let intrinsics = intrinsics.or_else(|| intrinsics_from_exif(&bytes, rgb.width(), rgb.height()));
     let mut r = AnnotationRecord {
         schema_version: SCHEMA_VERSION,
         image: img.rel.clone(),

@@ -2,7 +2,8 @@
 
 use anyhow::{Context, Result, bail};
 use corridor_schema::Intrinsics;
-use corridor_schema::image_io::load_rgb;
+use corridor_schema::exif::intrinsics_from_exif;
+use corridor_schema::image_io::{decode_rgb, read_capped};
 use corridor_tvs::{Analysis, Status, TvsConfig, analyse, draw_overlay};
 use std::collections::{HashMap, HashSet};
 use std::io::Write;
@@ -18,12 +19,14 @@ segments, no consistent VP, VP outside the frame). NIL is an answer, not an erro
 is 1 only when an image cannot be read or an option is malformed.\n\n\
 With intrinsics (--intrinsics, or an image's record in --journal) the VP comes from a calibrated \
 Manhattan-world search: three orthogonal directions, the corridor's axis the horizontal one nearest \
-the optical axis. Without, from pixel-domain voting, falling back to the Manhattan search with an \
+the optical axis. A photo whose EXIF gives its focal length (FocalLengthIn35mmFilm, or FocalLength with the \
+focal-plane resolution) gets the calibrated search too, principal point at the centre (--no-exif: \
+not). Without, from pixel-domain voting, falling back to the Manhattan search with an \
 estimated focal length.\n\n\
 --json prints one object per line: {\"image\", \"status\": \"ok\"|\"partial\"|\"nil\", \"reason\", \
 \"vp\": [u, v] (also on a NIL for a VP outside the frame), \"median\": [u, v], \"theta_v\", \"omega\", \
 \"segments\": {\"left\", \"right\", \"other\"}, \"vp_source\": \"pixel\"|\"calibrated\"|\"estimated_focal\", \
-\"focal_px\"}.\n\n\
+\"focal_px\", \"intrinsics_source\": \"journal\"|\"flag\"|\"exif\"|null}.\n\n\
 Examples:\n  corridor tvs sample_data/images/*.png\n  corridor tvs a.jpg b.jpg --json --overlay overlays/\n  \
 corridor tvs photo.jpg --intrinsics 674.9,674.9,307.6,251.5\n  \
 corridor tvs sample_data/images/*.png --journal sample_data/annotations.jsonl")]
@@ -47,6 +50,10 @@ pub struct Args {
     /// NIL instead of a partial answer where the median line is not found
     #[arg(long)]
     pub no_partial: bool,
+    /// Ignore the focal length in a photo's EXIF (by default a photo with one and no other
+    /// intrinsics gets the calibrated search, principal point at the image centre)
+    #[arg(long)]
+    pub no_exif: bool,
 }
 
 /// `FX,FY,CX,CY` → intrinsics; focal lengths must be positive, all four finite.
@@ -178,8 +185,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let stdout = std::io::stdout();
     for path in &a.images {
         let name = path.display().to_string();
-        let img = match load_rgb(path) {
-            Ok(img) => img,
+        let (bytes, img) = match read_capped(path).and_then(|b| decode_rgb(path, &b).map(|img| (b, img))) {
+            Ok(x) => x,
             Err(e) => {
                 eprintln!("error: {e}");
                 failed += 1;
@@ -187,13 +194,22 @@ pub fn run(a: Args) -> Result<ExitCode> {
             }
         };
         let key = path.canonicalize().unwrap_or_else(|_| path.clone());
-        let an = match per_image.get(&key) {
-            Some(k) => analyse(&img, &TvsConfig { intrinsics: Some(*k), ..cfg.clone() }),
-            None => analyse(&img, &cfg),
+        // Whose intrinsics: the image's journal record, then --intrinsics, then the photo's EXIF.
+        let (intrinsics, from) = match (per_image.get(&key), cfg.intrinsics) {
+            (Some(k), _) => (Some(*k), Some("journal")),
+            (None, Some(k)) => (Some(k), Some("flag")),
+            (None, None) if !a.no_exif => match intrinsics_from_exif(&bytes, img.width(), img.height()) {
+                Some(k) => (Some(k), Some("exif")),
+                None => (None, None),
+            },
+            (None, None) => (None, None),
         };
+        let an = analyse(&img, &TvsConfig { intrinsics, ..cfg.clone() });
         let mut out = stdout.lock();
         if a.json {
-            writeln!(out, "{}", json_record(&name, &an))?;
+            let mut rec = json_record(&name, &an);
+            rec["intrinsics_source"] = serde_json::json!(from);
+            writeln!(out, "{rec}")?;
         } else {
             write!(out, "{}", text_record(&name, &an))?;
         }

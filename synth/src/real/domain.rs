@@ -46,6 +46,12 @@ pub struct Domain {
     pub lateral_share: f64,
     /// Camera distance from the start wall, m.
     pub cam_z_m: [f64; 2],
+    /// Chance that the corridor ends close ahead, and how far ahead its end wall then stands, m.
+    /// Photos often show an end wall, door or window a few metres away, and every `corridor
+    /// drive` run ends 2 m short of one; without these the nearest end wall was 15 m away and
+    /// the CNN's error grew fourfold in the last 10 m (models/synth/README.md).
+    pub end_near: f64,
+    pub end_ahead_m: [f64; 2],
     /// Polished floor mirroring walls and lights, and its grazing reflectance.
     pub glossy_floor: f64,
     pub gloss: [f64; 2],
@@ -108,6 +114,8 @@ impl Default for Domain {
             length_m: [25.0, 110.0],
             lateral_share: 1.0,
             cam_z_m: [1.0, 10.0],
+            end_near: 0.3,
+            end_ahead_m: [2.5, 20.0],
             glossy_floor: 0.55,
             gloss: [0.25, 0.9],
             glass_wall: 0.15,
@@ -180,6 +188,7 @@ impl Domain {
     /// Chances in [0, 1], ranges finite and ordered, physical limits kept.
     pub fn validate(&self) -> Result<(), String> {
         let chances = [
+            ("end_near", self.end_near),
             ("glossy_floor", self.glossy_floor),
             ("glass_wall", self.glass_wall),
             ("windows", self.windows),
@@ -214,6 +223,7 @@ impl Domain {
         let ranges = [
             ("length_m", self.length_m, 8.0, 1000.0),
             ("cam_z_m", self.cam_z_m, 0.3, 100.0),
+            ("end_ahead_m", self.end_ahead_m, 2.0, 1000.0),
             ("gloss", self.gloss, 0.0, 1.0),
             ("outside_brightness", self.outside_brightness, 0.0, 100.0),
             ("light_kelvin", self.light_kelvin, 1500.0, 12000.0),

@@ -154,7 +154,7 @@ const HAIR: &[Rgb] =
 pub fn sample(rng: &mut ChaCha8Rng, size: ImageSize, reliable: bool, r: &SynthRanges, dom: &Domain) -> (Scene, Pose) {
     let width_m = uniform(rng, r.corridor_width_m);
     let height_m = uniform(rng, r.corridor_height_m);
-    let length_m = uniform(rng, dom.length_m);
+    let mut length_m = uniform(rng, dom.length_m);
     let half_free = (width_m / 2.0 - WALL_CLEARANCE_M).max(0.0);
     let mut pose = Pose {
         x_m: rng.random_range(-half_free..=half_free) * dom.lateral_share,
@@ -165,6 +165,9 @@ pub fn sample(rng: &mut ChaCha8Rng, size: ImageSize, reliable: bool, r: &SynthRa
         roll_rad: uniform(rng, r.roll_deg).to_radians(),
         hfov_rad: uniform(rng, r.hfov_deg).to_radians(),
     };
+    if rng.random_bool(dom.end_near) {
+        length_m = pose.z_m + uniform(rng, dom.end_ahead_m);
+    }
     let lens = if rng.random_bool(dom.distortion) { Lens { k: uniform(rng, dom.distortion_k) } } else { Lens::PINHOLE };
     choose_yaw(rng, &mut pose, size, reliable, lens);
     let real = sample_look(rng, size, width_m, height_m, length_m, &pose, lens, dom);
