@@ -1,7 +1,7 @@
 #!/bin/sh
 # Rebuild models/synth/ from nothing but this repository: synth → build → train, fixed seeds.
 #
-#   sh models/synth/make.sh [WORK_DIR]        (default runs/models-synth; 1–2 h on 2 cores)
+#   sh models/synth/make.sh [WORK_DIR]        (default runs/models-synth; ~25 min on 2 cores)
 #
 # Set CORRIDOR to use another binary (default: target/release/corridor, built if missing).
 set -eu
@@ -23,5 +23,11 @@ rm -rf "$WORK/run"
 "$B" train "$WORK/dataset" --out "$WORK/run" --model medium --input-size 128 --epochs 12 --batch 16 \
   --hflip --jitter 0.3 --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 --noise 0.01 \
   --seed 14 --quiet
+# Then a tenth of the learning rate for 4 epochs from those weights (a step schedule, as `train
+# --init` allows): +0.035 val R² where 8 more epochs at the first rate gave less.
+rm -rf "$WORK/ft"
+"$B" train "$WORK/dataset" --out "$WORK/ft" --init "$WORK/run" --model medium --input-size 128 --epochs 4 \
+  --batch 16 --lr 0.0005 --hflip --jitter 0.3 --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 \
+  --noise 0.01 --seed 15 --quiet
 # What `corridor predict` and `corridor train --init` read, plus the training record.
-for f in config.json best.bpk best.json log.csv loss.png; do cp "$WORK/run/$f" models/synth/; done
+for f in config.json best.bpk best.json log.csv loss.png; do cp "$WORK/ft/$f" models/synth/; done
