@@ -232,3 +232,55 @@ fn the_bundled_model_steers_mirrors_and_fine_tunes() {
         .unwrap();
     assert_eq!(out.status.code(), Some(1), "a small CNN cannot start from the medium one");
 }
+
+/// The GPU path without a GPU: a build with `--features wgpu` trains on `--device wgpu` (CI runs
+/// it on Mesa's software Vulkan, lavapipe: `.ci/wgpu`) the same network the CPU backend trains —
+/// same initial weights, batches and augmentation draws, so every epoch's losses and the
+/// predictions of the two runs agree within float tolerance (the backends sum in other orders).
+#[cfg(feature = "wgpu")]
+#[test]
+fn wgpu_trains_what_the_cpu_backend_trains() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    make_dataset(&data);
+    let train = |device: &str| {
+        let run = dir.path().join(device);
+        let out = corridor()
+            .arg("train")
+            .arg(&data)
+            .arg("--out")
+            .arg(&run)
+            .args(["--model", "small", "--epochs", "2", "--batch", "6", "--input-size", "32", "--hflip"])
+            .args(["--seed", "5", "--quiet", "--device", device])
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{device}: {}", String::from_utf8_lossy(&out.stderr));
+        let log = std::fs::read_to_string(run.join("log.csv")).unwrap();
+        let losses: Vec<(f64, f64)> = log
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let f: Vec<f64> = l.split(',').take(3).map(|x| x.parse().unwrap()).collect();
+                (f[1], f[2])
+            })
+            .collect();
+        let images: Vec<_> = (0..24).map(|i| data.join(format!("images/i{i}.png"))).collect();
+        let out = corridor().arg("predict").arg(&run).args(&images).arg("--json").output().unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        let omegas: Vec<f64> = v.as_array().unwrap().iter().map(|r| r["omega"].as_f64().unwrap()).collect();
+        (losses, omegas)
+    };
+    let (cpu_loss, cpu_omega) = train("cpu");
+    let (gpu_loss, gpu_omega) = train("wgpu");
+    assert_eq!(cpu_loss.len(), 2);
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-3 * (1.0 + a.abs());
+    for ((ct, cv), (gt, gv)) in cpu_loss.iter().zip(&gpu_loss) {
+        assert!(close(*ct, *gt) && close(*cv, *gv), "losses cpu {cpu_loss:?} vs wgpu {gpu_loss:?}");
+    }
+    // Training moved the weights (the comparison is not of two untouched initialisations).
+    assert!(cpu_loss[0].0 != cpu_loss[1].0);
+    for (c, g) in cpu_omega.iter().zip(&gpu_omega) {
+        assert!(close(*c, *g), "ω cpu {cpu_omega:?} vs wgpu {gpu_omega:?}");
+    }
+}
