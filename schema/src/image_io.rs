@@ -15,8 +15,14 @@ pub const MAX_FILE_BYTES: u64 = 100 * 1024 * 1024;
 
 /// Read an image file as RGB8, upright (EXIF orientation applied), within the caps above.
 pub fn load_rgb(path: &Path) -> Result<RgbImage, SchemaError> {
+    load_rgb_with_bytes(path).map(|(_, img)| img)
+}
+
+/// [`load_rgb`], keeping the file's bytes for callers that also hash them or read their EXIF.
+pub fn load_rgb_with_bytes(path: &Path) -> Result<(Vec<u8>, RgbImage), SchemaError> {
     let bytes = read_capped(path)?;
-    decode_rgb(path, &bytes)
+    let img = decode_rgb(path, &bytes)?;
+    Ok((bytes, img))
 }
 
 /// A file's bytes, refusing empty files and files over [`MAX_FILE_BYTES`] before reading them.

@@ -6,7 +6,7 @@ use super::args::ThreadsArg;
 use anyhow::{Context, Result, bail};
 use corridor_schema::exif::intrinsics_from_exif;
 use corridor_schema::folder::{FolderImage, list_images};
-use corridor_schema::image_io::{decode_rgb, read_capped, sha256_hex};
+use corridor_schema::image_io::{load_rgb_with_bytes, sha256_hex};
 use corridor_schema::{AnnotationRecord, Intrinsics, Op, PROPOSALS_FILE, SCHEMA_VERSION, Segments, Status};
 use corridor_tvs::{NilReason, Status as TvsStatus, TvsConfig, tvs};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -71,7 +71,7 @@ enum Outcome {
 }
 
 fn propose_one(img: &FolderImage, intrinsics: Option<Intrinsics>, time: &str) -> Outcome {
-    let (bytes, rgb) = match read_capped(&img.path).and_then(|b| decode_rgb(&img.path, &b).map(|rgb| (b, rgb))) {
+    let (bytes, rgb) = match load_rgb_with_bytes(&img.path) {
         Ok(x) => x,
         Err(e) => return Outcome::Unreadable(e.to_string()),
     };

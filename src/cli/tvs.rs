@@ -3,7 +3,7 @@
 use anyhow::{Context, Result, bail};
 use corridor_schema::Intrinsics;
 use corridor_schema::exif::intrinsics_from_exif;
-use corridor_schema::image_io::{decode_rgb, read_capped};
+use corridor_schema::image_io::load_rgb_with_bytes;
 use corridor_tvs::{Analysis, Status, TvsConfig, analyse, draw_overlay};
 use std::collections::{HashMap, HashSet};
 use std::io::Write;
@@ -185,7 +185,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let stdout = std::io::stdout();
     for path in &a.images {
         let name = path.display().to_string();
-        let (bytes, img) = match read_capped(path).and_then(|b| decode_rgb(path, &b).map(|img| (b, img))) {
+        let (bytes, img) = match load_rgb_with_bytes(path) {
             Ok(x) => x,
             Err(e) => {
                 eprintln!("error: {e}");
@@ -195,15 +195,14 @@ pub fn run(a: Args) -> Result<ExitCode> {
         };
         let key = path.canonicalize().unwrap_or_else(|_| path.clone());
         // Whose intrinsics: the image's journal record, then --intrinsics, then the photo's EXIF.
-        let (intrinsics, from) = match (per_image.get(&key), cfg.intrinsics) {
-            (Some(k), _) => (Some(*k), Some("journal")),
-            (None, Some(k)) => (Some(k), Some("flag")),
-            (None, None) if !a.no_exif => match intrinsics_from_exif(&bytes, img.width(), img.height()) {
-                Some(k) => (Some(k), Some("exif")),
-                None => (None, None),
-            },
-            (None, None) => (None, None),
-        };
+        let chosen =
+            per_image.get(&key).map(|k| (*k, "journal")).or(cfg.intrinsics.map(|k| (k, "flag"))).or_else(|| {
+                (!a.no_exif)
+                    .then(|| intrinsics_from_exif(&bytes, img.width(), img.height()))
+                    .flatten()
+                    .map(|k| (k, "exif"))
+            });
+        let (intrinsics, from) = (chosen.map(|c| c.0), chosen.map(|c| c.1));
         let an = analyse(&img, &TvsConfig { intrinsics, ..cfg.clone() });
         let mut out = stdout.lock();
         if a.json {
