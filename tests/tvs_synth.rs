@@ -102,3 +102,62 @@ fn two_hundred_synth_images_clean_and_per_noise() {
         assert!(f.nil * 100 >= f.unreliable * 90, "{report:#?}");
     }
 }
+
+/// Issue 15's calibrated mode on what looks most like a photograph here: `--look realistic`
+/// renders at 640×480 (glass, clutter, people, reflections, the camera's own marks), TVS given
+/// each render's true intrinsics. A corridor seen from eye height often shows its floor edges
+/// only, or its ceiling's: the Manhattan frame still fixes the VP, and TVS answers it as
+/// *partial* (lib.rs, `corridor_like`) instead of NIL — unless it sits in the frame's border,
+/// where a corridor yawed past 45° shows its lateral direction while its own VP is outside.
+#[test]
+fn calibrated_tvs_answers_realistic_renders_and_stays_nil_on_unreliable_ones() {
+    let mut p = SynthParams::new(60, SEED, ImageSize::new(640, 480));
+    p.unreliable_share = 0.2;
+    // What `corridor synth --look realistic` draws: its look and its handheld camera ranges.
+    p.look = corridor_synth::write::LookKind::Realistic;
+    p.ranges = SynthParams::realistic_ranges();
+    let unreliable = unreliable_indices(&p);
+    // Per image: (reliable, angular VP error in degrees if answered, partial?).
+    let per_image: Vec<(bool, Option<f64>, bool)> = (0..p.count)
+        .into_par_iter()
+        .map(|i| {
+            let reliable = !unreliable.contains(&i);
+            let it = item(&p, i, reliable).expect("synth item");
+            let k = it.truth.intrinsics;
+            let cfg = TvsConfig { intrinsics: Some(k), ..TvsConfig::default() };
+            let ray = |u: f64, v: f64| {
+                let (x, y) = ((u - k.cx) / k.fx, (v - k.cy) / k.fy);
+                let n = (x * x + y * y + 1.0).sqrt();
+                [x / n, y / n, 1.0 / n]
+            };
+            match tvs(&it.image, &cfg) {
+                Ok(f) => {
+                    let (a, b) = (ray(f.vp.u, f.vp.v), ray(it.truth.vp.u, it.truth.vp.v));
+                    let cos = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]).abs().min(1.0);
+                    (reliable, Some(cos.acos().to_degrees()), f.status.is_partial())
+                }
+                Err(_) => (reliable, None, false),
+            }
+        })
+        .collect();
+    let reliable: Vec<_> = per_image.iter().filter(|o| o.0).collect();
+    let mut errs: Vec<f64> = reliable.iter().filter_map(|o| o.1).collect();
+    errs.sort_by(f64::total_cmp);
+    let partial: Vec<f64> = reliable.iter().filter(|o| o.2).filter_map(|o| o.1).collect();
+    let unreliable_nil = per_image.iter().filter(|o| !o.0 && o.1.is_none()).count();
+    let n_unreliable = per_image.len() - reliable.len();
+    let summary = format!(
+        "answered {}/{} (partial {}: errors {partial:.2?}), median error {:.2}°, unreliable NIL {unreliable_nil}/{n_unreliable}",
+        errs.len(),
+        reliable.len(),
+        partial.len(),
+        errs.get(errs.len() / 2).copied().unwrap_or(f64::INFINITY),
+    );
+    eprintln!("calibrated TVS on realistic renders (seed {SEED}, 640x480): {summary}");
+    assert_eq!((reliable.len(), n_unreliable), (48, 12));
+    assert!(errs.len() * 100 >= reliable.len() * 90, "{summary}");
+    assert!(errs[errs.len() / 2] <= 0.5, "{summary}");
+    // The partial answers are VPs, not guesses: most within 1.5°.
+    assert!(partial.len() >= 3 && partial.iter().filter(|e| **e <= 1.5).count() * 4 >= partial.len() * 3, "{summary}");
+    assert_eq!(unreliable_nil, n_unreliable, "{summary}");
+}

@@ -125,14 +125,21 @@ def main() -> int:
                     errs.append(e)
         rows.append((name, auc(errs, n), auc(errs_reported, n), median(errs), status, None))
     if a.lu:
-        errs, t = [], 0.0
+        errs, t, failed = [], 0.0, 0
         for key, (vp, k, w) in sorted(truth.items()):
             det = lu_detector(k, 30.0 * w / 640.0, 0)
             t0 = time.perf_counter()
-            got = lu_corridor_vp(det, os.path.join(a.dir, "images", key))
+            try:
+                got = lu_corridor_vp(det, os.path.join(a.dir, "images", key))
+            except ValueError:
+                # Too few lines for its two-line hypotheses (it raises instead of answering): a miss.
+                got = None
+                failed += 1
             t += time.perf_counter() - t0
-            errs.append(ang_err(got, vp, k))
-        rows.append(("lu-vp-detect", auc(errs, n), auc(errs, n), median(errs), {"ok": n, "partial": 0, "nil": 0}, 1000 * t / n))
+            if got is not None:
+                errs.append(ang_err(got, vp, k))
+        rows.append(("lu-vp-detect", auc(errs, n), auc(errs, n), median(errs),
+                     {"ok": n - failed, "partial": 0, "nil": failed}, 1000 * t / n))
     if a.json:
         print(json.dumps([{"method": r[0], "auc10": r[1], "auc10_vp_reported": r[2], "median_err_deg": r[3],
                            "status": r[4], "ms_per_image": r[5]} for r in rows]))

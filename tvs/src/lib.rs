@@ -408,11 +408,7 @@ fn features(a: &Analysis, size: ImageSize, cfg: &TvsConfig) -> Result<TvsFeature
         // distinct lines, some above it (ceiling–wall edges) and some below (floor side). A
         // spurious point inside an unreliable image's frame rarely has both.
         Err(reason)
-            if cfg.partial
-                && reason != NilReason::VpOutsideFrame
-                && chosen.lines >= cfg.min_lines
-                && chosen.above > 0.0
-                && chosen.below > 0.0 =>
+            if cfg.partial && reason != NilReason::VpOutsideFrame && corridor_like(chosen, vp0, size, a, cfg) =>
         {
             // The VP without a median line: θ_v = 0 (the line vertical through the VP), ω from
             // x_v alone (DESIGN §6).
@@ -436,6 +432,37 @@ fn features(a: &Analysis, size: ImageSize, cfg: &TvsConfig) -> Result<TvsFeature
         Err(reason) => Err(Nil { reason, vp: Some(vp0) }),
     }
 }
+
+/// Whether a VP without a median line may still be answered (partial): it must look like a
+/// corridor's. From the pixel-domain search: enough distinct lines, some above it (ceiling–wall
+/// edges) and some below (floor side) — a spurious point inside an unreliable image's frame
+/// rarely has both. From the calibrated Manhattan search the direction is already one of three
+/// mutually orthogonal ones fitted over every segment, so two distinct oblique lines through it
+/// suffice — a corridor seen from eye height often shows only its floor edges, or only its
+/// ceiling's (on realistic renders 11 of 12 such NILs had the VP within 1.3°) — provided it is
+/// not the *lateral* direction of a corridor yawed past 45°, whose own VP is outside the frame
+/// (an unreliable image) while ceiling-tile seams and side openings converge on the lateral
+/// one from the side: the corridor's direction must carry at least the other horizontal
+/// direction's line support, and lie off the frame's border band ([`PARTIAL_BORDER_SHARE`]).
+fn corridor_like(c: &vp::Candidate, vp: Pixel, size: ImageSize, a: &Analysis, cfg: &TvsConfig) -> bool {
+    let pixel = c.lines >= cfg.min_lines && c.above > 0.0 && c.below > 0.0;
+    let dominant = a.frame.as_ref().is_some_and(|f| {
+        f.corridor
+            .is_some_and(|ci| (0..3).filter(|&j| j != ci && j != f.vertical).all(|j| f.support[ci] >= f.support[j]))
+    });
+    let (w, h) = (f64::from(size.width), f64::from(size.height));
+    let (mu, mv) = (PARTIAL_BORDER_SHARE * w, PARTIAL_BORDER_SHARE * h);
+    let framed = a.source == VpSource::Calibrated
+        && dominant
+        && c.lines >= 2
+        && (mu..=w - mu).contains(&vp.u)
+        && (mv..=h - mv).contains(&vp.v);
+    pixel || framed
+}
+
+/// The border band (share of the width or height) where a calibrated VP with one-sided
+/// support is not answered partially ([`corridor_like`]).
+const PARTIAL_BORDER_SHARE: f64 = 0.03;
 
 /// The TVS features of an image, or NIL with the reason.
 pub fn tvs(img: &RgbImage, cfg: &TvsConfig) -> Result<TvsFeatures, Nil> {

@@ -121,11 +121,15 @@ pub fn refine(segs: &[Seg], pool: &[usize], mut h: [f64; 3], sin_max: f64) -> ([
     (h, inl)
 }
 
-/// Distinct lines among `idx`: inliers of one VP lie on rays through it, so rays closer than
-/// 0.5° (finite VP) or lines closer than 2 px (VP at infinity) are one line cut in fragments.
+/// Distinct lines among `idx`: inliers of one VP lie on lines through it, so lines closer than
+/// 0.5° (finite VP; modulo 180°: fragments on both sides of the VP are one line) or closer than
+/// 2 px (VP at infinity) are one line cut in fragments.
 pub(crate) fn distinct_lines(segs: &[Seg], idx: &[usize], h: [f64; 3]) -> usize {
     let mut keys: Vec<f64> = match to_pixel(h) {
-        Some(p) => idx.iter().map(|&i| (segs[i].mid[1] - p.v).atan2(segs[i].mid[0] - p.u).to_degrees()).collect(),
+        Some(p) => idx
+            .iter()
+            .map(|&i| (segs[i].mid[1] - p.v).atan2(segs[i].mid[0] - p.u).to_degrees().rem_euclid(180.0))
+            .collect(),
         None => {
             let n = [-h[1], h[0]];
             let nn = n[0].hypot(n[1]).max(f64::MIN_POSITIVE);
@@ -137,7 +141,12 @@ pub(crate) fn distinct_lines(segs: &[Seg], idx: &[usize], h: [f64; 3]) -> usize 
     if keys.is_empty() {
         return 0;
     }
-    1 + keys.windows(2).filter(|w| w[1] - w[0] > gap).count()
+    let mut n = 1 + keys.windows(2).filter(|w| w[1] - w[0] > gap).count();
+    // Orientations wrap at 180°: the first and last may be one line.
+    if to_pixel(h).is_some() && n > 1 && keys[0] + 180.0 - keys[keys.len() - 1] <= gap {
+        n -= 1;
+    }
+    n
 }
 
 /// The best pair hypothesis over `pool`, by support.
@@ -296,6 +305,21 @@ mod tests {
         v
     }
 
+    #[test]
+    fn fragments_of_one_line_on_both_sides_of_the_vp_count_once() {
+        let vp = Pixel::new(200.0, 100.0);
+        let h = [vp.u, vp.v, 1.0];
+        // One line through the VP at 20°, cut into a piece on each side (20° and 200°): one line.
+        let segs = vec![ray(vp, 20.0, 10.0, 80.0, 0.0), ray(vp, 200.0, 10.0, 80.0, 0.0)];
+        assert_eq!(distinct_lines(&segs, &[0, 1], h), 1);
+        // Across the wrap: 179.8° and 0.1° (= 180.1°) are 0.3° apart, one line; a third at 90°.
+        let segs = vec![ray(vp, 179.8, 10.0, 80.0, 0.0), ray(vp, 0.1, 10.0, 80.0, 0.0), ray(vp, 90.0, 10.0, 80.0, 0.0)];
+        assert_eq!(distinct_lines(&segs, &[0, 1, 2], h), 2);
+        // Two rays 30° apart on the same side: two lines.
+        let segs = vec![ray(vp, 20.0, 10.0, 80.0, 0.0), ray(vp, 50.0, 10.0, 80.0, 0.0)];
+        assert_eq!(distinct_lines(&segs, &[0, 1], h), 2);
+    }
+
     fn corridor_rays(vp: Pixel, rng: &mut ChaCha8Rng) -> Vec<Seg> {
         // Floor–wall (below, 30°..60° each side), ceiling–wall (above), door tops: 12 lines.
         let angles = [35.0, 50.0, 145.0, 128.0, -30.0, -48.0, -150.0, -135.0, 20.0, 160.0, -20.0, -160.0];
@@ -325,7 +349,8 @@ mod tests {
             ray(vp, 40.0, 20.0, 150.0, 0.0),
             ray(vp, 135.0, 25.0, 140.0, 0.0),
             ray(vp, -35.0, 20.0, 120.0, 0.0),
-            ray(vp, -140.0, 30.0, 130.0, 0.0),
+            // Not −140°: that is the 40° ray's own line continued through the VP, one line.
+            ray(vp, -150.0, 30.0, 130.0, 0.0),
         ]);
         let cfg = TvsConfig::default();
         let c = choose(&segs, &candidates(&segs, 320, 240, &cfg), 240, &cfg).unwrap();
