@@ -98,6 +98,23 @@ fn train_then_predict_and_refuse_bad_input() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("already holds a run"));
     let out = corridor().arg("train").arg(&data).arg("--out").arg(&run).args(["--model", "big"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
+    // The heatmap's stages 3–5 must tile: 48 px gives 6×6, 3×3 and 2×2 grids that do not.
+    let fresh = dir.path().join("heat");
+    let out = corridor()
+        .arg("train")
+        .arg(&data)
+        .arg("--out")
+        .arg(&fresh)
+        .args(["--model", "heatmap", "--input-size", "48"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("multiple of 32"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!fresh.exists(), "nothing written for a refused configuration");
 }
 
 #[test]
@@ -213,7 +230,7 @@ fn the_bundled_model_steers_mirrors_and_fine_tunes() {
         .arg(&run)
         .args(["--init"])
         .arg(&model)
-        .args(["--model", "medium", "--input-size", "128", "--epochs", "1", "--quiet"])
+        .args(["--model", "heatmap", "--input-size", "128", "--epochs", "1", "--quiet"])
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
@@ -230,7 +247,7 @@ fn the_bundled_model_steers_mirrors_and_fine_tunes() {
         .args(["--model", "small", "--input-size", "32", "--quiet"])
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(1), "a small CNN cannot start from the medium one");
+    assert_eq!(out.status.code(), Some(1), "a small CNN cannot start from the heatmap one");
 }
 
 /// The GPU path without a GPU: a build with `--features wgpu` trains on `--device wgpu` (CI runs

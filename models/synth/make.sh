@@ -1,7 +1,7 @@
 #!/bin/sh
 # Rebuild models/synth/ from nothing but this repository: synth → build → train, fixed seeds.
 #
-#   sh models/synth/make.sh [WORK_DIR]        (default runs/models-synth; ~25 min on 2 cores)
+#   sh models/synth/make.sh [WORK_DIR]        (default runs/models-synth; ~29 min on 2 cores)
 #
 # Set CORRIDOR to use another binary (default: target/release/corridor, built if missing).
 set -eu
@@ -16,17 +16,18 @@ mkdir -p "$WORK"
 # Label + split + one noise per image; the unreliable frames get their exact ω, saturated at
 # the reliable range (issue 14.4, synth/src/labels.rs).
 "$B" build "$WORK/src" --out "$WORK/dataset" --seed 14 --synthetic-unreliable-labels --force
-# The medium CNN at 128 px; mirrored copies (ω → −ω) and colour augmentation (no blur: the
-# previous recipe, the small CNN with --blur 0.8 --noise 0.02, scored lower on held-out
-# renders; models/synth/README.md).
+# The heatmap CNN at 128 px (the medium CNN's stages with a soft-argmax head that places the
+# vanishing point; v5); mirrored copies (ω → −ω) and colour augmentation (no blur: the previous
+# recipe, the small CNN with --blur 0.8 --noise 0.02, scored lower on held-out renders;
+# models/synth/README.md).
 rm -rf "$WORK/run"
-"$B" train "$WORK/dataset" --out "$WORK/run" --model medium --input-size 128 --epochs 12 --batch 16 \
+"$B" train "$WORK/dataset" --out "$WORK/run" --model heatmap --input-size 128 --epochs 12 --batch 16 \
   --hflip --jitter 0.3 --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 --noise 0.01 \
   --seed 14 --quiet
 # Then a tenth of the learning rate for 4 epochs from those weights (a step schedule, as `train
 # --init` allows): +0.035 val R² where 8 more epochs at the first rate gave less.
 rm -rf "$WORK/ft"
-"$B" train "$WORK/dataset" --out "$WORK/ft" --init "$WORK/run" --model medium --input-size 128 --epochs 4 \
+"$B" train "$WORK/dataset" --out "$WORK/ft" --init "$WORK/run" --model heatmap --input-size 128 --epochs 4 \
   --batch 16 --lr 0.0005 --hflip --jitter 0.3 --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 \
   --noise 0.01 --seed 15 --quiet
 # What `corridor predict` and `corridor train --init` read, plus the training record.

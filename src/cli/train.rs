@@ -11,8 +11,10 @@ pub enum ModelArg {
     Resnet18,
     /// A compact 3-stage CNN for quick runs
     Small,
-    /// A 5-stage CNN (63 px receptive field at 128 px): the bundled models/synth
+    /// A 5-stage CNN (63 px receptive field at 128 px), linear head over a 4×4 grid (models/synth v4)
     Medium,
+    /// The medium CNN's stages with a soft-argmax head that places the vanishing point: the bundled models/synth (S a multiple of 32)
+    Heatmap,
 }
 
 impl From<ModelArg> for ModelKind {
@@ -21,6 +23,7 @@ impl From<ModelArg> for ModelKind {
             ModelArg::Resnet18 => ModelKind::Resnet18,
             ModelArg::Small => ModelKind::Small,
             ModelArg::Medium => ModelKind::Medium,
+            ModelArg::Heatmap => ModelKind::Heatmap,
         }
     }
 }
@@ -129,7 +132,7 @@ RUN/config.json, RUN/log.csv, RUN/loss.png, a checkpoint per epoch and RUN/best.
 Examples:\n  corridor train dataset --out runs/small --model small --epochs 5 --input-size 64\n  \
 corridor train dataset --out runs/paper --weights resnet18_imagenet.safetensors\n  \
 corridor train dataset --out runs/paper --resume          # continue after an interruption\n  \
-corridor train my_photos_dataset --out runs/mine --init models/synth --epochs 5   # fine-tune\n  \
+corridor train my_photos_dataset --out runs/mine --init models/synth --model heatmap --input-size 128 --epochs 5\n  \
 corridor train dataset --out runs/aug --hflip --jitter 0.3 --saturation 0.3 --hue 0.05 --gamma 0.3 \
 --grayscale 0.1 --noise 0.03 --blur 1.5\n  \
 cargo run --release --features cuda -- train dataset --out runs/gpu --device cuda")]

@@ -5,7 +5,7 @@
 use crate::data::{IMAGENET_MEAN, IMAGENET_STD, resize_rgb};
 use crate::engine::{self, Act};
 use crate::error::TrainerError;
-use crate::model::{BnHost, ModelKind, Regressor, Resnet18, SmallCnn, bn_host, host};
+use crate::model::{BnHost, HEATMAP_SCORED, ModelKind, Regressor, Resnet18, SmallCnn, bn_host, cell_centres, host};
 use crate::training::{BEST_FILE, CONFIG_FILE, RunConfig, load_model, read_json};
 use burn::nn::BatchNorm;
 use burn::nn::conv::Conv2d;
@@ -124,8 +124,18 @@ impl Head {
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 enum Net {
-    Resnet18 { stem: FoldedConv, blocks: Vec<FoldedBlock>, fc: Head },
-    Small { stages: Vec<FoldedConv>, grid: usize, fc: Head },
+    Resnet18 {
+        stem: FoldedConv,
+        blocks: Vec<FoldedBlock>,
+        fc: Head,
+    },
+    Small {
+        stages: Vec<FoldedConv>,
+        grid: usize,
+        fc: Head,
+    },
+    /// Not folded on burn's side: the module itself (the engine below is the fast path).
+    Heatmap(Box<crate::model::HeatmapCnn>),
 }
 
 /// A network ready for inference: BN folded, no autodiff.
@@ -138,6 +148,9 @@ impl FoldedNet {
         match model {
             Regressor::Resnet18(m) => Self::fold_resnet(m, device),
             Regressor::Small(m) | Regressor::Medium(m) => Self::fold_small(m, device),
+            Regressor::Heatmap(m) => {
+                FoldedNet(Net::Heatmap(Box::new(burn::module::Module::to_device(m.clone(), device))))
+            }
         }
     }
 
@@ -192,6 +205,7 @@ impl FoldedNet {
                 let x: Tensor<2> = adaptive_avg_pool2d(x, [*grid, *grid]).flatten(1, 3);
                 fc.forward(x)
             }
+            Net::Heatmap(m) => m.forward(x),
         }
     }
 }
@@ -207,8 +221,25 @@ struct EngineBlock {
 /// The folded network on the CPU engine (NHWC, im2col + GEMM).
 #[derive(Debug, Clone)]
 enum CpuNet {
-    Resnet18 { stem: engine::Conv, blocks: Vec<EngineBlock>, fc_w: Vec<f32>, fc_b: Vec<f32> },
-    Small { stages: Vec<engine::Conv>, grid: usize, fc_w: Vec<f32>, fc_b: Vec<f32> },
+    Resnet18 {
+        stem: engine::Conv,
+        blocks: Vec<EngineBlock>,
+        fc_w: Vec<f32>,
+        fc_b: Vec<f32>,
+    },
+    Small {
+        stages: Vec<engine::Conv>,
+        grid: usize,
+        fc_w: Vec<f32>,
+        fc_b: Vec<f32>,
+    },
+    /// [`crate::model::HeatmapCnn`]: folded stages, the 1×1 cell scores (bias, no BN).
+    Heatmap {
+        stages: Vec<engine::Conv>,
+        score: Vec<engine::Conv>,
+        fc_w: Vec<f32>,
+        fc_b: Vec<f32>,
+    },
 }
 
 fn head_host(l: &burn::nn::Linear) -> (Vec<f32>, Vec<f32>) {
@@ -246,6 +277,24 @@ impl CpuNet {
                     fc_b,
                 }
             }
+            Regressor::Heatmap(m) => {
+                let (fc_w, fc_b) = head_host(&m.fc);
+                let score = m
+                    .score
+                    .iter()
+                    .map(|c| {
+                        let [o, i, k, _] = c.weight.dims();
+                        let b = c.bias.as_ref().map(|b| host(&b.val())).unwrap_or_else(|| vec![0.0; o]);
+                        engine::Conv::new(&host(&c.weight.val()), b, o, i, k, 1, 0)
+                    })
+                    .collect();
+                CpuNet::Heatmap {
+                    stages: m.stages.iter().map(|s| fold(&s.conv, &s.bn).engine()).collect(),
+                    score,
+                    fc_w,
+                    fc_b,
+                }
+            }
         }
     }
 
@@ -267,6 +316,44 @@ impl CpuNet {
                     x = s.forward(&x, None, true, col);
                 }
                 engine::linear(&engine::adaptive_avg_pool_flat(&x, *grid), n, fc_w, fc_b)
+            }
+            CpuNet::Heatmap { stages, score, fc_w, fc_b } => {
+                let first = stages.len() - HEATMAP_SCORED;
+                let mut x = x;
+                // Logits on stage `first`'s grid; coarser stages' scores repeated k×k (nearest).
+                let (mut logits, mut gh, mut gw) = (Vec::new(), 0, 0);
+                for (i, s) in stages.iter().enumerate() {
+                    x = s.forward(&x, None, true, col);
+                    if i < first {
+                        continue;
+                    }
+                    let sc = score[i - first].forward(&x, None, false, col);
+                    let k = 1 << (i - first);
+                    if logits.is_empty() {
+                        (gh, gw) = (sc.h, sc.w);
+                        logits = vec![0f32; n * gh * gw];
+                    }
+                    for (j, l) in logits.iter_mut().enumerate() {
+                        let (b, r, q) = (j / (gh * gw), (j / gw) % gh, j % gw);
+                        *l += sc.data[(b * sc.h + r / k) * sc.w + q / k];
+                    }
+                }
+                let centres = cell_centres(gh, gw);
+                let pooled = engine::adaptive_avg_pool_flat(&x, 1);
+                let mut feats = Vec::with_capacity(n * (3 + x.c));
+                for (b, l) in logits.chunks_exact(gh * gw).enumerate() {
+                    let max = l.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                    let e: Vec<f64> = l.iter().map(|v| f64::from(v - max).exp()).collect();
+                    let z: f64 = e.iter().sum();
+                    let (mut xh, mut yh) = (0f64, 0f64);
+                    for (p, c) in e.iter().zip(centres.chunks_exact(2)) {
+                        xh += p / z * f64::from(c[0]);
+                        yh += p / z * f64::from(c[1]);
+                    }
+                    feats.extend([xh as f32, yh as f32, (xh * xh * xh) as f32]);
+                    feats.extend_from_slice(&pooled[b * x.c..(b + 1) * x.c]);
+                }
+                engine::linear(&feats, n, fc_w, fc_b)
             }
         }
     }
@@ -445,7 +532,9 @@ mod tests {
 
     #[test]
     fn engine_matches_the_unfolded_burn_model() {
-        for (kind, size) in [(ModelKind::Small, 40), (ModelKind::Medium, 64), (ModelKind::Resnet18, 64)] {
+        for (kind, size) in
+            [(ModelKind::Small, 40), (ModelKind::Medium, 64), (ModelKind::Heatmap, 64), (ModelKind::Resnet18, 64)]
+        {
             let m = trained_like(kind, size);
             let d = Device::flex();
             let x = Tensor::<4>::random([2, 3, size, size], burn::tensor::Distribution::Normal(0.0, 1.0), &d);

@@ -9,7 +9,7 @@ use burn::module::{Module, Param, RunningState};
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::pool::{AdaptiveAvgPool2d, AdaptiveAvgPool2dConfig, MaxPool2d, MaxPool2dConfig};
 use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig, PaddingConfig2d};
-use burn::tensor::activation::relu;
+use burn::tensor::activation::{relu, softmax};
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -27,6 +27,9 @@ pub enum ModelKind {
     /// at 128 px, so each cell of the head sees a corridor's edges, not 15 px of texture; about
     /// 1.6× the small CNN's work. The bundled `models/synth` (issue 14).
     Medium,
+    /// The medium trunk with a soft-argmax head ([`HeatmapCnn`]): it *places* the vanishing point
+    /// on an S/8 grid and regresses ω from that place, instead of reading ω off a 4×4 grid.
+    Heatmap,
 }
 
 impl ModelKind {
@@ -35,6 +38,7 @@ impl ModelKind {
             ModelKind::Resnet18 => "resnet18",
             ModelKind::Small => "small",
             ModelKind::Medium => "medium",
+            ModelKind::Heatmap => "heatmap",
         }
     }
 }
@@ -266,6 +270,109 @@ impl SmallCnn {
     }
 }
 
+/// The medium CNN's five stages with a soft-argmax vanishing-point head.
+///
+/// ω is, to first order, λ·x_v (DESIGN §2, eq. 9): a place in the image, not a texture. A
+/// linear head over a 4×4 grid (the medium CNN) can only interpolate between 32 px cells; this
+/// one scores every cell of the S/8 grid as the vanishing point — a 1×1 convolution of stage 3
+/// plus the nearest-upsampled 1×1 scores of stages 4 and 5 (their 63 px receptive field sees
+/// the converging edges) — and takes the softmax-weighted mean of the cell centres (x̂, ŷ) ∈
+/// [−1, 1]², a differentiable argmax with sub-cell precision (Nibali et al. 2018, DSNT). The
+/// linear head maps [x̂, ŷ, x̂³] and stage 5's global mean (the median line's tilt, eq. 1–4's
+/// θ_v terms) to ω. A VP outside the frame pushes the mass to the border, where ω saturates,
+/// as the synthetic unreliable labels do. Trained on ω alone: no VP supervision needed.
+#[derive(Module, Debug)]
+pub struct HeatmapCnn {
+    pub stages: Vec<ConvBn>,
+    /// Cell scores from stages 3, 4 and 5 (1×1, one output, with bias).
+    pub score: Vec<Conv2d>,
+    pub fc: Linear,
+}
+
+/// Stages whose 1×1 scores make the heatmap, counted from the last (5, 4, 3 of five).
+pub const HEATMAP_SCORED: usize = 3;
+
+impl HeatmapCnn {
+    pub fn new(seed: u64, device: &Device) -> Self {
+        let trunk = SmallCnn::with_widths(seed, &MEDIUM_WIDTHS, device);
+        let first = MEDIUM_WIDTHS.len() - HEATMAP_SCORED;
+        let score = MEDIUM_WIDTHS[first..]
+            .iter()
+            .enumerate()
+            .map(|(i, &c)| score_conv(seed, &format!("score.{i}"), c, device))
+            .collect();
+        let c_last = MEDIUM_WIDTHS[MEDIUM_WIDTHS.len() - 1];
+        HeatmapCnn { stages: trunk.stages, score, fc: linear(seed, "fc", c_last + 3, 1, device) }
+    }
+
+    /// `[B, 3, S, S]` → the heatmap's logits `[B, 1, S/8, S/8]` and stage 5's output.
+    fn logits(&self, mut x: Tensor<4>) -> (Tensor<4>, Tensor<4>) {
+        let first = self.stages.len() - HEATMAP_SCORED;
+        let mut logits: Option<Tensor<4>> = None;
+        for (i, s) in self.stages.iter().enumerate() {
+            x = relu(s.bn.forward(s.conv.forward(x)));
+            if i >= first {
+                let k = 1 << (i - first);
+                let l = upsample_nearest(self.score[i - first].forward(x.clone()), k);
+                logits = Some(match logits {
+                    Some(acc) => acc + l,
+                    None => l,
+                });
+            }
+        }
+        (logits.unwrap_or_else(|| x.clone()), x)
+    }
+
+    pub fn forward(&self, x: Tensor<4>) -> Tensor<2> {
+        let (logits, last) = self.logits(x);
+        let xy = soft_argmax(logits);
+        let b = xy.dims()[0];
+        let x_hat = xy.clone().slice([0..b, 0..1]);
+        let pooled: Tensor<2> = last.mean_dim(3).mean_dim(2).flatten(1, 3);
+        self.fc.forward(Tensor::cat(vec![xy, x_hat.clone() * x_hat.clone() * x_hat, pooled], 1))
+    }
+}
+
+/// `[B, 1, h, w]` cell logits → `[B, 2]` softmax-weighted mean (x̂, ŷ) of the cell centres.
+pub fn soft_argmax(logits: Tensor<4>) -> Tensor<2> {
+    let [b, _, h, w] = logits.dims();
+    let device = logits.device();
+    let p = softmax(logits.reshape([b, h * w]), 1);
+    p.matmul(Tensor::from_data(TensorData::new(cell_centres(h, w), [h * w, 2]), &device))
+}
+
+/// The (x, y) centre of each cell of an h×w grid, row-major, in [−1, 1] (image left/top = −1).
+pub fn cell_centres(h: usize, w: usize) -> Vec<f32> {
+    let mut c = Vec::with_capacity(2 * h * w);
+    for r in 0..h {
+        for q in 0..w {
+            c.push((2.0 * (q as f32 + 0.5) / w as f32) - 1.0);
+            c.push((2.0 * (r as f32 + 0.5) / h as f32) - 1.0);
+        }
+    }
+    c
+}
+
+/// Repeat each pixel k×k times: `[B, C, h, w]` → `[B, C, k·h, k·w]`.
+fn upsample_nearest(x: Tensor<4>, k: usize) -> Tensor<4> {
+    if k == 1 {
+        return x;
+    }
+    let [b, c, h, w] = x.dims();
+    x.reshape([b * c, h, 1, w, 1]).expand([b * c, h, k, w, k]).reshape([b, c, h * k, w * k])
+}
+
+/// A 1×1 convolution to one cell score, with bias, initialised small (std 0.01, bias 0) so the
+/// first softmax is near uniform and every cell gets a gradient.
+fn score_conv(seed: u64, name: &str, c_in: usize, device: &Device) -> Conv2d {
+    let mut c = Conv2dConfig::new([c_in, 1], [1, 1]).with_bias(true).init(device);
+    let mut rng = param_rng(seed, name);
+    let values: Vec<f32> = (0..c_in).map(|_| normal(&mut rng) * 0.01).collect();
+    c.weight = Param::from_tensor(Tensor::from_data(TensorData::new(values, [1, c_in, 1, 1]), device));
+    c.bias = Some(Param::from_tensor(Tensor::zeros([1], device)));
+    c
+}
+
 /// Either network, behind one forward. (One value per run: the variants' size gap is moot.)
 #[allow(clippy::large_enum_variant)]
 #[derive(Module, Debug)]
@@ -273,6 +380,7 @@ pub enum Regressor {
     Resnet18(Resnet18),
     Small(SmallCnn),
     Medium(SmallCnn),
+    Heatmap(HeatmapCnn),
 }
 
 impl Regressor {
@@ -281,6 +389,7 @@ impl Regressor {
             ModelKind::Resnet18 => Regressor::Resnet18(Resnet18::new(seed, device)),
             ModelKind::Small => Regressor::Small(SmallCnn::new(seed, device)),
             ModelKind::Medium => Regressor::Medium(SmallCnn::with_widths(seed, &MEDIUM_WIDTHS, device)),
+            ModelKind::Heatmap => Regressor::Heatmap(HeatmapCnn::new(seed, device)),
         }
     }
 
@@ -289,6 +398,7 @@ impl Regressor {
             Regressor::Resnet18(_) => ModelKind::Resnet18,
             Regressor::Small(_) => ModelKind::Small,
             Regressor::Medium(_) => ModelKind::Medium,
+            Regressor::Heatmap(_) => ModelKind::Heatmap,
         }
     }
 
@@ -297,6 +407,7 @@ impl Regressor {
         match self {
             Regressor::Resnet18(m) => m.forward(x),
             Regressor::Small(m) | Regressor::Medium(m) => m.forward(x),
+            Regressor::Heatmap(m) => m.forward(x),
         }
     }
 }
@@ -360,6 +471,51 @@ mod tests {
         assert_ne!(host(&a.stages[0].conv.weight.val()), host(&c.stages[0].conv.weight.val()));
         let x = Tensor::<4>::zeros([2, 3, 32, 32], &d);
         assert_eq!(a.forward(x).dims(), [2, 1]);
+    }
+
+    #[test]
+    fn cell_centres_and_nearest_upsampling_by_hand() {
+        // A 2×4 grid: x at ±1/4, ±3/4; y at ±1/2; row-major (x, y) pairs.
+        assert_eq!(
+            cell_centres(2, 4),
+            vec![-0.75, -0.5, -0.25, -0.5, 0.25, -0.5, 0.75, -0.5, -0.75, 0.5, -0.25, 0.5, 0.25, 0.5, 0.75, 0.5]
+        );
+        let d = Device::flex();
+        let x = Tensor::<4>::from_data(TensorData::new(vec![1.0f32, 2.0, 3.0, 4.0], [1, 1, 2, 2]), &d);
+        #[rustfmt::skip]
+        let want = vec![
+            1.0, 1.0, 2.0, 2.0,
+            1.0, 1.0, 2.0, 2.0,
+            3.0, 3.0, 4.0, 4.0,
+            3.0, 3.0, 4.0, 4.0f32,
+        ];
+        assert_eq!(host(&upsample_nearest(x, 2)), want);
+    }
+
+    #[test]
+    fn soft_argmax_finds_a_planted_peak_and_averages_two() {
+        let d = Device::flex();
+        // 4×4 logits, one cell (row 1, col 3) 40 above the rest: (x̂, ŷ) = its centre (0.75, −0.25).
+        let mut l = vec![0f32; 16];
+        l[4 + 3] = 40.0;
+        let xy = host(&soft_argmax(Tensor::from_data(TensorData::new(l, [1, 1, 4, 4]), &d)));
+        assert!((xy[0] - 0.75).abs() < 1e-6 && (xy[1] + 0.25).abs() < 1e-6, "{xy:?}");
+        // Two equal peaks at (row 0, col 0) and (row 3, col 1): the mean of their centres.
+        let mut l = vec![0f32; 16];
+        l[0] = 40.0;
+        l[12 + 1] = 40.0;
+        let xy = host(&soft_argmax(Tensor::from_data(TensorData::new(l, [1, 1, 4, 4]), &d)));
+        assert!((xy[0] - (-0.75 - 0.25) / 2.0).abs() < 1e-6 && xy[1].abs() < 1e-6, "{xy:?}");
+        // A flat map: the grid's centre.
+        let xy = host(&soft_argmax(Tensor::zeros([1, 1, 4, 4], &d)));
+        assert!(xy[0].abs() < 1e-6 && xy[1].abs() < 1e-6, "{xy:?}");
+    }
+
+    #[test]
+    fn heatmap_gives_one_value_per_image() {
+        let d = Device::flex();
+        let m = HeatmapCnn::new(3, &d);
+        assert_eq!(m.forward(Tensor::zeros([2, 3, 96, 96], &d)).dims(), [2, 1]);
     }
 
     #[test]

@@ -165,11 +165,19 @@ impl TrainConfig {
             ModelKind::Small => 8,
             // Five stride-2 stages: 32 px leaves one pixel for the head.
             ModelKind::Medium => 32,
+            // The heatmap's grid is S/8 and stage 5 is S/32: a multiple of 32.
+            ModelKind::Heatmap => 32,
         };
         if self.input_size < min || self.input_size > 1024 {
             return bad(format!(
                 "--input-size must be in {min}..=1024 for {}, got {}",
                 self.model.as_str(),
+                self.input_size
+            ));
+        }
+        if self.model == ModelKind::Heatmap && !self.input_size.is_multiple_of(32) {
+            return bad(format!(
+                "--input-size must be a multiple of 32 for heatmap (its stages 3–5 are S/8, S/16, S/32), got {}",
                 self.input_size
             ));
         }
