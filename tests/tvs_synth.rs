@@ -161,3 +161,50 @@ fn calibrated_tvs_answers_realistic_renders_and_stays_nil_on_unreliable_ones() {
     assert!(partial.len() >= 3 && partial.iter().filter(|e| **e <= 1.5).count() * 4 >= partial.len() * 3, "{summary}");
     assert_eq!(unreliable_nil, n_unreliable, "{summary}");
 }
+
+/// Issue 15's uncalibrated mode on realistic renders: where the pixel-domain search finds no VP,
+/// the Manhattan fallback (focal length estimated) needs two lines and a fifth of the diagonal
+/// of support instead of the pixel search's three and 0.45 (its other two directions constrain
+/// it), and answers partial like the calibrated search when the frame's own VPs imply its
+/// focal length. Against the previous gate on the same renders: more answers, each new one a
+/// real VP, and no more unreliable images answered.
+#[test]
+fn uncalibrated_tvs_answers_more_realistic_renders_than_the_old_fallback_gate() {
+    let mut p = SynthParams::new(120, 77, ImageSize::new(640, 480));
+    p.unreliable_share = 0.2;
+    p.look = corridor_synth::write::LookKind::Realistic;
+    p.ranges = SynthParams::realistic_ranges();
+    let unreliable = unreliable_indices(&p);
+    let now = TvsConfig::default();
+    let before = TvsConfig { estimated_min_support_frac: 0.45, estimated_min_lines: 3, ..TvsConfig::default() };
+    // Per image: (reliable, error in px now, error in px with the previous gate), None = NIL.
+    let per_image: Vec<(bool, Option<f64>, Option<f64>)> = (0..p.count)
+        .into_par_iter()
+        .map(|i| {
+            let reliable = !unreliable.contains(&i);
+            let it = item(&p, i, reliable).expect("synth item");
+            let err = |cfg: &TvsConfig| {
+                tvs(&it.image, cfg).ok().map(|f| (f.vp.u - it.truth.vp.u).hypot(f.vp.v - it.truth.vp.v))
+            };
+            (reliable, err(&now), err(&before))
+        })
+        .collect();
+    let answered = |pick: fn(&(bool, Option<f64>, Option<f64>)) -> Option<f64>| {
+        per_image.iter().filter(|o| o.0).filter_map(pick).count()
+    };
+    let (n_now, n_before) = (answered(|o| o.1), answered(|o| o.2));
+    let gained: Vec<f64> = per_image.iter().filter(|o| o.0 && o.2.is_none()).filter_map(|o| o.1).collect();
+    let lost = per_image.iter().filter(|o| o.0 && o.2.is_some() && o.1.is_none()).count();
+    let nil_now = per_image.iter().filter(|o| !o.0 && o.1.is_none()).count();
+    let nil_before = per_image.iter().filter(|o| !o.0 && o.2.is_none()).count();
+    let summary = format!(
+        "answered {n_now} (previous gate {n_before}) of {}; new answers' VP errors {gained:.1?} px; lost {lost}; unreliable NIL {nil_now} (previous {nil_before}) of {}",
+        per_image.iter().filter(|o| o.0).count(),
+        per_image.iter().filter(|o| !o.0).count()
+    );
+    eprintln!("uncalibrated TVS on realistic renders (seed 77, 640x480): {summary}");
+    assert!(n_now > n_before && lost == 0, "{summary}");
+    // A new answer is a VP: within 2 % of the width (13 px) for most.
+    assert!(gained.iter().filter(|e| **e <= 13.0).count() * 4 >= gained.len() * 3, "{summary}");
+    assert!(nil_now >= nil_before, "{summary}");
+}

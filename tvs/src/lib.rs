@@ -92,6 +92,14 @@ pub struct TvsConfig {
     pub manhattan_min_support_frac: f64,
     /// Focal lengths (× image width) the uncalibrated Manhattan search tries.
     pub focal_grid: Vec<f64>,
+    /// Without calibration, the Manhattan fallback's corridor VP needs this much supporting
+    /// length (fraction of the image diagonal) — less than a pixel-domain
+    /// VP's `min_support_frac` and `min_lines`, since two more directions orthogonal to it
+    /// constrain it (realistic renders, uncalibrated AUC@10: 0.798 → 0.834 at 0.3; 0.2 gave
+    /// 0.852 but answered one motion-blurred unreliable image of tests/tvs_synth.rs).
+    pub estimated_min_support_frac: f64,
+    /// … and this many distinct lines (2; the pixel-domain search's `min_lines` before).
+    pub estimated_min_lines: usize,
 }
 
 impl Default for TvsConfig {
@@ -119,6 +127,8 @@ impl Default for TvsConfig {
             manhattan_keep: 6,
             manhattan_min_support_frac: 0.15,
             focal_grid: vec![0.6, 0.8, 1.05, 1.4],
+            estimated_min_support_frac: 0.3,
+            estimated_min_lines: 2,
         }
     }
 }
@@ -350,8 +360,10 @@ fn analyse_at(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
         a.frame = manhattan::search_uncalibrated(&all, w, h, cfg);
         // A guessed focal length makes the frame's orthogonality a weak constraint: the
         // corridor's VP must stand as a pixel-domain candidate would (lines, support).
-        let min_support = cfg.min_support_frac * f64::from(w).hypot(f64::from(h));
-        if let Some(c) = frame_candidate(&a, h, cfg).filter(|c| c.lines >= cfg.min_lines && c.support >= min_support) {
+        let min_support = cfg.estimated_min_support_frac * f64::from(w).hypot(f64::from(h));
+        if let Some(c) =
+            frame_candidate(&a, h, cfg).filter(|c| c.lines >= cfg.estimated_min_lines && c.support >= min_support)
+        {
             a.source = VpSource::EstimatedFocal;
             a.candidates.push(c.clone());
             a.chosen = Some(c);
@@ -436,8 +448,9 @@ fn features(a: &Analysis, size: ImageSize, cfg: &TvsConfig) -> Result<TvsFeature
 /// Whether a VP without a median line may still be answered (partial): it must look like a
 /// corridor's. From the pixel-domain search: enough distinct lines, some above it (ceiling–wall
 /// edges) and some below (floor side) — a spurious point inside an unreliable image's frame
-/// rarely has both. From the calibrated Manhattan search the direction is already one of three
-/// mutually orthogonal ones fitted over every segment, so two distinct oblique lines through it
+/// rarely has both. From the Manhattan search (calibrated, or at a focal length the frame's own
+/// VPs imply) the direction is already one of three mutually orthogonal ones fitted over every
+/// segment, so two distinct oblique lines through it
 /// suffice — a corridor seen from eye height often shows only its floor edges, or only its
 /// ceiling's (on realistic renders 11 of 12 such NILs had the VP within 1.3°) — provided it is
 /// not the *lateral* direction of a corridor yawed past 45°, whose own VP is outside the frame
@@ -452,11 +465,15 @@ fn corridor_like(c: &vp::Candidate, vp: Pixel, size: ImageSize, a: &Analysis, cf
     });
     let (w, h) = (f64::from(size.width), f64::from(size.height));
     let (mu, mv) = (PARTIAL_BORDER_SHARE * w, PARTIAL_BORDER_SHARE * h);
-    let framed = a.source == VpSource::Calibrated
-        && dominant
-        && c.lines >= 2
-        && (mu..=w - mu).contains(&vp.u)
-        && (mv..=h - mv).contains(&vp.v);
+    // With an estimated focal length only where the frame's own orthogonal VPs implied it: at a
+    // guess from the grid, orthogonality constrains little (a corridor yawed 55°, guessed at
+    // twice its focal length, gave its lateral direction as partial).
+    let trusted = match a.source {
+        VpSource::Calibrated => true,
+        VpSource::EstimatedFocal => a.frame.as_ref().is_some_and(|f| f.focal_implied),
+        VpSource::Pixel => false,
+    };
+    let framed = trusted && dominant && c.lines >= 2 && (mu..=w - mu).contains(&vp.u) && (mv..=h - mv).contains(&vp.v);
     pixel || framed
 }
 

@@ -81,6 +81,9 @@ pub struct Frame {
     pub score: f64,
     /// The intrinsics the frame was found with (estimated ones without calibration).
     pub k: Intrinsics,
+    /// Without calibration: whether `k`'s focal length was implied by two of the frame's own
+    /// finite orthogonal VPs ((v₁ − c)·(v₂ − c) = −f²), not just the best guess of the grid.
+    pub focal_implied: bool,
 }
 
 impl Frame {
@@ -312,7 +315,7 @@ pub fn search(segs: &[Seg], k: &Intrinsics, cfg: &TvsConfig) -> Option<Frame> {
         .iter()
         .copied()
         .find(|&i| distinct_lines(segs, &inliers[i], to_image(k, dirs[i])) >= 2 && support[i] >= min_support);
-    Some(Frame { dirs, inliers, support, vertical, corridor, score, k: *k })
+    Some(Frame { dirs, inliers, support, vertical, corridor, score, k: *k, focal_implied: false })
 }
 
 /// The focal length two orthogonal directions with finite VPs p₁, p₂ imply, for square pixels
@@ -362,7 +365,7 @@ pub fn search_uncalibrated(segs: &[Seg], width: u32, height: u32, cfg: &TvsConfi
                     && again.score >= out.score
                     && next.as_ref().is_none_or(|n| again.score > n.score)
                 {
-                    next = Some(again);
+                    next = Some(Frame { focal_implied: true, ..again });
                 }
             }
         }
