@@ -189,9 +189,13 @@ impl FolderLock {
 
 impl Drop for FolderLock {
     fn drop(&mut self) {
-        // A clean exit empties the file (no takeover to report next time); closing the file
-        // releases the kernel lock.
+        // A clean exit empties the file (no takeover to report next time) and unlocks it. Not
+        // left to closing the file: a child forked meanwhile (any `Command::spawn` in this
+        // process) holds a copy of the descriptor until it execs, and the lock lives as long as
+        // any copy — an explicit unlock releases it for all of them (seen as a flaky refusal
+        // when the tests spawn processes in parallel).
         let _ = self.file.set_len(0);
+        let _ = self.file.unlock();
     }
 }
 
