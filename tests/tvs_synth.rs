@@ -163,11 +163,12 @@ fn calibrated_tvs_answers_realistic_renders_and_stays_nil_on_unreliable_ones() {
 }
 
 /// Issue 15's uncalibrated mode on realistic renders: where the pixel-domain search finds no VP,
-/// the Manhattan fallback (focal length estimated) needs two lines and a fifth of the diagonal
-/// of support instead of the pixel search's three and 0.45 (its other two directions constrain
+/// the Manhattan fallback (focal length estimated) needs two lines and 0.3 of the diagonal of
+/// support instead of the pixel search's three and 0.45 (its other two directions constrain
 /// it), and answers partial like the calibrated search when the frame's own VPs imply its
-/// focal length. Against the previous gate on the same renders: more answers, each new one a
-/// real VP, and no more unreliable images answered.
+/// focal length; a pixel-domain VP with four lines on one side is answered partial too. Against
+/// the previous gates on the same renders: more answers, each new one a real VP, and no more
+/// unreliable images answered.
 #[test]
 fn uncalibrated_tvs_answers_more_realistic_renders_than_the_old_fallback_gate() {
     let mut p = SynthParams::new(120, 77, ImageSize::new(640, 480));
@@ -176,7 +177,12 @@ fn uncalibrated_tvs_answers_more_realistic_renders_than_the_old_fallback_gate() 
     p.ranges = SynthParams::realistic_ranges();
     let unreliable = unreliable_indices(&p);
     let now = TvsConfig::default();
-    let before = TvsConfig { estimated_min_support_frac: 0.45, estimated_min_lines: 3, ..TvsConfig::default() };
+    let before = TvsConfig {
+        estimated_min_support_frac: 0.45,
+        estimated_min_lines: 3,
+        partial_one_sided_lines: usize::MAX,
+        ..TvsConfig::default()
+    };
     // Per image: (reliable, error in px now, error in px with the previous gate), None = NIL.
     let per_image: Vec<(bool, Option<f64>, Option<f64>)> = (0..p.count)
         .into_par_iter()

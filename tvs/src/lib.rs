@@ -100,6 +100,11 @@ pub struct TvsConfig {
     pub estimated_min_support_frac: f64,
     /// … and this many distinct lines (2; the pixel-domain search's `min_lines` before).
     pub estimated_min_lines: usize,
+    /// A pixel-domain VP without a median line is answered partial with support on one side
+    /// only (all above, or all below) when this many distinct lines meet there; with fewer it
+    /// needs both sides ([`corridor_like`]). Realistic renders, uncalibrated AUC@10: 0.834 →
+    /// 0.841 and 0.891 → 0.909, no unreliable image answered.
+    pub partial_one_sided_lines: usize,
 }
 
 impl Default for TvsConfig {
@@ -129,6 +134,7 @@ impl Default for TvsConfig {
             focal_grid: vec![0.6, 0.8, 1.05, 1.4],
             estimated_min_support_frac: 0.3,
             estimated_min_lines: 2,
+            partial_one_sided_lines: 4,
         }
     }
 }
@@ -448,7 +454,7 @@ fn features(a: &Analysis, size: ImageSize, cfg: &TvsConfig) -> Result<TvsFeature
 /// Whether a VP without a median line may still be answered (partial): it must look like a
 /// corridor's. From the pixel-domain search: enough distinct lines, some above it (ceiling–wall
 /// edges) and some below (floor side) — a spurious point inside an unreliable image's frame
-/// rarely has both. From the Manhattan search (calibrated, or at a focal length the frame's own
+/// rarely has both — or, one-sided, `partial_one_sided_lines` of them. From the Manhattan search (calibrated, or at a focal length the frame's own
 /// VPs imply) the direction is already one of three mutually orthogonal ones fitted over every
 /// segment, so two distinct oblique lines through it
 /// suffice — a corridor seen from eye height often shows only its floor edges, or only its
@@ -458,7 +464,9 @@ fn features(a: &Analysis, size: ImageSize, cfg: &TvsConfig) -> Result<TvsFeature
 /// one from the side: the corridor's direction must carry at least the other horizontal
 /// direction's line support, and lie off the frame's border band ([`PARTIAL_BORDER_SHARE`]).
 fn corridor_like(c: &vp::Candidate, vp: Pixel, size: ImageSize, a: &Analysis, cfg: &TvsConfig) -> bool {
-    let pixel = c.lines >= cfg.min_lines && c.above > 0.0 && c.below > 0.0;
+    let pixel = c.lines >= cfg.min_lines
+        && ((c.above > 0.0 && c.below > 0.0)
+            || (a.source == VpSource::Pixel && c.lines >= cfg.partial_one_sided_lines));
     let dominant = a.frame.as_ref().is_some_and(|f| {
         f.corridor
             .is_some_and(|ci| (0..3).filter(|&j| j != ci && j != f.vertical).all(|j| f.support[ci] >= f.support[j]))
