@@ -1,7 +1,7 @@
 #!/bin/sh
 # Rebuild models/synth/ from nothing but this repository: synth → build → train, fixed seeds.
 #
-#   sh models/synth/make.sh [WORK_DIR]        (default runs/models-synth; ~29 min on 2 cores)
+#   sh models/synth/make.sh [WORK_DIR]        (default runs/models-synth; ~48 min on 2 cores)
 #
 # Set CORRIDOR to use another binary (default: target/release/corridor, built if missing).
 set -eu
@@ -10,8 +10,8 @@ WORK=${1:-runs/models-synth}
 B=${CORRIDOR:-target/release/corridor}
 [ -x "$B" ] || cargo build --release
 mkdir -p "$WORK"
-# 6000 realistic corridors at 160×120 (JPEG q90), a fifth of them with the VP out of view.
-"$B" synth --out "$WORK/src" --count 6000 --seed 14 --size 160x120 --look realistic \
+# 12000 realistic corridors at 160×120 (JPEG q90), a fifth of them with the VP out of view.
+"$B" synth --out "$WORK/src" --count 12000 --seed 14 --size 160x120 --look realistic \
   --format jpg --jpeg-quality 90 --unreliable-share 0.2 --overwrite
 # Label + split + one noise per image; the unreliable frames get their exact ω, saturated at
 # the reliable range (issue 14.4, synth/src/labels.rs).
@@ -21,7 +21,7 @@ mkdir -p "$WORK"
 # recipe, the small CNN with --blur 0.8 --noise 0.02, scored lower on held-out renders;
 # models/synth/README.md).
 rm -rf "$WORK/run"
-"$B" train "$WORK/dataset" --out "$WORK/run" --model heatmap --input-size 128 --epochs 12 --batch 16 \
+"$B" train "$WORK/dataset" --out "$WORK/run" --model heatmap --input-size 128 --epochs 10 --batch 16 \
   --hflip --jitter 0.3 --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 --noise 0.01 \
   --seed 14 --quiet
 # Then a tenth of the learning rate for 4 epochs from those weights (a step schedule, as `train
