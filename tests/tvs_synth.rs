@@ -184,7 +184,8 @@ fn uncalibrated_tvs_answers_more_realistic_renders_than_the_old_fallback_gate() 
         ..TvsConfig::default()
     };
     // Per image: (reliable, error in px now, error in px with the previous gate), None = NIL.
-    let per_image: Vec<(bool, Option<f64>, Option<f64>)> = (0..p.count)
+    type Outcome = (bool, Option<f64>, Option<f64>);
+    let per_image: Vec<Outcome> = (0..p.count)
         .into_par_iter()
         .map(|i| {
             let reliable = !unreliable.contains(&i);
@@ -195,9 +196,7 @@ fn uncalibrated_tvs_answers_more_realistic_renders_than_the_old_fallback_gate() 
             (reliable, err(&now), err(&before))
         })
         .collect();
-    let answered = |pick: fn(&(bool, Option<f64>, Option<f64>)) -> Option<f64>| {
-        per_image.iter().filter(|o| o.0).filter_map(pick).count()
-    };
+    let answered = |pick: fn(&Outcome) -> Option<f64>| per_image.iter().filter(|o| o.0).filter_map(pick).count();
     let (n_now, n_before) = (answered(|o| o.1), answered(|o| o.2));
     let gained: Vec<f64> = per_image.iter().filter(|o| o.0 && o.2.is_none()).filter_map(|o| o.1).collect();
     let lost = per_image.iter().filter(|o| o.0 && o.2.is_some() && o.1.is_none()).count();
