@@ -364,8 +364,9 @@ fn analyse_at(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
         // one from fewer lines (its three directions constrain each other).
         let all = segments::filter_any(&a.detected, w, h, cfg);
         a.frame = manhattan::search_uncalibrated(&all, w, h, cfg);
-        // A guessed focal length makes the frame's orthogonality a weak constraint: the
-        // corridor's VP must stand as a pixel-domain candidate would (lines, support).
+        // An estimated focal length makes the frame's orthogonality a weaker constraint than a
+        // calibrated one: the corridor's VP still needs lines and support of its own, if less
+        // than a pixel-domain candidate (`estimated_min_*`).
         let min_support = cfg.estimated_min_support_frac * f64::from(w).hypot(f64::from(h));
         if let Some(c) =
             frame_candidate(&a, h, cfg).filter(|c| c.lines >= cfg.estimated_min_lines && c.support >= min_support)
@@ -422,9 +423,7 @@ fn features(a: &Analysis, size: ImageSize, cfg: &TvsConfig) -> Result<TvsFeature
     };
     match full() {
         Ok(f) => Ok(f),
-        // A partial answer rests on the VP alone, so the VP must look like a corridor's: enough
-        // distinct lines, some above it (ceiling–wall edges) and some below (floor side). A
-        // spurious point inside an unreliable image's frame rarely has both.
+        // A partial answer rests on the VP alone, so the VP must look like a corridor's.
         Err(reason)
             if cfg.partial && reason != NilReason::VpOutsideFrame && corridor_like(chosen, vp0, size, a, cfg) =>
         {
@@ -454,15 +453,16 @@ fn features(a: &Analysis, size: ImageSize, cfg: &TvsConfig) -> Result<TvsFeature
 /// Whether a VP without a median line may still be answered (partial): it must look like a
 /// corridor's. From the pixel-domain search: enough distinct lines, some above it (ceiling–wall
 /// edges) and some below (floor side) — a spurious point inside an unreliable image's frame
-/// rarely has both — or, one-sided, `partial_one_sided_lines` of them. From the Manhattan search (calibrated, or at a focal length the frame's own
-/// VPs imply) the direction is already one of three mutually orthogonal ones fitted over every
-/// segment, so two distinct oblique lines through it
-/// suffice — a corridor seen from eye height often shows only its floor edges, or only its
-/// ceiling's (on realistic renders 11 of 12 such NILs had the VP within 1.3°) — provided it is
-/// not the *lateral* direction of a corridor yawed past 45°, whose own VP is outside the frame
-/// (an unreliable image) while ceiling-tile seams and side openings converge on the lateral
-/// one from the side: the corridor's direction must carry at least the other horizontal
-/// direction's line support, and lie off the frame's border band ([`PARTIAL_BORDER_SHARE`]).
+/// rarely has both — or, one-sided, `partial_one_sided_lines` of them. From the Manhattan
+/// search (calibrated, or at a focal length the frame's own VPs imply) the direction is already
+/// one of three mutually orthogonal ones fitted over every segment, so two distinct oblique
+/// lines through it suffice — a corridor seen from eye height often shows only its floor
+/// edges, or only its ceiling's (on realistic renders 11 of 12 such NILs had the VP within
+/// 1.3°) — provided it is not the *lateral* direction of a corridor yawed past 45°, whose own VP
+/// is outside the frame (an unreliable image) while ceiling-tile seams and side openings
+/// converge on the lateral one from the side: the corridor's direction must carry at least the
+/// other horizontal direction's line support, and lie off the frame's border band
+/// ([`PARTIAL_BORDER_SHARE`]).
 fn corridor_like(c: &vp::Candidate, vp: Pixel, size: ImageSize, a: &Analysis, cfg: &TvsConfig) -> bool {
     let pixel = c.lines >= cfg.min_lines
         && ((c.above > 0.0 && c.below > 0.0)
@@ -485,7 +485,7 @@ fn corridor_like(c: &vp::Candidate, vp: Pixel, size: ImageSize, a: &Analysis, cf
     pixel || framed
 }
 
-/// The border band (share of the width or height) where a calibrated VP with one-sided
+/// The border band (share of the width or height) where a Manhattan-frame VP with one-sided
 /// support is not answered partially ([`corridor_like`]).
 const PARTIAL_BORDER_SHARE: f64 = 0.03;
 

@@ -125,7 +125,8 @@ pub fn refine(segs: &[Seg], pool: &[usize], mut h: [f64; 3], sin_max: f64) -> ([
 /// 0.5° (finite VP; modulo 180°: fragments on both sides of the VP are one line) or closer than
 /// 2 px (VP at infinity) are one line cut in fragments.
 pub(crate) fn distinct_lines(segs: &[Seg], idx: &[usize], h: [f64; 3]) -> usize {
-    let mut keys: Vec<f64> = match to_pixel(h) {
+    let finite = to_pixel(h);
+    let mut keys: Vec<f64> = match finite {
         Some(p) => idx
             .iter()
             .map(|&i| (segs[i].mid[1] - p.v).atan2(segs[i].mid[0] - p.u).to_degrees().rem_euclid(180.0))
@@ -136,14 +137,14 @@ pub(crate) fn distinct_lines(segs: &[Seg], idx: &[usize], h: [f64; 3]) -> usize 
             idx.iter().map(|&i| (segs[i].mid[0] * n[0] + segs[i].mid[1] * n[1]) / nn).collect()
         }
     };
-    let gap = if to_pixel(h).is_some() { 0.5 } else { 2.0 };
+    let gap = if finite.is_some() { 0.5 } else { 2.0 };
     keys.sort_by(f64::total_cmp);
     if keys.is_empty() {
         return 0;
     }
     let mut n = 1 + keys.windows(2).filter(|w| w[1] - w[0] > gap).count();
     // Orientations wrap at 180°: the first and last may be one line.
-    if to_pixel(h).is_some() && n > 1 && keys[0] + 180.0 - keys[keys.len() - 1] <= gap {
+    if finite.is_some() && n > 1 && keys[0] + 180.0 - keys[keys.len() - 1] <= gap {
         n -= 1;
     }
     n
