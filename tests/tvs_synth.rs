@@ -103,6 +103,16 @@ fn two_hundred_synth_images_clean_and_per_noise() {
     }
 }
 
+/// What `corridor synth --look realistic --size 640x480 --unreliable-share 0.2` draws: its look
+/// and its handheld camera ranges.
+fn realistic(count: u32, seed: u64) -> SynthParams {
+    let mut p = SynthParams::new(count, seed, ImageSize::new(640, 480));
+    p.unreliable_share = 0.2;
+    p.look = corridor_synth::write::LookKind::Realistic;
+    p.ranges = SynthParams::realistic_ranges();
+    p
+}
+
 /// Issue 15's calibrated mode on what looks most like a photograph here: `--look realistic`
 /// renders at 640×480 (glass, clutter, people, reflections, the camera's own marks), TVS given
 /// each render's true intrinsics. A corridor seen from eye height often shows its floor edges
@@ -111,11 +121,7 @@ fn two_hundred_synth_images_clean_and_per_noise() {
 /// where a corridor yawed past 45° shows its lateral direction while its own VP is outside.
 #[test]
 fn calibrated_tvs_answers_realistic_renders_and_stays_nil_on_unreliable_ones() {
-    let mut p = SynthParams::new(60, SEED, ImageSize::new(640, 480));
-    p.unreliable_share = 0.2;
-    // What `corridor synth --look realistic` draws: its look and its handheld camera ranges.
-    p.look = corridor_synth::write::LookKind::Realistic;
-    p.ranges = SynthParams::realistic_ranges();
+    let p = realistic(60, SEED);
     let unreliable = unreliable_indices(&p);
     // Per image: (reliable, angular VP error in degrees if answered, partial?).
     let per_image: Vec<(bool, Option<f64>, bool)> = (0..p.count)
@@ -171,10 +177,7 @@ fn calibrated_tvs_answers_realistic_renders_and_stays_nil_on_unreliable_ones() {
 /// unreliable images answered.
 #[test]
 fn uncalibrated_tvs_answers_more_realistic_renders_than_the_old_fallback_gate() {
-    let mut p = SynthParams::new(120, 77, ImageSize::new(640, 480));
-    p.unreliable_share = 0.2;
-    p.look = corridor_synth::write::LookKind::Realistic;
-    p.ranges = SynthParams::realistic_ranges();
+    let p = realistic(120, 77);
     let unreliable = unreliable_indices(&p);
     let now = TvsConfig::default();
     let before = TvsConfig {
