@@ -1,7 +1,7 @@
 #!/bin/sh
 # Rebuild models/synth/ from nothing but this repository: synth → build → train, fixed seeds.
 #
-#   sh models/synth/make.sh [WORK_DIR]        (default runs/models-synth; ~48 min on 2 cores)
+#   sh models/synth/make.sh [WORK_DIR]        (default runs/models-synth; ~70 min on 2 cores)
 #
 # Set CORRIDOR to use another binary (default: target/release/corridor, built if missing).
 set -eu
@@ -30,5 +30,17 @@ rm -rf "$WORK/ft"
 "$B" train "$WORK/dataset" --out "$WORK/ft" --init "$WORK/run" --model heatmap --input-size 128 --epochs 4 \
   --batch 16 --lr 0.0005 --hflip --jitter 0.3 --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 \
   --noise 0.01 --seed 15 --quiet
+# v7: the same weights fine-tuned at 160 px, the renders' own width (the heatmap CNN is fully
+# convolutional, so `--init` takes another input size): a finer grid to place the VP on and
+# 8×8 JPEG blocks a fifth smaller in the network's eye. Best epoch (lowest val loss) is kept.
+rm -rf "$WORK/ft160"
+"$B" train "$WORK/dataset" --out "$WORK/ft160" --init "$WORK/ft" --model heatmap --input-size 160 --epochs 4 \
+  --batch 16 --lr 0.0005 --hflip --jitter 0.3 --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 \
+  --noise 0.01 --seed 16 --quiet
+# And a fifth of that rate for 2 epochs (val loss still falling at epoch 2).
+rm -rf "$WORK/ft160b"
+"$B" train "$WORK/dataset" --out "$WORK/ft160b" --init "$WORK/ft160" --model heatmap --input-size 160 --epochs 2 \
+  --batch 16 --lr 0.0001 --hflip --jitter 0.3 --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 \
+  --noise 0.01 --seed 17 --quiet
 # What `corridor predict` and `corridor train --init` read, plus the training record.
-for f in config.json best.bpk best.json log.csv loss.png; do cp "$WORK/ft/$f" models/synth/; done
+for f in config.json best.bpk best.json log.csv loss.png; do cp "$WORK/ft160b/$f" models/synth/; done

@@ -87,6 +87,9 @@ pub struct TrainFlags {
     /// Train-time augmentation: Gaussian blur, σ from U(0, B) pixels of the input size
     #[arg(long, default_value_t = 0.0, value_name = "B")]
     pub blur: f32,
+    /// Train-time augmentation: probability of a JPEG round trip at quality U(8, 25), the build's JPEG noise
+    #[arg(long, default_value_t = 0.0, value_name = "P")]
+    pub jpeg: f32,
 }
 
 impl TrainFlags {
@@ -111,6 +114,7 @@ impl TrainFlags {
                 grayscale: self.grayscale,
                 noise: self.noise,
                 blur: self.blur,
+                jpeg: self.jpeg,
             },
             ..TrainConfig::default()
         }
@@ -132,9 +136,9 @@ RUN/config.json, RUN/log.csv, RUN/loss.png, a checkpoint per epoch and RUN/best.
 Examples:\n  corridor train dataset --out runs/small --model small --epochs 5 --input-size 64\n  \
 corridor train dataset --out runs/paper --weights resnet18_imagenet.safetensors\n  \
 corridor train dataset --out runs/paper --resume          # continue after an interruption\n  \
-corridor train my_photos_dataset --out runs/mine --init models/synth --model heatmap --input-size 128 --epochs 5\n  \
+corridor train my_photos_dataset --out runs/mine --init models/synth --model heatmap --input-size 160 --epochs 5\n  \
 corridor train dataset --out runs/aug --hflip --jitter 0.3 --saturation 0.3 --hue 0.05 --gamma 0.3 \
---grayscale 0.1 --noise 0.03 --blur 1.5\n  \
+--grayscale 0.1 --noise 0.03 --blur 1.5 --jpeg 0.2\n  \
 cargo run --release --features cuda -- train dataset --out runs/gpu --device cuda")]
 pub struct Args {
     /// The dataset folder (metadata.csv, dataset.json, images/), as `corridor build` writes it
@@ -154,8 +158,9 @@ pub struct Args {
     /// Continue RUN from its last checkpoint (same settings; --epochs may grow)
     #[arg(long)]
     pub resume: bool,
-    /// Start from the best weights of another run (same --model and --input-size), e.g. to
-    /// fine-tune a synthetic model on your own annotated photos. Excludes --weights.
+    /// Start from the best weights of another run (same --model; same --input-size too, except
+    /// for the fully convolutional heatmap CNN), e.g. to fine-tune a synthetic model on your own
+    /// annotated photos. Excludes --weights.
     #[arg(long, value_name = "RUN")]
     pub init: Option<PathBuf>,
     /// No progress bar

@@ -87,6 +87,10 @@ pub struct Augment {
     /// Defocus: a Gaussian blur with σ from U(0, b) pixels of the training input (skipped below
     /// 0.25 px, where the kernel is a near-identity).
     pub blur: f32,
+    /// Probability of a JPEG round trip at quality U(8, 25) — DESIGN §7's JPEG noise, the test
+    /// set where the bundled model scored lowest — after every other operation, at the training
+    /// input size. Block artefacts are photometric: the 8×8 grid does not move the VP.
+    pub jpeg: f32,
 }
 
 impl Default for Augment {
@@ -105,6 +109,7 @@ impl Augment {
         grayscale: 0.0,
         noise: 0.0,
         blur: 0.0,
+        jpeg: 0.0,
     };
 
     pub fn is_none(&self) -> bool {
@@ -113,14 +118,14 @@ impl Augment {
 
     /// Any operation besides the flip.
     fn photometric(&self) -> bool {
-        [self.jitter, self.saturation, self.hue, self.gamma, self.grayscale, self.noise, self.blur]
+        [self.jitter, self.saturation, self.hue, self.gamma, self.grayscale, self.noise, self.blur, self.jpeg]
             .iter()
             .any(|&v| v > 0.0)
     }
 
     /// Each strength in its range, the error naming the flag.
     pub fn validate(&self) -> Result<(), String> {
-        let checks: [(&str, f32, f32, bool); 7] = [
+        let checks: [(&str, f32, f32, bool); 8] = [
             ("--jitter", self.jitter, 1.0, false),
             ("--saturation", self.saturation, 1.0, true),
             ("--hue", self.hue, 0.5, true),
@@ -128,6 +133,7 @@ impl Augment {
             ("--grayscale", self.grayscale, 1.0, true),
             ("--noise", self.noise, 0.5, true),
             ("--blur", self.blur, 10.0, true),
+            ("--jpeg", self.jpeg, 1.0, true),
         ];
         for (flag, v, max, inclusive) in checks {
             let ok = v >= 0.0 && if inclusive { v <= max } else { v < max };
@@ -335,7 +341,23 @@ pub(crate) fn augment_pixels(pixels: &[u8], size: usize, aug: &Augment, rng: &mu
     for (o, v) in out.iter_mut().zip(&f) {
         *o = v.round().clamp(0.0, 255.0) as u8;
     }
+    if aug.jpeg > 0.0 && rng.random::<f32>() < aug.jpeg {
+        let quality: u8 = rng.random_range(JPEG_QUALITY);
+        if let Some(compressed) = jpeg_round_trip(&out, size, quality) {
+            out = compressed;
+        }
+    }
     (out, sign)
+}
+
+/// DESIGN §7's JPEG qualities (the build's JPEG noise).
+pub(crate) const JPEG_QUALITY: std::ops::RangeInclusive<u8> = 8..=25;
+
+/// `pixels` (size × size RGB8) through a JPEG encode and decode at `quality`; `None` if the
+/// codec refuses (it does not for the sizes a training input has: the image stays as it was).
+pub(crate) fn jpeg_round_trip(pixels: &[u8], size: usize, quality: u8) -> Option<Vec<u8>> {
+    let img = image::RgbImage::from_raw(size as u32, size as u32, pixels.to_vec())?;
+    corridor_augment::jpeg_round_trip(&img, quality).ok().map(|done| done.into_raw())
 }
 
 /// A batch: images `[B, 3, S, S]` and targets `[B, 1]`.
@@ -457,8 +479,31 @@ mod tests {
             grayscale: 0.3,
             noise: 0.04,
             blur: 1.5,
+            jpeg: 0.5,
             hflip: false,
         }
+    }
+
+    #[test]
+    fn jpeg_is_the_builds_round_trip_at_a_quality_of_its_range() {
+        // A textured 32×32 image: the JPEG noise must change it, exactly as the augment crate's
+        // round trip does at one quality of DESIGN §7's U(8, 25).
+        let px: Vec<u8> = (0..32 * 32 * 3).map(|i| ((i * 37 + (i / 96) * 11) % 256) as u8).collect();
+        let aug = Augment { jpeg: 1.0, ..Augment::NONE };
+        for seed in 0..6 {
+            let (out, sign) = augment_pixels(&px, 32, &aug, &mut ChaCha8Rng::seed_from_u64(seed));
+            assert_eq!(sign, 1.0);
+            assert_ne!(out, px, "seed {seed}: the image came back unchanged");
+            let img = image::RgbImage::from_raw(32, 32, px.clone()).expect("32×32×3");
+            let matches: Vec<u8> = JPEG_QUALITY
+                .filter(|&q| corridor_augment::jpeg_round_trip(&img, q).expect("codec").into_raw() == out)
+                .collect();
+            assert!(!matches.is_empty(), "seed {seed}: no quality in 8..=25 gives this output");
+        }
+        // Probability 0 leaves the stream and the image alone.
+        let (out, _) = augment_pixels(&px, 32, &Augment::NONE, &mut ChaCha8Rng::seed_from_u64(0));
+        assert_eq!(out, px);
+        assert!(Augment { jpeg: 1.5, ..Augment::NONE }.validate().unwrap_err().contains("--jpeg"));
     }
 
     fn host_batch(b: &Batch) -> (Vec<f32>, Vec<f32>) {

@@ -91,7 +91,8 @@ pub struct TrainConfig {
     pub seed: u64,
     /// ImageNet-pretrained ResNet-18 in torchvision names (safetensors); `None` = from scratch.
     pub weights: Option<PathBuf>,
-    /// Start from the best weights of another run (`--init RUN`): same model and input size.
+    /// Start from the best weights of another run (`--init RUN`): same model, and same input
+    /// size unless the model is the (fully convolutional) heatmap CNN.
     pub init: Option<PathBuf>,
     pub augment: Augment,
 }
@@ -639,12 +640,17 @@ fn weights_sha256(path: &Path) -> Result<String, TrainerError> {
     Ok(corridor_schema::image_io::sha256_file(path)?)
 }
 
-/// The `--init` run's best weights and their sha256, after checking that they fit this run
-/// (same model kind and input size: the weights would not load, or would see another scale).
+/// The `--init` run's best weights and their sha256, after checking that they fit this run:
+/// same model kind, and the same input size unless the network is fully convolutional. The
+/// heatmap CNN's parameters are convolutions, a soft-argmax over whatever S/8 grid the input
+/// gives and a head over (x̂, ŷ, x̂³, a global mean), all in image-relative units, so weights
+/// from 128 px mean the same at 160 px (fine-tuning at a larger size: more of each pixel).
+/// The other models' pooled heads read a fixed grid of cells whose content changes with S.
 fn init_source(init_run: &Path, cfg: &TrainConfig) -> Result<(PathBuf, String), TrainerError> {
     let src: RunConfig = read_json(&init_run.join(CONFIG_FILE))?;
     let (kind, size) = (src.train.hyper.model, src.train.hyper.input_size);
-    if kind != cfg.model || size != cfg.input_size {
+    let size_free = kind == ModelKind::Heatmap;
+    if kind != cfg.model || (size != cfg.input_size && !size_free) {
         return Err(TrainerError::file(
             init_run.join(CONFIG_FILE),
             format!(

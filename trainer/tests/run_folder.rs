@@ -103,3 +103,35 @@ fn init_starts_from_the_source_runs_weights() {
         .to_string();
     assert!(err.contains("config.json"), "{err}");
 }
+
+#[test]
+fn the_heatmap_cnn_fine_tunes_at_another_input_size_from_the_same_weights() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    common::make_dataset(&data, 24, 8, 5);
+    let heatmap = |size| TrainConfig { model: ModelKind::Heatmap, input_size: size, ..small(1) };
+    let source = dir.path().join("source");
+    train(&data, &source, &heatmap(32), &quiet()).unwrap();
+
+    // Initialised at 64 px from the 32 px run, the network holds the very weights it holds when
+    // initialised at 32 px: both answer alike at 64 px, and unlike a fresh network.
+    let rows = corridor_schema::dataset::read_metadata(&data.join("metadata.csv")).unwrap();
+    let imgs: Vec<_> =
+        rows.iter().map(|r| corridor_schema::image_io::load_rgb(&data.join(&r.file_name)).unwrap()).collect();
+    let at = |size| {
+        let cfg = TrainConfig { init: Some(source.clone()), seed: 99, ..heatmap(size) };
+        Predictor::from_model(&initial_model(&cfg, &Device::flex()).unwrap(), 64).predict(&imgs).unwrap()
+    };
+    let (from_64, from_32) = (at(64), at(32));
+    assert_eq!(from_64, from_32);
+    let fresh = initial_model(&TrainConfig { seed: 99, ..heatmap(64) }, &Device::flex()).unwrap();
+    assert_ne!(Predictor::from_model(&fresh, 64).predict(&imgs).unwrap(), from_64);
+
+    // The run trains and records both sizes' provenance: its own size, the source's weights.
+    let run = dir.path().join("tuned");
+    train(&data, &run, &TrainConfig { init: Some(source.clone()), ..heatmap(64) }, &quiet()).unwrap();
+    let c: serde_json::Value = serde_json::from_slice(&std::fs::read(run.join("config.json")).unwrap()).unwrap();
+    assert_eq!(c["train"]["input_size"], 64);
+    assert_eq!(c["init_sha256"], corridor_schema::image_io::sha256_file(&source.join("best.bpk")).unwrap());
+    assert_eq!(Predictor::load(&run).unwrap().input_size(), 64);
+}
