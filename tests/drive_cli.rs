@@ -46,3 +46,30 @@ fn drive_gt_writes_metrics_plots_and_frames() {
     let o = corridor(&["drive", "--rate", "0", "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
 }
+
+/// The issues score drive with `corridor drive --controller … --runs 20 --seed 31` and no folder:
+/// the summary line alone, nothing written; the same runs as with `--out` (runs.csv agrees).
+#[test]
+fn drive_without_out_prints_the_summary_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let args = ["drive", "--controller", "gt", "--runs", "2", "--seed", "5", "--size", "64x48"];
+    let o = Command::new(env!("CARGO_BIN_EXE_corridor")).args(args).current_dir(dir.path()).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let line = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(line.starts_with("gt: "), "{line}");
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 0, "wrote files without --out");
+
+    let out = dir.path().join("with_out");
+    let mut with_out: Vec<&str> = args.to_vec();
+    with_out.extend(["--out", out.to_str().unwrap()]);
+    let o2 = corridor(&with_out);
+    assert!(o2.status.success(), "{}", String::from_utf8_lossy(&o2.stderr));
+    assert_eq!(String::from_utf8_lossy(&o2.stdout), line, "same runs, same summary");
+    let runs = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+    let reached = runs.lines().skip(1).filter(|l| l.split(',').nth(3) == Some("true")).count();
+    assert!(line.contains(&format!("{reached}/2 runs reached the end")), "{line} vs\n{runs}");
+
+    let o = corridor(&["drive", "--runs", "1", "--frames", "3"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("give --out DIR"));
+}

@@ -37,14 +37,16 @@ line-segment baseline on each rendered frame (NIL ⇒ --on-nil), `model:RUN` a t
 output paper-unit ω (l = 0: heading only), scaled by --omega-scale. `label` is a perfect CNN: the \
 frame's exact training label (truth.csv's paper-unit ω) scaled the same way — the ceiling of \
 `model:RUN` under the same settings.\n\n\
-Writes DIR/runs.csv (one row of metrics per run), DIR/summary.json, DIR/trajectories.csv, \
+Prints one summary line (runs that reached the end, collided, stalled, timed out). With --out DIR \
+it also writes DIR/runs.csv (one row of metrics per run), DIR/summary.json, DIR/trajectories.csv, \
 DIR/trajectories.png (top-down, one panel per run: green reached the end, red touched a wall, \
 orange stalled, grey timed out; the lateral axis is stretched) and, with --frames K, DIR/frames.png \
 (every K-th camera frame of run 0).",
     after_help = "Examples:\n  corridor drive --controller gt --runs 50 --seed 1 --out runs/drive_gt\n  \
 corridor drive --controller gt --l 0 --rate 2 --latency 0.5 --out runs/drive_l0 --frames 5\n  \
 corridor drive --controller tvs --runs 10 --on-nil hold --out runs/drive_tvs\n  \
-corridor drive --controller model:runs/paper --runs 10 --out runs/drive_cnn"
+corridor drive --controller model:runs/paper --runs 10 --out runs/drive_cnn\n  \
+corridor drive --controller model:models/synth --runs 20 --seed 31        # the summary line only"
 )]
 pub struct Args {
     /// Which controller drives: `gt` (exact features), `label` (the exact training label, a
@@ -97,9 +99,10 @@ pub struct Args {
     pub frames: usize,
     #[command(flatten)]
     pub threads: super::args::ThreadsArg,
-    /// Output folder
+    /// Output folder for runs.csv, summary.json, trajectories.csv/png (and frames.png); without
+    /// it only the summary line is printed (the score needs no folder)
     #[arg(long)]
-    pub out: PathBuf,
+    pub out: Option<PathBuf>,
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
@@ -120,6 +123,9 @@ pub fn run(a: Args) -> Result<ExitCode> {
     }
     if a.runs == 0 {
         bail!("--runs must be at least 1");
+    }
+    if a.frames > 0 && a.out.is_none() {
+        bail!("--frames {} writes DIR/frames.png: give --out DIR too", a.frames);
     }
     let mount = Mount { ahead_m: a.l, height_m: a.camera_height, ..SimConfig::default().mount };
     let sim = SimConfig {
@@ -170,8 +176,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let threads = a.threads.count();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     let out = pool.install(|| drive_all(&params, make.as_ref()))?;
-    write_outputs(&a.out, &out)?;
-    corridor_eval::report::trajectories::write_drive_plots(&a.out, &out, params.sim.goal_margin_m)?;
+    if let Some(dir) = &a.out {
+        write_outputs(dir, &out)?;
+        corridor_eval::report::trajectories::write_drive_plots(dir, &out, params.sim.goal_margin_m)?;
+    }
     let s = &out.summary;
     println!(
         "{}: {}/{} runs reached the end ({:.0} %), {} collided, {} stalled, {} timed out; mean |lateral| {:.3} m, \
@@ -186,6 +194,8 @@ mean |heading| {:.1}°",
         s.mean_abs_lateral_m,
         s.mean_abs_heading_deg
     );
-    eprintln!("wrote {}", a.out.display());
+    if let Some(dir) = &a.out {
+        eprintln!("wrote {}", dir.display());
+    }
     Ok(ExitCode::SUCCESS)
 }
