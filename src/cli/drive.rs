@@ -179,6 +179,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     if let Some(dir) = &a.out {
         write_outputs(dir, &out)?;
         corridor_eval::report::trajectories::write_drive_plots(dir, &out, params.sim.goal_margin_m)?;
+        eprintln!("wrote {}", dir.display());
     }
     let s = &out.summary;
     println!(
@@ -194,8 +195,5 @@ mean |heading| {:.1}°",
         s.mean_abs_lateral_m,
         s.mean_abs_heading_deg
     );
-    if let Some(dir) = &a.out {
-        eprintln!("wrote {}", dir.display());
-    }
     Ok(ExitCode::SUCCESS)
 }
