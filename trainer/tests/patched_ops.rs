@@ -69,7 +69,10 @@ fn direct(c: &Case, x: &[f32], w: &[f32], bias: &[f32], r: &[f32], out: [usize; 
     [y, dx, dw]
 }
 
-fn check(c: Case, seed: u64) {
+/// The inputs drawn from `seed` for case `c` and what burn-flex makes of them:
+/// (x, W, bias, R, output size, [conv(x, W) + bias, ∂L/∂x, ∂L/∂W]).
+#[allow(clippy::type_complexity)]
+fn through_burn(c: &Case, seed: u64) -> ([Vec<f32>; 4], [usize; 2], [Vec<f32>; 3]) {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let [h, wd] = c.size;
     let [kh, kw] = c.kernel;
@@ -89,7 +92,12 @@ fn check(c: Case, seed: u64) {
     let grads = (y * rt).sum().backward();
     let got_dx: Vec<f32> = xt.grad(&grads).expect("x grad").into_data().try_to_vec::<f32>().expect("f32");
     let got_dw: Vec<f32> = wt.grad(&grads).expect("w grad").into_data().try_to_vec::<f32>().expect("f32");
-    let [want_y, want_dx, want_dw] = direct(&c, &x, &w, &bias, &r, [oh, ow]);
+    ([x, w, bias, r], [oh, ow], [got_y, got_dx, got_dw])
+}
+
+fn check(c: Case, seed: u64) {
+    let ([x, w, bias, r], out, [got_y, got_dx, got_dw]) = through_burn(&c, seed);
+    let [want_y, want_dx, want_dw] = direct(&c, &x, &w, &bias, &r, out);
     for (name, got, want) in [("y", &got_y, &want_y), ("dx", &got_dx, &want_dx), ("dW", &got_dw, &want_dw)] {
         assert_eq!(got.len(), want.len(), "{name} length");
         for (k, (g, e)) in got.iter().zip(want.iter()).enumerate() {
@@ -142,6 +150,35 @@ fn unusual_options_match_the_definition() {
         (7, Case { batch: 4, c_in: 2, c_out: 2, size: [5, 6], kernel: [5, 5], stride: [3, 1], pad: [2, 2], ..PLAIN }),
     ] {
         check(case, seed);
+    }
+}
+
+/// Wide enough that the convolution's GEMMs take their split paths (vendor/burn-flex's
+/// `gemm_into`): the forward product, 6 × 16 384 at 2 groups, is cut into column blocks and the
+/// weight gradient's inner dimension, 16 384 = 5 × 3136 + 704, into chunks added in order.
+const WIDE: Case =
+    Case { batch: 4, c_in: 4, c_out: 12, size: [64, 64], kernel: [3, 3], pad: [1, 1], groups: 2, ..PLAIN };
+
+#[test]
+fn split_gemms_match_the_definition() {
+    check(WIDE, 8);
+}
+
+/// The same bits on 1, 2 and 3 threads: the column blocks' widths follow the thread count but
+/// cannot change a sum, and the inner-dimension chunks do not follow it.
+#[test]
+fn split_gemms_do_not_depend_on_the_thread_count() {
+    let on = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("thread pool");
+        pool.install(|| through_burn(&WIDE, 9).2)
+    };
+    let one = on(1);
+    for threads in [2, 3] {
+        let many = on(threads);
+        for (name, a, b) in [("y", &one[0], &many[0]), ("dx", &one[1], &many[1]), ("dW", &one[2], &many[2])] {
+            let differ = a.iter().zip(b).filter(|(p, q)| p.to_bits() != q.to_bits()).count();
+            assert_eq!(differ, 0, "{name}: {differ} values differ between 1 and {threads} threads");
+        }
     }
 }
 
