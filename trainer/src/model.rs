@@ -5,12 +5,12 @@
 //! the backend's global RNG, so the same seed gives the same start at any thread count and no
 //! matter which other tensors were drawn before (the trainer's "same seed ⇒ same weights").
 
-use burn::module::{Module, Param, RunningState};
+use burn::module::{Module, ModuleMapper, Param, ParamId, ParameterValue, RunningState};
 use burn::nn::conv::{Conv2d, Conv2dConfig};
 use burn::nn::pool::{AdaptiveAvgPool2d, AdaptiveAvgPool2dConfig, MaxPool2d, MaxPool2dConfig};
 use burn::nn::{BatchNorm, BatchNormConfig, Linear, LinearConfig, PaddingConfig2d};
 use burn::tensor::activation::{relu, softmax};
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{Bool, Device, Int, Tensor, TensorData};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -45,15 +45,56 @@ impl ModelKind {
 
 /// A deterministic RNG for one named parameter: the seed picks the key, the name the stream.
 pub(crate) fn param_rng(seed: u64, name: &str) -> ChaCha8Rng {
-    // FNV-1a: stable across platforms and Rust versions (unlike `DefaultHasher`).
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(fnv1a(name));
+    rng
+}
+
+/// FNV-1a: stable across platforms and Rust versions (unlike `DefaultHasher`).
+fn fnv1a(name: &str) -> u64 {
     let mut h: u64 = 0xcbf2_9ce4_8422_2325;
     for b in name.bytes() {
         h ^= u64::from(b);
         h = h.wrapping_mul(0x0100_0000_01b3);
     }
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    rng.set_stream(h);
-    rng
+    h
+}
+
+/// A parameter id from the parameter's path. burn draws ids at random and every .bpk stores
+/// them (the optimizer state is keyed by them), so two runs with the same inputs and seed wrote
+/// best.bpk and the checkpoints with 8 differing bytes per tensor.
+fn stable_id(path: &str) -> ParamId {
+    ParamId::from(fnv1a(path))
+}
+
+/// Gives every parameter the [`stable_id`] of its path in the module tree (`Resnet18.layer1.0.
+/// conv1.weight`). Batch norm's running statistics cannot be renamed by a mapper (burn keeps
+/// their id); [`bn`] names them instead.
+struct StableIds(Vec<String>);
+
+impl StableIds {
+    fn set<T: ParameterValue>(&self, mut param: Param<T>) -> Param<T> {
+        param.id = stable_id(&self.0.join("."));
+        param
+    }
+}
+
+impl ModuleMapper for StableIds {
+    fn enter_module(&mut self, name: &str, _container_type: &str) {
+        self.0.push(name.to_string());
+    }
+    fn exit_module(&mut self, _name: &str, _container_type: &str) {
+        self.0.pop();
+    }
+    fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+        self.set(param)
+    }
+    fn map_int<const D: usize>(&mut self, param: Param<Tensor<D, Int>>) -> Param<Tensor<D, Int>> {
+        self.set(param)
+    }
+    fn map_bool<const D: usize>(&mut self, param: Param<Tensor<D, Bool>>) -> Param<Tensor<D, Bool>> {
+        self.set(param)
+    }
 }
 
 /// Standard normal by Box–Muller (rand 0.9 has no normal distribution without rand_distr).
@@ -90,8 +131,13 @@ fn conv(
 
 /// BatchNorm with γ = 1, β = 0, running mean 0 and variance 1 (PyTorch's defaults: ε = 1e-5,
 /// momentum 0.1).
-fn bn(channels: usize, device: &Device) -> BatchNorm {
-    BatchNormConfig::new(channels).init(device)
+/// A batch norm whose running statistics have the [`stable_id`]s of `name.running_mean` and
+/// `name.running_var`.
+fn bn(name: &str, channels: usize, device: &Device) -> BatchNorm {
+    let mut b = BatchNormConfig::new(channels).init(device);
+    b.running_mean = RunningState::with_id(stable_id(&format!("{name}.running_mean")), b.running_mean.value());
+    b.running_var = RunningState::with_id(stable_id(&format!("{name}.running_var")), b.running_var.value());
+    b
 }
 
 /// A linear layer initialised like PyTorch's `nn.Linear`: U(−1/√fan_in, 1/√fan_in) for both.
@@ -129,13 +175,13 @@ impl BasicBlock {
     fn new(seed: u64, name: &str, c_in: usize, c_out: usize, stride: usize, device: &Device) -> Self {
         let downsample = (stride != 1 || c_in != c_out).then(|| Downsample {
             conv: conv(seed, &format!("{name}.downsample.0.weight"), c_in, c_out, 1, stride, 0, device),
-            bn: bn(c_out, device),
+            bn: bn(&format!("{name}.downsample.1"), c_out, device),
         });
         BasicBlock {
             conv1: conv(seed, &format!("{name}.conv1.weight"), c_in, c_out, 3, stride, 1, device),
-            bn1: bn(c_out, device),
+            bn1: bn(&format!("{name}.bn1"), c_out, device),
             conv2: conv(seed, &format!("{name}.conv2.weight"), c_out, c_out, 3, 1, 1, device),
-            bn2: bn(c_out, device),
+            bn2: bn(&format!("{name}.bn2"), c_out, device),
             downsample,
         }
     }
@@ -186,7 +232,7 @@ impl Resnet18 {
         let mut next = || layers.next().unwrap_or_default();
         Resnet18 {
             conv1: conv(seed, "conv1.weight", 3, 64, 7, 2, 3, device),
-            bn1: bn(64, device),
+            bn1: bn("bn1", 64, device),
             maxpool: MaxPool2dConfig::new([3, 3])
                 .with_strides([2, 2])
                 .with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1))
@@ -250,7 +296,7 @@ impl SmallCnn {
         for (i, &w) in widths.iter().enumerate() {
             stages.push(ConvBn {
                 conv: conv(seed, &format!("stages.{i}.conv"), c_in, w, 3, 2, 1, device),
-                bn: bn(w, device),
+                bn: bn(&format!("stages.{i}.bn"), w, device),
             });
             c_in = w;
         }
@@ -384,13 +430,21 @@ pub enum Regressor {
 }
 
 impl Regressor {
+    /// The model with the seed's weights and parameter ids that depend on nothing else.
     pub fn new(kind: ModelKind, seed: u64, device: &Device) -> Self {
-        match kind {
+        let model = match kind {
             ModelKind::Resnet18 => Regressor::Resnet18(Resnet18::new(seed, device)),
             ModelKind::Small => Regressor::Small(SmallCnn::new(seed, device)),
             ModelKind::Medium => Regressor::Medium(SmallCnn::with_widths(seed, &MEDIUM_WIDTHS, device)),
             ModelKind::Heatmap => Regressor::Heatmap(HeatmapCnn::new(seed, device)),
-        }
+        };
+        model.with_stable_ids()
+    }
+
+    /// Every parameter renamed to its [`stable_id`] (after new ones replaced the seed's: the
+    /// pretrained-weight import).
+    pub(crate) fn with_stable_ids(self) -> Self {
+        self.map(&mut StableIds(Vec::new()))
     }
 
     pub fn kind(&self) -> ModelKind {
@@ -436,10 +490,11 @@ pub(crate) fn bn_host(b: &BatchNorm) -> BnHost {
     }
 }
 
-/// Replace a BatchNorm's running statistics (pretrained-weight import).
-pub(crate) fn set_running(b: &mut BatchNorm, mean: Tensor<1>, var: Tensor<1>) {
-    b.running_mean = RunningState::new(mean);
-    b.running_var = RunningState::new(var);
+/// Replace the running statistics of the batch norm [`bn`] named `name` (pretrained-weight
+/// import), keeping their ids.
+pub(crate) fn set_running(b: &mut BatchNorm, name: &str, mean: Tensor<1>, var: Tensor<1>) {
+    b.running_mean = RunningState::with_id(stable_id(&format!("{name}.running_mean")), mean);
+    b.running_var = RunningState::with_id(stable_id(&format!("{name}.running_var")), var);
 }
 
 #[cfg(test)]
@@ -459,6 +514,30 @@ mod tests {
             counted == trainable || counted == trainable + 2 * bn_channels,
             "counted {counted}, trainable {trainable}, BN channels {bn_channels}"
         );
+    }
+
+    /// Two models built from one seed save to the same bytes (ids included), and no two of a
+    /// model's parameters or running statistics share an id (the optimizer keys its state by id).
+    #[test]
+    fn weight_files_depend_on_the_seed_alone() {
+        struct Ids(Vec<ParamId>);
+        impl burn::module::ModuleVisitor for Ids {
+            fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+                self.0.push(param.id);
+            }
+        }
+        let d = Device::flex();
+        for kind in [ModelKind::Resnet18, ModelKind::Small, ModelKind::Medium, ModelKind::Heatmap] {
+            let bytes = || Regressor::new(kind, 3, &d).into_record().into_bytes().expect("burnpack").to_vec();
+            assert!(bytes() == bytes(), "{kind:?}: two builds from seed 3 save different bytes");
+            let mut ids = Ids(Vec::new());
+            Regressor::new(kind, 3, &d).visit(&mut ids);
+            let n = ids.0.len();
+            ids.0.sort();
+            ids.0.dedup();
+            assert_eq!(ids.0.len(), n, "{kind:?}: {} of {n} ids repeat", n - ids.0.len());
+            assert!(n >= 10, "{kind:?}: only {n} parameters visited");
+        }
     }
 
     #[test]

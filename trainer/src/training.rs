@@ -679,6 +679,7 @@ pub fn initial_model(cfg: &TrainConfig, device: &Device) -> Result<Regressor, Tr
     let mut model = Regressor::new(cfg.model, cfg.seed, device);
     if let (Some(path), Regressor::Resnet18(net)) = (&cfg.weights, &mut model) {
         crate::weights::load_torchvision_resnet18(net, path, device)?;
+        return Ok(model.with_stable_ids());
     }
     Ok(model)
 }

@@ -77,7 +77,7 @@ impl File<'_> {
         bn.beta = Param::from_tensor(self.take1(&format!("{name}.bias"), &c, device)?);
         let mean = self.take1(&format!("{name}.running_mean"), &c, device)?;
         let var = self.take1(&format!("{name}.running_var"), &c, device)?;
-        set_running(bn, mean, var);
+        set_running(bn, name, mean, var);
         Ok(())
     }
     fn block(&mut self, b: &mut BasicBlock, name: &str, device: &Device) -> Result<(), TrainerError> {
