@@ -117,6 +117,34 @@ fn train_then_predict_and_refuse_bad_input() {
     assert!(!fresh.exists(), "nothing written for a refused configuration");
 }
 
+/// Two processes, same data and seed: the same best.bpk and checkpoint files, byte for byte.
+/// burn draws parameter ids at random and its optimizer keeps per-parameter state in a hash map
+/// whose seed changes from process to process; both reached the files before.
+#[test]
+fn two_runs_write_byte_identical_weight_and_optimizer_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    make_dataset(&data);
+    let files = |name: &str| {
+        let run = dir.path().join(name);
+        let out = corridor()
+            .arg("train")
+            .arg(&data)
+            .arg("--out")
+            .arg(&run)
+            .args(["--model", "small", "--epochs", "2", "--input-size", "32", "--quiet"])
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        ["best.bpk", "checkpoint/epoch-002.model.bpk", "checkpoint/epoch-002.optim.bpk"]
+            .map(|f| std::fs::read(run.join(f)).unwrap_or_else(|e| panic!("{name}/{f}: {e}")))
+    };
+    let (a, b) = (files("a"), files("b"));
+    for (f, (x, y)) in ["best.bpk", "model checkpoint", "optimizer checkpoint"].iter().zip(a.iter().zip(&b)) {
+        assert!(x == y, "{f}: the two runs wrote different bytes ({} vs {})", x.len(), y.len());
+    }
+}
+
 #[test]
 fn predict_answers_the_readable_images_and_names_each_bad_one_once() {
     let dir = tempfile::tempdir().unwrap();

@@ -349,6 +349,26 @@ pub(crate) fn model_bytes(model: &Regressor, path: &Path) -> Result<Vec<u8>, Tra
     Ok(bytes.to_vec())
 }
 
+/// The same burnpack with its tensors in name order. burn's optimizer writes its per-parameter
+/// states in the order of a hash map seeded at random, so two identical runs wrote optimizer
+/// checkpoints that differed (in order, and so in padding and length); the reader finds tensors
+/// by name, so the order is free.
+fn in_name_order(bytes: burn::tensor::Bytes) -> Result<burn::tensor::Bytes, burn::store::burn_pack::Error> {
+    use burn::store::burn_pack::{Reader, Writer};
+    let reader = Reader::from_bytes(bytes)?;
+    let (scalars, metadata) = (reader.scalars().clone(), reader.metadata().clone());
+    let mut tensors = reader.into_tensors()?;
+    tensors.sort_by(|a, b| a.name.cmp(&b.name));
+    let mut writer = Writer::new(tensors);
+    for (key, value) in &scalars {
+        writer = writer.with_scalar(key, *value);
+    }
+    for (key, value) in &metadata {
+        writer = writer.with_metadata(key, value);
+    }
+    writer.into_bytes()
+}
+
 /// Load burnpack weights saved by [`model_bytes`] into a freshly built model of the same kind.
 pub(crate) fn load_model(path: &Path, kind: ModelKind, device: &Device) -> Result<Regressor, TrainerError> {
     let bytes = std::fs::read(path).map_err(|e| TrainerError::io(path, e))?;
@@ -762,7 +782,11 @@ impl Learner {
         let mpath = model_ckpt(&run.0, epoch);
         corridor_schema::io::write_atomic(&mpath, &model_bytes(&self.model, &mpath)?)?;
         let opath = optim_ckpt(&run.0, epoch);
-        let obytes = self.optim.into_bytes().map_err(|e| TrainerError::file(&opath, e.to_string()))?;
+        let obytes = self
+            .optim
+            .into_bytes()
+            .and_then(|b| Ok(in_name_order(b)?))
+            .map_err(|e| TrainerError::file(&opath, e.to_string()))?;
         corridor_schema::io::write_atomic(&opath, &obytes)?;
         let state = &mut self.state;
         if val_loss < state.best_val_loss || state.best_epoch == 0 {

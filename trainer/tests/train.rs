@@ -168,4 +168,25 @@ fn same_seed_gives_the_same_weights_at_any_thread_count() {
     }
     assert_eq!(weights[0], weights[1], "1 vs 2 threads");
     assert_eq!(weights[0], weights[2], "1 vs 3 threads");
+    // And the files, byte for byte: best.bpk and the last checkpoint's model and optimizer
+    // state (burn's random parameter ids once made them differ; across processes, see
+    // tests/cli_train.rs).
+    let files = |threads: usize| {
+        let run = dir.path().join(format!("t{threads}"));
+        let mut names: Vec<_> = std::fs::read_dir(run.join("checkpoint"))
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .filter(|p| p.extension().is_some_and(|x| x == "bpk"))
+            .collect();
+        names.push(run.join("best.bpk"));
+        names.sort();
+        names.iter().map(|p| (p.file_name().unwrap().to_owned(), std::fs::read(p).unwrap())).collect::<Vec<_>>()
+    };
+    let one = files(1);
+    assert_eq!(one.len(), 3, "best.bpk + one checkpoint's model and optimizer files");
+    for threads in [2, 3] {
+        for ((name, a), (_, b)) in one.iter().zip(files(threads)) {
+            assert!(*a == b, "{name:?} differs between 1 and {threads} threads");
+        }
+    }
 }
