@@ -135,8 +135,8 @@ fn conv(
 /// `name.running_var`.
 fn bn(name: &str, channels: usize, device: &Device) -> BatchNorm {
     let mut b = BatchNormConfig::new(channels).init(device);
-    b.running_mean = RunningState::with_id(stable_id(&format!("{name}.running_mean")), b.running_mean.value());
-    b.running_var = RunningState::with_id(stable_id(&format!("{name}.running_var")), b.running_var.value());
+    let (mean, var) = (b.running_mean.value(), b.running_var.value());
+    set_running(&mut b, name, mean, var);
     b
 }
 
