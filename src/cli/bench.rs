@@ -17,7 +17,7 @@ pub enum Stage {
 
 #[derive(Debug, clap::Args)]
 #[command(after_help = "Figures are images per second on this machine. Examples:\n  \
-corridor bench augment --threads 1\n  corridor bench synth --json\n  corridor bench tvs --threads 1 --compare-opencv\n  \
+corridor bench augment --threads 1\n  corridor bench synth --json\n  corridor bench tvs --threads 1 --compare-opencv --repeat 5   # ratio: median of 5 paired runs\n  \
 corridor bench infer --threads 2 --compare-torch --repeat 3   # beside PyTorch, median of 3\n\n\
 --compare-torch runs trainer/scripts/bench_torch.py (a copy is built into corridor) with the same model, \
 batch sizes and threads after each corridor measurement; it needs `pip install torch torchvision`.")]
@@ -33,7 +33,7 @@ pub struct Args {
     /// train/infer: measure PyTorch too (same model, batches and threads), right after corridor
     #[arg(long)]
     pub compare_torch: bool,
-    /// Run the measurement N times (corridor then PyTorch, back to back) and report the median
+    /// Run the measurement N times (corridor then PyTorch or OpenCV, back to back) and report the median
     #[arg(long, default_value_t = 1, value_name = "N")]
     pub repeat: usize,
     /// The Python interpreter that has torch and torchvision
@@ -124,22 +124,32 @@ fn tvs_images(w: u32, h: u32, n: u32) -> Result<Vec<(image::RgbImage, corridor_c
         .collect()
 }
 
-/// OpenCV's LSD (one thread) on TVS's 640×480 bench images, img/s: the images go to a
-/// temporary folder as PNG, the script (embedded, so the binary needs no checkout) times them.
-fn opencv_lsd_rate() -> Result<f64> {
-    use anyhow::Context;
-    let dir = std::env::temp_dir().join(format!("corridor-bench-opencv-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
-    let result = (|| -> Result<f64> {
+/// OpenCV's LSD (one thread) on TVS's 640×480 bench images: the images go once to a temporary
+/// folder as PNG (removed on drop), the script (embedded, so the binary needs no checkout)
+/// times them in [`OpencvLsd::rate`], img/s.
+struct OpencvLsd {
+    dir: std::path::PathBuf,
+}
+
+impl OpencvLsd {
+    fn new() -> Result<Self> {
+        use anyhow::Context;
+        let dir = std::env::temp_dir().join(format!("corridor-bench-opencv-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        let bench = OpencvLsd { dir };
         for (i, (img, _)) in tvs_images(640, 480, corridor_tvs::bench::VGA_IMAGES)?.iter().enumerate() {
-            let p = dir.join(format!("{i:02}.png"));
+            let p = bench.dir.join(format!("{i:02}.png"));
             img.save(&p).with_context(|| format!("writing {}", p.display()))?;
         }
-        let script = dir.join("bench_opencv.py");
-        std::fs::write(&script, include_str!("../../tvs/scripts/bench_opencv.py"))?;
+        std::fs::write(bench.dir.join("bench_opencv.py"), include_str!("../../tvs/scripts/bench_opencv.py"))?;
+        Ok(bench)
+    }
+
+    fn rate(&self) -> Result<f64> {
+        use anyhow::Context;
         let out = std::process::Command::new("python3")
-            .arg(&script)
-            .arg(&dir)
+            .arg(self.dir.join("bench_opencv.py"))
+            .arg(&self.dir)
             .arg("--json")
             .output()
             .context("running python3 (needed for --compare-opencv)")?;
@@ -151,9 +161,13 @@ fn opencv_lsd_rate() -> Result<f64> {
         }
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).context("reading the OpenCV bench's JSON")?;
         v["opencv_lsd_img_s"].as_f64().ok_or_else(|| anyhow::anyhow!("the OpenCV bench printed no opencv_lsd_img_s"))
-    })();
-    let _ = std::fs::remove_dir_all(&dir);
-    result
+    }
+}
+
+impl Drop for OpencvLsd {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
 }
 
 /// One measured figure: a key (stable, used in `--json`) and images per second.
@@ -184,26 +198,36 @@ pub fn run(a: Args) -> Result<ExitCode> {
     if a.repeat == 0 {
         anyhow::bail!("--repeat must be at least 1");
     }
+    if a.compare_opencv && a.stage != Stage::Tvs {
+        anyhow::bail!("--compare-opencv goes with `corridor bench tvs` only");
+    }
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+    let opencv = if a.compare_opencv { Some(OpencvLsd::new()?) } else { None };
     let (mut ours, mut torch, mut torch_version) = (Vec::new(), Vec::new(), None);
     for _ in 0..a.repeat {
-        ours.push(pool.install(|| measure(a.stage))?);
+        let mut run = pool.install(|| measure(a.stage))?;
         if a.compare_torch {
             let (f, v) = measure_torch(&a.python, a.stage, threads)?;
             torch.push(f);
             torch_version = Some(v);
         }
+        if let Some(opencv) = &opencv {
+            // Same images, same core count (one), right after this run's TVS figures: the
+            // machine's speed drifts by tens of percent over minutes, so each run gets its own
+            // OpenCV figure and ratio, and the ratio reported is the median of the runs' ratios.
+            let cv = opencv.rate()?;
+            let tvs = run.iter().find(|f| f.0 == "tvs_640x480_1thread").map_or(f64::NAN, |f| f.1);
+            run.push(("opencv_lsd_640x480_1thread".into(), cv));
+            run.push(("tvs_speedup_vs_opencv_lsd".into(), tvs / cv));
+        }
+        ours.push(run);
     }
     let mut figures = medians(&ours);
-    if a.compare_opencv {
-        if a.stage != Stage::Tvs {
-            anyhow::bail!("--compare-opencv goes with `corridor bench tvs` only");
-        }
-        // Same images, same core count (one), right after TVS's own figures.
-        let cv = opencv_lsd_rate()?;
-        let tvs = figures.iter().find(|f| f.0 == "tvs_640x480_1thread").map_or(f64::NAN, |f| f.1);
-        figures.push(("opencv_lsd_640x480_1thread".into(), cv));
-        figures.push(("tvs_speedup_vs_opencv_lsd".into(), tvs / cv));
+    if a.compare_opencv && a.repeat > 1 {
+        let ratios = ours.iter().filter_map(|r| r.iter().find(|f| f.0 == "tvs_speedup_vs_opencv_lsd").map(|f| f.1));
+        let (lo, hi) = ratios.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)));
+        figures.push(("tvs_speedup_vs_opencv_lsd_lowest".into(), lo));
+        figures.push(("tvs_speedup_vs_opencv_lsd_highest".into(), hi));
     }
     let torch = medians(&torch);
     let runs = if a.repeat > 1 { format!(", median of {} runs", a.repeat) } else { String::new() };

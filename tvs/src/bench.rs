@@ -59,7 +59,6 @@ pub fn measure(
     let qvga: Vec<_> = synth_images(320, 240, 16)?.into_iter().map(|x| x.0).collect();
     let drawn = images(640, 480, 16);
     let t = Duration::from_millis(1500);
-    let one_vga = single.install(|| rate(&vga, t, serial));
     let calibrated: Vec<TvsConfig> = vga_k.iter().map(|k| TvsConfig { intrinsics: Some(*k), ..cfg.clone() }).collect();
     let one_cal = single.install(|| {
         rate(&vga, t, |imgs| {
@@ -75,6 +74,9 @@ pub fn measure(
             std::hint::black_box(tvs(img, &cfg).is_ok());
         })
     });
+    // The acceptance figure last, so that `--compare-opencv`'s OpenCV run follows it closely:
+    // this machine's speed drifts over seconds.
+    let one_vga = single.install(|| rate(&vga, t, serial));
     Ok(vec![
         ("tvs_640x480_1thread".into(), one_vga),
         ("tvs_640x480_calibrated_1thread".into(), one_cal),

@@ -56,10 +56,16 @@ impl Seg {
 /// samples LSD works on (lsdetect takes an f64 slice without another copy). Pixels past the
 /// last whole block are dropped.
 fn grey_f64(img: &RgbImage, k: u32) -> (Vec<f64>, usize, usize) {
-    let luma = |p: &image::Rgb<u8>| 0.299 * f64::from(p[0]) + 0.587 * f64::from(p[1]) + 0.114 * f64::from(p[2]);
     if k <= 1 {
+        // Over the raw bytes, not `img.pixels()`: the iterator's per-pixel bookkeeping kept
+        // this loop at a third of LSD's own time.
+        // The three products come from 256-entry tables (the same f64 values, added in the
+        // same order), so no integer-to-float conversion is left in the loop.
         let (w, h) = img.dimensions();
-        return (img.pixels().map(luma).collect(), w as usize, h as usize);
+        let table = |c: f64| -> [f64; 256] { std::array::from_fn(|i| c * i as f64) };
+        let (tr, tg, tb) = (table(0.299), table(0.587), table(0.114));
+        let grey = img.as_raw().chunks_exact(3).map(|p| tr[p[0] as usize] + tg[p[1] as usize] + tb[p[2] as usize]);
+        return (grey.collect(), w as usize, h as usize);
     }
     // Integer luma (Rec. 601 weights in 1/256: 77, 150, 29) summed per block in u32, one pass
     // over the rows; one division per output sample.
@@ -99,10 +105,53 @@ pub fn detect_scale(width: u32, cfg: &TvsConfig) -> f64 {
 
 /// LSD's anti-aliased resampling (the article's: Gaussian σ = 0.6/scale, radius σ·√(2 ln 1000),
 /// edge samples replicated, output pixel x taken at input pixel ⌊x/scale⌋), computing only the
-/// samples the output needs: the horizontal pass at the kept columns, the vertical pass at
-/// the kept rows. The same numbers as `lsdetect`'s own, which blurs the whole image in both
-/// directions first and took four fifths of TVS's time at 640×480.
+/// samples the output needs: the vertical pass at the kept rows, then the horizontal pass at
+/// the kept columns. The same numbers as `lsdetect`'s own (to rounding), which blurs the whole
+/// image in both directions first and took four fifths of TVS's time at 640×480.
 pub fn gaussian_downscale(image: &[f64], width: usize, height: usize, scale: f64) -> (Vec<f64>, usize, usize) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU supports AVX2 (checked just above). AVX2 without FMA: every sum is
+        // rounded exactly as on the portable path, so both give the same bits.
+        return unsafe { gaussian_downscale_avx2(image, width, height, scale) };
+    }
+    gaussian_downscale_portable(image, width, height, scale)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn gaussian_downscale_avx2(image: &[f64], width: usize, height: usize, scale: f64) -> (Vec<f64>, usize, usize) {
+    gaussian_downscale_portable(image, width, height, scale)
+}
+
+/// Outputs summed per block: 32 f64 accumulators stay in registers (eight AVX2 registers,
+/// enough independent chains of adds to hide the adder's latency). A dot product per output is
+/// one long dependent chain; a sweep of the row per tap spends its time storing and reloading
+/// the partial sums.
+const BLOCK: usize = 32;
+
+/// `out[x] = Σᵢ kernel[i] · tap(i)[x]`, the terms added in tap order (so any block size gives
+/// the same bits), `BLOCK` outputs at a time.
+#[inline(always)]
+fn tap_sums<'a>(out: &mut [f64], kernel: &[f64], tap: impl Fn(usize) -> &'a [f64]) {
+    let whole = out.len() - out.len() % BLOCK;
+    for x in (0..whole).step_by(BLOCK) {
+        let mut acc = [0.0f64; BLOCK];
+        for (i, &k) in kernel.iter().enumerate() {
+            let r = &tap(i)[x..x + BLOCK];
+            for j in 0..BLOCK {
+                acc[j] += k * r[j];
+            }
+        }
+        out[x..x + BLOCK].copy_from_slice(&acc);
+    }
+    for (x, o) in out.iter_mut().enumerate().skip(whole) {
+        *o = kernel.iter().enumerate().fold(0.0, |a, (i, &k)| a + k * tap(i)[x]);
+    }
+}
+
+#[inline(always)]
+fn gaussian_downscale_portable(image: &[f64], width: usize, height: usize, scale: f64) -> (Vec<f64>, usize, usize) {
     let sigma = 0.6 / scale;
     let radius = (sigma * (2.0 * 1000f64.ln()).sqrt()).ceil() as usize;
     let mut kernel: Vec<f64> =
@@ -112,28 +161,37 @@ pub fn gaussian_downscale(image: &[f64], width: usize, height: usize, scale: f64
     let new_w = ((width as f64 * scale).floor() as usize).max(2);
     let new_h = ((height as f64 * scale).floor() as usize).max(2);
     let cols: Vec<usize> = (0..new_w).map(|x| ((x as f64 / scale) as usize).min(width - 1)).collect();
-    let clamp = |v: isize, hi: usize| v.clamp(0, hi as isize - 1) as usize;
-    // Horizontal pass at the kept columns, every row.
-    let mut horiz = vec![0.0; new_w * height];
+    // The kept columns' stride when it is a whole number (640 → 320 px: 2): the horizontal pass
+    // then reads the row's `step` phases (tap i of output x is phase i mod step at x + i / step)
+    // with contiguous loads, as the vertical pass reads rows.
+    let step = (cols[1] > 0 && cols.iter().enumerate().all(|(x, &c)| c == x * cols[1])).then_some(cols[1]);
+    let mut phases: Vec<Vec<f64>> = vec![vec![0.0; (width + 2 * radius).div_ceil(cols[1].max(1))]; step.unwrap_or(0)];
+    // One input row, blurred vertically, with `radius` replicated edge samples either side.
     let mut padded = vec![0.0; width + 2 * radius];
-    for y in 0..height {
-        let row = &image[y * width..(y + 1) * width];
-        padded[..radius].fill(row[0]);
-        padded[radius..radius + width].copy_from_slice(row);
-        padded[radius + width..].fill(row[width - 1]);
-        let out = &mut horiz[y * new_w..(y + 1) * new_w];
-        for (o, &c) in out.iter_mut().zip(&cols) {
-            *o = kernel.iter().zip(&padded[c..c + 2 * radius + 1]).map(|(k, v)| k * v).sum();
-        }
-    }
-    // Vertical pass at the kept rows.
     let mut small = vec![0.0; new_w * new_h];
     for (y, out) in small.chunks_mut(new_w).enumerate() {
         let sy = ((y as f64 / scale) as usize).min(height - 1);
-        for (i, &k) in kernel.iter().enumerate() {
-            let src = clamp(sy as isize + i as isize - radius as isize, height);
-            for (o, v) in out.iter_mut().zip(&horiz[src * new_w..(src + 1) * new_w]) {
-                *o += k * v;
+        let row = |i: usize| {
+            let src = (sy as isize + i as isize - radius as isize).clamp(0, height as isize - 1) as usize;
+            &image[src * width..(src + 1) * width]
+        };
+        tap_sums(&mut padded[radius..radius + width], &kernel, row);
+        let (first, last) = (padded[radius], padded[radius + width - 1]);
+        padded[..radius].fill(first);
+        padded[radius + width..].fill(last);
+        match step {
+            Some(step) => {
+                for (m, chunk) in padded.chunks(step).enumerate() {
+                    for (phase, &v) in phases.iter_mut().zip(chunk) {
+                        phase[m] = v;
+                    }
+                }
+                tap_sums(out, &kernel, |i| &phases[i % step][i / step..]);
+            }
+            None => {
+                for (o, &c) in out.iter_mut().zip(&cols) {
+                    *o = kernel.iter().zip(&padded[c..]).fold(0.0, |a, (&k, &v)| a + k * v);
+                }
             }
         }
     }
@@ -221,11 +279,19 @@ mod tests {
 
     /// The separable, sample-only resampling against the 2-D sum written out directly: every
     /// output is Σᵢⱼ kᵢ kⱼ · image[clamp(⌊y/s⌋ + i − r)][clamp(⌊x/s⌋ + j − r)].
+    /// Sizes and scales that take every path: 150 px at 0.5 (whole stride 2, whole blocks of
+    /// outputs and a remainder), 0.25 (stride 4), 0.8 and 0.37 (no whole stride: the per-sample
+    /// sums), and 37 px (fewer outputs than one block).
     #[test]
     fn gaussian_downscale_matches_the_direct_two_dimensional_sum() {
-        let (w, h) = (37usize, 23usize);
+        for (w, h, scales) in [(37usize, 23usize, &[0.5, 0.8, 0.37][..]), (150, 21, &[0.5, 0.25, 0.8])] {
+            check_downscale(w, h, scales);
+        }
+    }
+
+    fn check_downscale(w: usize, h: usize, scales: &[f64]) {
         let img: Vec<f64> = (0..w * h).map(|i| ((i * 7919) % 251) as f64).collect();
-        for scale in [0.5, 0.8, 0.37] {
+        for &scale in scales {
             let (got, nw, nh) = gaussian_downscale(&img, w, h, scale);
             let sigma = 0.6 / scale;
             let r = (sigma * (2.0 * 1000f64.ln()).sqrt()).ceil() as isize;
@@ -244,9 +310,25 @@ mod tests {
                         }
                     }
                     want /= tot * tot;
-                    assert!((got[y * nw + x] - want).abs() < 1e-9, "scale {scale} ({x}, {y})");
+                    assert!((got[y * nw + x] - want).abs() < 1e-9, "{w}×{h} scale {scale} ({x}, {y})");
                 }
             }
+            // The AVX2 build of the loops (taken on this CPU when it has AVX2) gives the portable
+            // build's bits: no FMA, the same order of adds.
+            let portable = gaussian_downscale_portable(&img, w, h, scale).0;
+            assert!(got.iter().zip(&portable).all(|(a, b)| a.to_bits() == b.to_bits()), "{w}×{h} scale {scale}");
+        }
+    }
+
+    /// The table-driven luma is the Rec. 601 formula, to the bit.
+    #[test]
+    fn grey_is_rec601_luma_to_the_bit() {
+        let img = RgbImage::from_fn(23, 7, |u, v| Rgb([(u * 11 + v) as u8, (v * 37 + u * 3) as u8, (u * v * 5) as u8]));
+        let (g, w, h) = grey_f64(&img, 1);
+        assert_eq!((w, h), (23, 7));
+        for (p, got) in img.pixels().zip(&g) {
+            let want = 0.299 * f64::from(p[0]) + 0.587 * f64::from(p[1]) + 0.114 * f64::from(p[2]);
+            assert_eq!(got.to_bits(), want.to_bits(), "{p:?}");
         }
     }
 
