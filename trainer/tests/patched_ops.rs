@@ -159,9 +159,30 @@ fn unusual_options_match_the_definition() {
 const WIDE: Case =
     Case { batch: 4, c_in: 4, c_out: 12, size: [64, 64], kernel: [3, 3], pad: [1, 1], groups: 2, ..PLAIN };
 
+/// One group: the forward product cut into column blocks, the weight gradient's inner
+/// dimension into chunks of 3136 that straddle images (P = 2208; 1500 for the strided, dilated,
+/// unevenly padded second case).
+const WIDE_ONE_GROUP: [Case; 2] = [
+    Case { batch: 6, c_in: 3, c_out: 8, size: [48, 46], kernel: [3, 3], pad: [1, 1], ..PLAIN },
+    Case {
+        batch: 9,
+        c_in: 2,
+        c_out: 4,
+        size: [100, 90],
+        kernel: [3, 2],
+        stride: [2, 3],
+        pad: [2, 0],
+        dilation: [2, 1],
+        ..PLAIN
+    },
+];
+
 #[test]
 fn split_gemms_match_the_definition() {
     check(WIDE, 8);
+    for (seed, case) in WIDE_ONE_GROUP.into_iter().enumerate() {
+        check(case, 10 + seed as u64);
+    }
 }
 
 /// The same bits on 1, 2 and 3 threads: the column blocks' widths follow the thread count but
@@ -178,6 +199,84 @@ fn split_gemms_do_not_depend_on_the_thread_count() {
         for (name, a, b) in [("y", &one[0], &many[0]), ("dx", &one[1], &many[1]), ("dW", &one[2], &many[2])] {
             let differ = a.iter().zip(b).filter(|(p, q)| p.to_bits() != q.to_bits()).count();
             assert_eq!(differ, 0, "{name}: {differ} values differ between 1 and {threads} threads");
+        }
+    }
+}
+
+/// The one-group cases too give the same bits on 1, 2 and 3 threads.
+#[test]
+fn one_group_split_gemms_do_not_depend_on_the_thread_count() {
+    for (seed, case) in WIDE_ONE_GROUP.iter().enumerate() {
+        let on = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("thread pool");
+            pool.install(|| through_burn(case, 20 + seed as u64).2)
+        };
+        let one = on(1);
+        for threads in [2, 3] {
+            let many = on(threads);
+            for (name, a, b) in [("y", &one[0], &many[0]), ("dx", &one[1], &many[1]), ("dW", &one[2], &many[2])] {
+                let differ = a.iter().zip(b).filter(|(p, q)| p.to_bits() != q.to_bits()).count();
+                assert_eq!(differ, 0, "case {seed} {name}: {differ} values differ between 1 and {threads} threads");
+            }
+        }
+    }
+}
+
+/// Max pooling with indices (the ResNet stem's 3×3, stride 2, padding 1, and an uneven case)
+/// against the definition: each output the largest value of its window inside the image, the
+/// gradient routed to the first position holding it; NaN wins wherever it appears.
+#[test]
+fn max_pool_matches_the_definition() {
+    use burn::tensor::module::max_pool2d;
+    use burn::tensor::ops::MaxPoolOptions;
+    for (seed, (size, kernel, stride, pad)) in
+        [([13, 11], [3, 3], [2, 2], [1, 1]), ([9, 10], [2, 3], [3, 1], [0, 1])].into_iter().enumerate()
+    {
+        let mut rng = ChaCha8Rng::seed_from_u64(30 + seed as u64);
+        let (n, c, [h, w]) = (2, 3, size);
+        // Coarse values, so that ties occur; one NaN per plane.
+        let mut x: Vec<f32> = (0..n * c * h * w).map(|_| rng.random_range(0..6) as f32).collect();
+        for plane in x.chunks_mut(h * w) {
+            plane[rng.random_range(0..h * w)] = f32::NAN;
+        }
+        let device = Device::flex().autodiff();
+        let xt = Tensor::<4>::from_data(TensorData::new(x.clone(), [n, c, h, w]), &device).require_grad();
+        let y = max_pool2d(xt.clone(), MaxPoolOptions::new(kernel).with_stride(stride).with_padding(pad));
+        let [_, _, oh, ow] = y.dims();
+        let r = random(n * c * oh * ow, &mut rng);
+        let rt = Tensor::<4>::from_data(TensorData::new(r.clone(), [n, c, oh, ow]), &device);
+        let got_y: Vec<f32> = y.clone().into_data().try_to_vec::<f32>().expect("f32");
+        let grads = (y * rt).sum().backward();
+        let got_dx: Vec<f32> = xt.grad(&grads).expect("x grad").into_data().try_to_vec::<f32>().expect("f32");
+        let mut want_dx = vec![0.0f32; x.len()];
+        for plane in 0..n * c {
+            for (oy, ox) in (0..oh).flat_map(|oy| (0..ow).map(move |ox| (oy, ox))) {
+                let mut best: Option<(f32, usize)> = None;
+                for (i, j) in (0..kernel[0]).flat_map(|i| (0..kernel[1]).map(move |j| (i, j))) {
+                    let (iy, ix) = (
+                        (oy * stride[0] + i) as isize - pad[0] as isize,
+                        (ox * stride[1] + j) as isize - pad[1] as isize,
+                    );
+                    if iy < 0 || ix < 0 || iy >= h as isize || ix >= w as isize {
+                        continue;
+                    }
+                    let at = plane * h * w + iy as usize * w + ix as usize;
+                    let v = x[at];
+                    best = match best {
+                        Some((b, _)) if b.is_nan() && !v.is_nan() => best,
+                        Some((b, _)) if !v.is_nan() && v <= b => best,
+                        _ => Some((v, at)),
+                    };
+                }
+                let (v, at) = best.expect("every window holds a pixel");
+                let o = (plane * oh + oy) * ow + ox;
+                let g = got_y[o];
+                assert!(g == v || (g.is_nan() && v.is_nan()), "y[{o}] = {g}, want {v}");
+                want_dx[at] += r[o];
+            }
+        }
+        for (k, (g, e)) in got_dx.iter().zip(&want_dx).enumerate() {
+            assert!((g - e).abs() <= 1e-5 * (1.0 + e.abs()), "dx[{k}] = {g}, want {e}");
         }
     }
 }
