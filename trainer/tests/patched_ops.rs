@@ -162,19 +162,10 @@ const WIDE: Case =
 /// One group: the forward product cut into column blocks, the weight gradient's inner
 /// dimension into chunks of 3136 that straddle images (P = 2208; 1500 for the strided, dilated,
 /// unevenly padded second case).
+#[rustfmt::skip]
 const WIDE_ONE_GROUP: [Case; 2] = [
     Case { batch: 6, c_in: 3, c_out: 8, size: [48, 46], kernel: [3, 3], pad: [1, 1], ..PLAIN },
-    Case {
-        batch: 9,
-        c_in: 2,
-        c_out: 4,
-        size: [100, 90],
-        kernel: [3, 2],
-        stride: [2, 3],
-        pad: [2, 0],
-        dilation: [2, 1],
-        ..PLAIN
-    },
+    Case { batch: 9, c_in: 2, c_out: 4, size: [100, 90], kernel: [3, 2], stride: [2, 3], pad: [2, 0], dilation: [2, 1], ..PLAIN },
 ];
 
 #[test]
@@ -189,34 +180,17 @@ fn split_gemms_match_the_definition() {
 /// cannot change a sum, and the inner-dimension chunks do not follow it.
 #[test]
 fn split_gemms_do_not_depend_on_the_thread_count() {
-    let on = |threads: usize| {
-        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("thread pool");
-        pool.install(|| through_burn(&WIDE, 9).2)
-    };
-    let one = on(1);
-    for threads in [2, 3] {
-        let many = on(threads);
-        for (name, a, b) in [("y", &one[0], &many[0]), ("dx", &one[1], &many[1]), ("dW", &one[2], &many[2])] {
-            let differ = a.iter().zip(b).filter(|(p, q)| p.to_bits() != q.to_bits()).count();
-            assert_eq!(differ, 0, "{name}: {differ} values differ between 1 and {threads} threads");
-        }
-    }
-}
-
-/// The one-group cases too give the same bits on 1, 2 and 3 threads.
-#[test]
-fn one_group_split_gemms_do_not_depend_on_the_thread_count() {
-    for (seed, case) in WIDE_ONE_GROUP.iter().enumerate() {
+    for (seed, case) in [(9, &WIDE), (20, &WIDE_ONE_GROUP[0]), (21, &WIDE_ONE_GROUP[1])] {
         let on = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().expect("thread pool");
-            pool.install(|| through_burn(case, 20 + seed as u64).2)
+            pool.install(|| through_burn(case, seed).2)
         };
         let one = on(1);
         for threads in [2, 3] {
             let many = on(threads);
             for (name, a, b) in [("y", &one[0], &many[0]), ("dx", &one[1], &many[1]), ("dW", &one[2], &many[2])] {
                 let differ = a.iter().zip(b).filter(|(p, q)| p.to_bits() != q.to_bits()).count();
-                assert_eq!(differ, 0, "case {seed} {name}: {differ} values differ between 1 and {threads} threads");
+                assert_eq!(differ, 0, "seed {seed} {name}: {differ} values differ between 1 and {threads} threads");
             }
         }
     }
