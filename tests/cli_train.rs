@@ -8,6 +8,13 @@ fn corridor() -> Command {
     Command::new(env!("CARGO_BIN_EXE_corridor"))
 }
 
+/// `corridor train DATA --out RUN`, for the caller to add its options to.
+fn train(data: impl AsRef<std::ffi::OsStr>, run: impl AsRef<std::ffi::OsStr>) -> Command {
+    let mut c = corridor();
+    c.arg("train").arg(data).arg("--out").arg(run);
+    c
+}
+
 fn make_dataset(dir: &Path) {
     std::fs::create_dir_all(dir.join("images")).unwrap();
     let mut csv = String::from("file_name,omega,source_id,noise,noise_params,split,fold\n");
@@ -56,11 +63,7 @@ fn train_then_predict_and_refuse_bad_input() {
     let data = dir.path().join("data");
     make_dataset(&data);
     let run = dir.path().join("run");
-    let out = corridor()
-        .args(["train"])
-        .arg(&data)
-        .arg("--out")
-        .arg(&run)
+    let out = train(&data, &run)
         .args(["--model", "small", "--epochs", "2", "--input-size", "32", "--quiet", "--json"])
         .output()
         .unwrap();
@@ -93,21 +96,14 @@ fn train_then_predict_and_refuse_bad_input() {
     let out = corridor().arg("predict").arg(&run).arg(dir.path().join("nope.png")).output().unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("nope.png"));
-    let out = corridor().arg("train").arg(&data).arg("--out").arg(&run).args(["--model", "small"]).output().unwrap();
+    let out = train(&data, &run).args(["--model", "small"]).output().unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("already holds a run"));
-    let out = corridor().arg("train").arg(&data).arg("--out").arg(&run).args(["--model", "big"]).output().unwrap();
+    let out = train(&data, &run).args(["--model", "big"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
     // The heatmap's stages 3–5 must tile: 48 px gives 6×6, 3×3 and 2×2 grids that do not.
     let fresh = dir.path().join("heat");
-    let out = corridor()
-        .arg("train")
-        .arg(&data)
-        .arg("--out")
-        .arg(&fresh)
-        .args(["--model", "heatmap", "--input-size", "48"])
-        .output()
-        .unwrap();
+    let out = train(&data, &fresh).args(["--model", "heatmap", "--input-size", "48"]).output().unwrap();
     assert_eq!(out.status.code(), Some(1));
     assert!(
         String::from_utf8_lossy(&out.stderr).contains("multiple of 32"),
@@ -127,11 +123,7 @@ fn two_runs_write_byte_identical_weight_and_optimizer_files() {
     make_dataset(&data);
     let files = |name: &str| {
         let run = dir.path().join(name);
-        let out = corridor()
-            .arg("train")
-            .arg(&data)
-            .arg("--out")
-            .arg(&run)
+        let out = train(&data, &run)
             .args(["--model", "small", "--epochs", "2", "--input-size", "32", "--quiet"])
             .output()
             .unwrap();
@@ -151,11 +143,7 @@ fn predict_answers_the_readable_images_and_names_each_bad_one_once() {
     let data = dir.path().join("data");
     make_dataset(&data);
     let run = dir.path().join("run");
-    let out = corridor()
-        .arg("train")
-        .arg(&data)
-        .arg("--out")
-        .arg(&run)
+    let out = train(&data, &run)
         .args(["--model", "small", "--epochs", "1", "--input-size", "32", "--quiet"])
         .args(["--hflip", "--jitter", "0.2", "--saturation", "0.3", "--hue", "0.05", "--gamma", "0.3"])
         .args(["--grayscale", "0.1", "--noise", "0.02", "--blur", "1.0"])
@@ -198,11 +186,7 @@ fn predict_answers_the_readable_images_and_names_each_bad_one_once() {
     assert!(err.contains("2 of 5 images could not be read"), "{err}");
 
     // --batch larger than the training set (18 images) names both numbers, exit 1.
-    let out = corridor()
-        .arg("train")
-        .arg(&data)
-        .arg("--out")
-        .arg(dir.path().join("big"))
+    let out = train(&data, dir.path().join("big"))
         .args(["--model", "small", "--input-size", "32", "--batch", "64", "--quiet"])
         .output()
         .unwrap();
@@ -251,11 +235,7 @@ fn the_bundled_model_steers_mirrors_and_fine_tunes() {
     let data = dir.path().join("data");
     make_dataset(&data);
     let run = dir.path().join("tuned");
-    let out = corridor()
-        .arg("train")
-        .arg(&data)
-        .arg("--out")
-        .arg(&run)
+    let out = train(&data, &run)
         .args(["--init"])
         .arg(&model)
         .args(["--model", "heatmap", "--input-size", "128", "--epochs", "1", "--quiet"])
@@ -265,11 +245,7 @@ fn the_bundled_model_steers_mirrors_and_fine_tunes() {
     let cfg: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(run.join("config.json")).unwrap()).unwrap();
     assert!(cfg["init_sha256"].as_str().is_some_and(|s| s.len() == 64), "{cfg}");
-    let out = corridor()
-        .arg("train")
-        .arg(&data)
-        .arg("--out")
-        .arg(dir.path().join("bad"))
+    let out = train(&data, dir.path().join("bad"))
         .arg("--init")
         .arg(&model)
         .args(["--model", "small", "--input-size", "32", "--quiet"])
@@ -288,13 +264,9 @@ fn wgpu_trains_what_the_cpu_backend_trains() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
     make_dataset(&data);
-    let train = |device: &str| {
+    let run_on = |device: &str| {
         let run = dir.path().join(device);
-        let out = corridor()
-            .arg("train")
-            .arg(&data)
-            .arg("--out")
-            .arg(&run)
+        let out = train(&data, &run)
             .args(["--model", "small", "--epochs", "2", "--batch", "6", "--input-size", "32", "--hflip"])
             .args(["--seed", "5", "--quiet", "--device", device])
             .output()
@@ -316,8 +288,8 @@ fn wgpu_trains_what_the_cpu_backend_trains() {
         let omegas: Vec<f64> = v.as_array().unwrap().iter().map(|r| r["omega"].as_f64().unwrap()).collect();
         (losses, omegas)
     };
-    let (cpu_loss, cpu_omega) = train("cpu");
-    let (gpu_loss, gpu_omega) = train("wgpu");
+    let (cpu_loss, cpu_omega) = run_on("cpu");
+    let (gpu_loss, gpu_omega) = run_on("wgpu");
     assert_eq!(cpu_loss.len(), 2);
     let close = |a: f64, b: f64| (a - b).abs() <= 1e-3 * (1.0 + a.abs());
     for ((ct, cv), (gt, gv)) in cpu_loss.iter().zip(&gpu_loss) {

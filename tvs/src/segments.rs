@@ -57,10 +57,9 @@ impl Seg {
 /// last whole block are dropped.
 fn grey_f64(img: &RgbImage, k: u32) -> (Vec<f64>, usize, usize) {
     if k <= 1 {
-        // Over the raw bytes, not `img.pixels()`: the iterator's per-pixel bookkeeping kept
-        // this loop at a third of LSD's own time.
-        // The three products come from 256-entry tables (the same f64 values, added in the
-        // same order), so no integer-to-float conversion is left in the loop.
+        // Over the raw bytes, the three products from 256-entry tables (the same f64 values,
+        // added in the same order): no integer-to-float conversion left in the loop, which
+        // was 11 % of TVS's samples.
         let (w, h) = img.dimensions();
         let table = |c: f64| -> [f64; 256] { std::array::from_fn(|i| c * i as f64) };
         let (tr, tg, tb) = (table(0.299), table(0.587), table(0.114));
@@ -165,7 +164,7 @@ fn gaussian_downscale_portable(image: &[f64], width: usize, height: usize, scale
     // then reads the row's `step` phases (tap i of output x is phase i mod step at x + i / step)
     // with contiguous loads, as the vertical pass reads rows.
     let step = (cols[1] > 0 && cols.iter().enumerate().all(|(x, &c)| c == x * cols[1])).then_some(cols[1]);
-    let mut phases: Vec<Vec<f64>> = vec![vec![0.0; (width + 2 * radius).div_ceil(cols[1].max(1))]; step.unwrap_or(0)];
+    let mut phases: Vec<Vec<f64>> = step.map_or(Vec::new(), |s| vec![vec![0.0; (width + 2 * radius).div_ceil(s)]; s]);
     // One input row, blurred vertically, with `radius` replicated edge samples either side.
     let mut padded = vec![0.0; width + 2 * radius];
     let mut small = vec![0.0; new_w * new_h];
