@@ -195,3 +195,73 @@ fn a_focal_length_in_exif_turns_on_the_calibrated_search() {
     assert_eq!(plain["intrinsics_source"], serde_json::Value::Null);
     assert_ne!(plain["vp_source"], "calibrated", "{plain}");
 }
+
+/// A journal record's intrinsics turn on the calibrated search for its image; a torn last line
+/// (a crash during an append) is warned about and skipped, and impossible intrinsics in a
+/// record are an error naming the file and line, as `--intrinsics` with the same numbers is.
+#[test]
+fn journal_intrinsics_a_torn_tail_and_a_negative_focal_length() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = save(dir.path(), "good.png", Pixel::new(170.0, 110.0), 1);
+    let record = |fx: f64| {
+        format!(
+            r#"{{"schema_version":1,"image":"good.png","sha256":"00","width":320,"height":240,"annotator":"ann","time":"2026-01-01T00:00:00Z","status":"unreliable","intrinsics":{{"fx":{fx},"fy":250,"cx":160,"cy":120}}}}"#
+        )
+    };
+    let journal = dir.path().join("annotations.jsonl");
+    let run = |text: &str| {
+        std::fs::write(&journal, text).unwrap();
+        corridor(&["tvs", good.to_str().unwrap(), "--json", "--journal", journal.to_str().unwrap()])
+    };
+    let torn = format!("{}\n{{\"schema_version\":1,\"image\":\"goo", record(250.0));
+    let o = run(&torn);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("warning:") && err.contains("annotations.jsonl:2") && err.contains("torn"), "{err}");
+    let r: serde_json::Value = serde_json::from_str(stdout(&o).trim()).unwrap();
+    assert_eq!(r["intrinsics_source"], "journal", "{r}");
+    assert_eq!(r["status"], "ok", "{r}");
+
+    // A bad line that is not the last one is still an error.
+    let o = run(&format!("not json\n{}\n", record(250.0)));
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("annotations.jsonl:1"));
+
+    let o = run(&format!("{}\n", record(-250.0)));
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("annotations.jsonl:1") && err.contains("must be positive"), "{err}");
+    assert!(stdout(&o).is_empty());
+    // The flag says the same of the same numbers (a leading minus is a value, not an option).
+    let o = corridor(&["tvs", good.to_str().unwrap(), "--intrinsics", "-250,250,160,120"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("must be positive"));
+}
+
+/// `corridor tvs dir/* --overlay dir`, run twice: the second run's inputs include the first
+/// run's `a.tvs.png`, which `a.png`'s new overlay must not replace (nor be read after it was).
+#[test]
+fn overlays_never_replace_an_input() {
+    let dir = tempfile::tempdir().unwrap();
+    let a = save(dir.path(), "a.png", Pixel::new(180.0, 115.0), 1);
+    let other = save(dir.path(), "other.png", Pixel::new(120.0, 125.0), 3);
+    let posing = dir.path().join("a.tvs.png");
+    std::fs::copy(&other, &posing).unwrap();
+    let before = std::fs::read(&posing).unwrap();
+    let o = corridor(&[
+        "tvs",
+        a.to_str().unwrap(),
+        posing.to_str().unwrap(),
+        "--json",
+        "--overlay",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(std::fs::read(&posing).unwrap(), before, "an input was overwritten");
+    let lines: Vec<serde_json::Value> = stdout(&o).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    // The second image is other.png's corridor, analysed as it was on disk.
+    let u = lines[1]["vp"][0].as_f64().unwrap();
+    assert!((u - 120.0).abs() < 2.0, "{}", lines[1]);
+    assert!(dir.path().join("a-1.tvs.png").is_file());
+    assert!(dir.path().join("a.tvs.tvs.png").is_file());
+}

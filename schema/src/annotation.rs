@@ -73,6 +73,22 @@ pub struct Intrinsics {
     pub cy: f64,
 }
 
+impl Intrinsics {
+    /// Why these cannot be a pinhole camera's, if they cannot: every value finite, both focal
+    /// lengths positive (K⁻¹ divides by them; a negative one mirrors the image). One check for
+    /// the journal, `--intrinsics` and EXIF alike.
+    pub fn check(&self) -> Result<(), String> {
+        let Intrinsics { fx, fy, cx, cy } = *self;
+        if ![fx, fy, cx, cy].iter().all(|v| v.is_finite()) {
+            return Err(format!("intrinsics {fx},{fy},{cx},{cy}: all four must be finite"));
+        }
+        if fx <= 0.0 || fy <= 0.0 {
+            return Err(format!("intrinsics {fx},{fy},{cx},{cy}: the focal lengths fx and fy must be positive"));
+        }
+        Ok(())
+    }
+}
+
 /// Floor–wall edges, each `[u1, v1, u2, v2]` in raw pixels. The VP is their least-squares
 /// intersection; the median line is the locus of midpoints between the left and right edge at
 /// equal rows. `ceiling` holds ceiling–wall edges, used for the VP only.
@@ -166,6 +182,9 @@ impl AnnotationRecord {
         }
         if let Some((field, c)) = coords.iter().find(|(_, c)| !c.is_finite()) {
             return Err(format!("non-finite value {c} in `{field}`"));
+        }
+        if let Some(k) = &self.intrinsics {
+            k.check()?;
         }
         if self.status == Status::Annotated {
             self.marks().map(|_| ())?;

@@ -23,7 +23,19 @@ pub fn intrinsics_from_exif(bytes: &[u8], width: u32, height: u32) -> Option<Int
     let exif = Reader::new().read_from_container(&mut std::io::Cursor::new(bytes)).ok()?;
     let (w, h) = (f64::from(width), f64::from(height));
     let f = focal_35mm_px(&exif, w, h).or_else(|| focal_plane_px(&exif, w, h))?;
-    (f.is_finite() && f > 0.0).then_some(Intrinsics { fx: f, fy: f, cx: w / 2.0, cy: h / 2.0 })
+    let k = Intrinsics { fx: f, fy: f, cx: w / 2.0, cy: h / 2.0 };
+    (k.check().is_ok() && PLAUSIBLE_HFOV_DEG.contains(&hfov_deg(f, w))).then_some(k)
+}
+
+/// Horizontal fields of view a photo's EXIF may imply and still be believed: a 1000 mm
+/// (35 mm-equivalent) telephoto sees about 2°, a fisheye's pinhole model breaks down well before 170°.
+/// Outside it the fields are garbage (a FocalPlaneXResolution of 1e-30, a 35 mm value of 65535),
+/// and a calibrated search at such a focal length answers nonsense, so EXIF is ignored.
+pub const PLAUSIBLE_HFOV_DEG: std::ops::RangeInclusive<f64> = 2.0..=170.0;
+
+/// The horizontal field of view, degrees, of focal length `f` px over an image `w` px wide.
+fn hfov_deg(f: f64, w: f64) -> f64 {
+    2.0 * (w / 2.0 / f).atan().to_degrees()
 }
 
 fn number(exif: &exif::Exif, tag: Tag) -> Option<f64> {
@@ -157,5 +169,21 @@ mod tests {
         // A focal length in mm is meaningless without the sensor's pixel pitch.
         assert_eq!(intrinsics_from_exif(&jpeg_with(&tiff(&[(0x920A, 5, (425, 100))])), 64, 48), None);
         assert_eq!(intrinsics_from_exif(b"not an image at all", 64, 48), None);
+    }
+
+    #[test]
+    fn focal_lengths_no_lens_has_are_ignored() {
+        // 640 × 480: the diagonal is 800 px, so f₃₅ mm gives f₃₅ · 800 / 43.27 px and a horizontal
+        // field of view of 2·atan(320 / f_px): 900 mm → 16 641 px, 2.203° (kept); 65535 mm →
+        // 0.03°, 1 mm → 173° (both dropped).
+        let f35 = |mm: u32| intrinsics_from_exif(&jpeg_with(&tiff(&[(0xA405, 3, (mm, 0))])), 640, 480);
+        let k = f35(900).expect("a long telephoto is still a lens");
+        assert!((k.fx - 16_641.0).abs() < 1.0 && (hfov_deg(k.fx, 640.0) - 2.203).abs() < 1e-3, "{k:?}");
+        assert!(f35(2).is_some(), "167°: an ultra-wide lens");
+        assert_eq!(f35(65535), None);
+        assert_eq!(f35(1), None);
+        // FocalLength 4.25 mm at 1e-6 px/mm: a focal length of 4e-6 px.
+        let t = tiff(&[(0x920A, 5, (425, 100)), (0xA20E, 5, (1, 1_000_000)), (0xA210, 3, (4, 0))]);
+        assert_eq!(intrinsics_from_exif(&jpeg_with(&t), 640, 480), None);
     }
 }

@@ -41,7 +41,7 @@ pub struct Args {
     #[arg(long)]
     pub overlay: Option<PathBuf>,
     /// Camera intrinsics in pixels, FX,FY,CX,CY: turns on the calibrated (Manhattan) search
-    #[arg(long, value_name = "FX,FY,CX,CY")]
+    #[arg(long, value_name = "FX,FY,CX,CY", allow_hyphen_values = true)]
     pub intrinsics: Option<String>,
     /// An annotations.jsonl whose records' `intrinsics` apply to their images (they win over
     /// --intrinsics for those images)
@@ -64,17 +64,22 @@ pub fn parse_intrinsics(text: &str) -> Result<Intrinsics> {
         .collect::<Result<_, _>>()
         .map_err(|e| anyhow::anyhow!("--intrinsics {text:?}: {e} (want FX,FY,CX,CY in pixels)"))?;
     let [fx, fy, cx, cy] = v[..] else { bail!("--intrinsics {text:?}: want 4 numbers FX,FY,CX,CY, got {}", v.len()) };
-    if !v.iter().all(|x| x.is_finite()) || fx <= 0.0 || fy <= 0.0 {
-        bail!("--intrinsics {text:?}: FX and FY must be positive and all four finite");
-    }
-    Ok(Intrinsics { fx, fy, cx, cy })
+    let k = Intrinsics { fx, fy, cx, cy };
+    k.check().map_err(|e| anyhow::anyhow!("--intrinsics {text:?}: {e}"))?;
+    Ok(k)
 }
 
 /// Image path (canonical) → intrinsics, from the latest record of each image that carries them.
 fn journal_intrinsics(path: &Path) -> Result<HashMap<PathBuf, Intrinsics>> {
     let j = corridor_schema::read_journal(path)?;
-    if let Some(e) = j.errors.first() {
+    // A torn last line is what a crash during an append leaves (the annotator seals it on its
+    // next start): said, and skipped. Any other bad line is an error.
+    let torn = j.torn_tail.then(|| j.errors.last()).flatten();
+    if let Some(e) = j.errors.iter().find(|e| !torn.is_some_and(|t| std::ptr::eq(*e, t))) {
         bail!("{e}");
+    }
+    if let Some(e) = torn {
+        eprintln!("warning: {e}");
     }
     let dir = path.parent().unwrap_or(Path::new("."));
     let mut out = HashMap::new();
@@ -151,14 +156,17 @@ pub fn text_record(image: &str, a: &Analysis) -> String {
     }
 }
 
-/// A file name in `dir` for the overlay of `image`, unique among those already `taken`.
-fn overlay_path(dir: &Path, image: &Path, taken: &mut HashSet<PathBuf>) -> PathBuf {
+/// A file name in `dir` for the overlay of `image`, unique among those already `taken` and
+/// never one of the `inputs` (canonical paths): `corridor tvs dir/* --overlay dir` run twice
+/// lists last run's `a.tvs.png` as an input, which `a.jpg`'s overlay must not replace.
+fn overlay_path(dir: &Path, image: &Path, taken: &mut HashSet<PathBuf>, inputs: &HashSet<PathBuf>) -> PathBuf {
     let stem = image.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "image".into());
     let mut k = 0;
     loop {
         let name = if k == 0 { format!("{stem}.tvs.png") } else { format!("{stem}-{k}.tvs.png") };
         let p = dir.join(name);
-        if taken.insert(p.clone()) {
+        let is_input = p.canonicalize().is_ok_and(|c| inputs.contains(&c));
+        if !is_input && taken.insert(p.clone()) {
             return p;
         }
         k += 1;
@@ -181,6 +189,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
     let mut taken = HashSet::new();
+    let inputs: HashSet<PathBuf> = a.images.iter().filter_map(|p| p.canonicalize().ok()).collect();
     let mut failed = 0usize;
     let stdout = std::io::stdout();
     for path in &a.images {
@@ -214,7 +223,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         }
         drop(out);
         if let Some(dir) = &a.overlay {
-            let p = overlay_path(dir, path, &mut taken);
+            let p = overlay_path(dir, path, &mut taken, &inputs);
             write_overlay(&p, &draw_overlay(&img, &an))?;
         }
     }
