@@ -41,6 +41,16 @@ impl JournalWriter {
         let mut records = Vec::new();
         if path.exists() {
             let journal = annotation::read_journal(&path)?;
+            if let Some((line, version)) = journal.unsupported_versions.first() {
+                anyhow::bail!(
+                    "{}:{line}: schema_version {version}, and this build reads {}: a newer corridor-annotator \
+                     wrote it. Not opening the folder: records appended by this build would shadow the newer \
+                     ones. Use the newer build ({} such lines).",
+                    path.display(),
+                    corridor_schema::SCHEMA_VERSION,
+                    journal.unsupported_versions.len()
+                );
+            }
             report.torn_tail = journal.torn_tail;
             report.problems = journal.errors.iter().map(|e| e.to_string()).collect();
             report.records = journal.records.len();

@@ -767,3 +767,22 @@ fn delete_puts_a_proposal_aside_so_a_click_on_its_handle_starts_own_marks() {
     assert_eq!(recs[0].origin, Some(Origin::Human));
     assert!(close(recs[0].median.unwrap(), [61.0, 224.0], 1e-3), "{:?}", recs[0].median);
 }
+
+/// DESIGN §4: readers reject unknown versions. A journal a newer build wrote is not opened (no
+/// window, nothing appended, not even the torn tail sealed), and the error names file and line.
+#[test]
+fn a_journal_from_a_newer_schema_is_refused_and_left_untouched() {
+    let dir = tempfile::tempdir().unwrap();
+    make_image(dir.path(), "a.png", 64, 48);
+    let v1 = r#"{"schema_version":1,"image":"a.png","sha256":"00","width":64,"height":48,"annotator":"ann","time":"2026-01-01T00:00:00Z","status":"unreliable"}"#;
+    let text = format!("{v1}\n{}\n{{\"schema_version\":1,\"ima", v1.replace(":1,", ":9,"));
+    let path = dir.path().join("annotations.jsonl");
+    std::fs::write(&path, &text).unwrap();
+    let e = AnnotatorApp::open(dir.path(), "ann", Mode::Annotate, None).err().expect("refused");
+    let e = format!("{e:#}");
+    assert!(e.contains("annotations.jsonl:2: schema_version 9") && e.contains("newer"), "{e}");
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), text, "the journal was written to");
+    // A torn fragment (no version to read) is still only reported: the crash-recovery case.
+    std::fs::write(&path, format!("{v1}\n{{\"schema_version\":1,\"ima")).unwrap();
+    assert!(AnnotatorApp::open(dir.path(), "ann", Mode::Annotate, None).is_ok());
+}

@@ -211,6 +211,9 @@ pub struct Journal {
     pub errors: Vec<Located>,
     /// True when the last line had no newline and did not parse: a write torn by a crash.
     pub torn_tail: bool,
+    /// Lines (numbers, with the version they carry) of a schema this build does not read: a
+    /// newer tool wrote them, so nothing this build writes may go into the same journal.
+    pub unsupported_versions: Vec<(u64, serde_json::Value)>,
 }
 
 impl Journal {
@@ -274,6 +277,12 @@ pub fn parse_journal(path: &Path, bytes: &[u8]) -> Journal {
             Err(msg) => {
                 if last {
                     journal.torn_tail = true;
+                }
+                let version = serde_json::from_str::<serde_json::Value>(trimmed)
+                    .ok()
+                    .and_then(|v| v.get("schema_version").cloned());
+                if let Some(v) = version.filter(|v| v.as_u64() != Some(u64::from(SCHEMA_VERSION))) {
+                    journal.unsupported_versions.push((line_no, v));
                 }
                 let msg = if last { format!("{msg} (torn last line, ignored)") } else { msg };
                 journal.errors.push(Located::new(path, Some(line_no), msg));
