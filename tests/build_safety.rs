@@ -221,3 +221,96 @@ fn killed_and_interrupted_builds_leave_nothing_half_written() {
     assert!(leftovers(dir.path()).is_empty(), "{:?}", leftovers(dir.path()));
     assert!(corridor(&["check", p(&ds)]).status.success());
 }
+
+/// A build that could build nothing is an error, and with `--force` it leaves the dataset it
+/// would have replaced as it was (it used to swap in an empty one and exit 0): a source whose
+/// images/ is missing, and one whose journal is empty or unreadable.
+#[test]
+fn a_build_of_nothing_is_an_error_and_replaces_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = source(dir.path(), 8);
+    let ds = dir.path().join("ds");
+    assert!(corridor(&["build", p(&src), "--out", p(&ds)]).status.success());
+    let before = tree(&ds);
+
+    let no_images = dir.path().join("no_images");
+    fs::create_dir_all(&no_images).unwrap();
+    fs::copy(src.join("annotations.jsonl"), no_images.join("annotations.jsonl")).unwrap();
+    let o = corridor(&["build", p(&no_images), "--out", p(&ds), "--force"]);
+    assert_eq!(o.status.code(), Some(1), "{}", err(&o));
+    assert!(err(&o).contains("none of the 8 images") && err(&o).contains("left as it was"), "{}", err(&o));
+    assert_eq!(tree(&ds), before, "the old dataset changed");
+
+    for journal in ["", "garbage\n"] {
+        let empty = dir.path().join("empty");
+        let _ = fs::remove_dir_all(&empty);
+        fs::create_dir_all(&empty).unwrap();
+        fs::write(empty.join("annotations.jsonl"), journal).unwrap();
+        let o = corridor(&["build", p(&empty), "--out", p(&ds), "--force"]);
+        assert_eq!(o.status.code(), Some(1), "{journal:?}: {}", err(&o));
+        assert!(err(&o).contains("no record to build from"), "{}", err(&o));
+        assert_eq!(tree(&ds), before, "{journal:?}: the old dataset changed");
+        let fresh = dir.path().join("fresh");
+        assert_eq!(corridor(&["build", p(&empty), "--out", p(&fresh)]).status.code(), Some(1));
+        assert!(!fresh.exists());
+    }
+    assert!(leftovers(dir.path()).is_empty(), "{:?}", leftovers(dir.path()));
+}
+
+/// `pipeline --force` checks that OUT/run is a run before the build replaces OUT/dataset.
+#[test]
+fn pipeline_force_refuses_before_replacing_anything() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = source(dir.path(), 8);
+    let out = dir.path().join("po");
+    fs::create_dir_all(out.join("run")).unwrap();
+    fs::write(out.join("run").join("notes.txt"), "mine").unwrap();
+    assert!(corridor(&["build", p(&src), "--out", p(&out.join("dataset")), "--seed", "3"]).status.success());
+    let before = tree(&out);
+    let o = corridor(&["pipeline", p(&src), "--out", p(&out), "--epochs", "1", "--force"]);
+    assert_eq!(o.status.code(), Some(1), "{}", err(&o));
+    assert!(err(&o).contains("is not a corridor run"), "{}", err(&o));
+    assert_eq!(tree(&out), before);
+}
+
+/// `label --out` replaces a labels.csv, never another file: the journal itself, most of all.
+#[test]
+fn label_never_writes_over_the_journal() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = source(dir.path(), 4);
+    let journal = src.join("annotations.jsonl");
+    let saved = fs::read(&journal).unwrap();
+    for victim in [journal.clone(), src.join("judgments.csv")] {
+        let before = fs::read(&victim).unwrap();
+        let o = corridor(&["label", p(&journal), "--out", p(&victim)]);
+        assert_eq!(o.status.code(), Some(1), "{}", err(&o));
+        assert!(err(&o).contains("is not a labels.csv"), "{}", err(&o));
+        assert_eq!(fs::read(&victim).unwrap(), before);
+    }
+    assert_eq!(fs::read(&journal).unwrap(), saved);
+    let labels = dir.path().join("labels.csv");
+    for _ in 0..2 {
+        let o = corridor(&["label", p(&journal), "--out", p(&labels)]);
+        assert!(o.status.success(), "re-labeling replaces a labels.csv: {}", err(&o));
+    }
+}
+
+/// `check` rejects a metadata row whose file lies outside the dataset's images/ folder.
+#[test]
+fn check_rejects_a_file_name_outside_images() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = source(dir.path(), 6);
+    let ds = dir.path().join("ds");
+    assert!(corridor(&["build", p(&src), "--out", p(&ds)]).status.success());
+    let meta = fs::read_to_string(ds.join("metadata.csv")).unwrap();
+    let first = meta.lines().nth(1).unwrap().split(',').next().unwrap().to_string();
+    fs::write(ds.join("metadata.csv"), meta.replacen(&first, &format!("images/../../elsewhere/{}", &first[7..]), 1))
+        .unwrap();
+    let o = corridor(&["check", p(&ds)]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(
+        err(&o).contains("metadata.csv:2:") && err(&o).contains("is not a file directly in images/"),
+        "{}",
+        err(&o)
+    );
+}

@@ -132,9 +132,28 @@ pub fn build(source: &Path, out: &Path, opts: &BuildOptions) -> Result<BuildSumm
     recover_stale(out)?;
     let mut summary = BuildSummary { out: out.to_path_buf(), ..Default::default() };
     let sources = label_sources(source, opts, &mut summary)?;
+    // An empty dataset is no dataset (its own `check` rejects it), and with --force it would
+    // replace a good one: an error before anything is written.
+    if sources.is_empty() {
+        let first = summary.journal_errors.first().map(|e| format!("; first bad line: {e}")).unwrap_or_default();
+        bail!(
+            "{}: no record to build from ({} journal lines unreadable{first}); nothing written",
+            source.join("annotations.jsonl").display(),
+            summary.journal_errors.len()
+        );
+    }
     let staging = Staging::create(out)?;
     let tmp = staging.path().to_path_buf();
     let (mut rows, ok) = decode_sources(source, &tmp, &sources, opts, &mut summary)?;
+    if ok.is_empty() {
+        let (image, why) = summary.skipped.first().cloned().unwrap_or_default();
+        bail!(
+            "none of the {} images of {} could be built (first: {image}: {why}); nothing written{}",
+            sources.len(),
+            source.display(),
+            if out.exists() { format!(", {} left as it was", out.display()) } else { String::new() }
+        );
+    }
     let assignment = split_sources(&ok, &mut rows, opts)?;
     add_test_noises(source, &tmp, &ok, &assignment, &mut rows, opts)?;
     export_manifest(source, &tmp, rows, opts, &mut summary)?;

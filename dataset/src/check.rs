@@ -51,6 +51,13 @@ impl CheckReport {
 }
 
 /// Check the dataset at `dir`. Runs on the current rayon pool (hashing is parallel).
+/// `images/NAME` with NAME a plain file name: what every build writes.
+fn flat_in_images(file_name: &str) -> bool {
+    file_name
+        .strip_prefix("images/")
+        .is_some_and(|name| !name.is_empty() && name != "." && name != ".." && !name.contains(['/', '\\']))
+}
+
 pub fn check(dir: &Path) -> CheckReport {
     check_with(dir, true)
 }
@@ -113,6 +120,15 @@ pub fn check_with(dir: &Path, hash_images: bool) -> CheckReport {
     for (i, r) in rows.iter().enumerate() {
         if !names.insert(r.file_name.as_str()) {
             report.problems.push(format!("{}: `{}` appears twice", at(i), r.file_name));
+        }
+        // A dataset is one self-contained folder (DESIGN §4: its images in images/): a row that
+        // reaches outside it would read whatever lies there, hashes re-made or not.
+        if !flat_in_images(&r.file_name) {
+            report.problems.push(format!(
+                "{}: `{}` is not a file directly in images/ (no `..`, no absolute path, no subfolder)",
+                at(i),
+                r.file_name
+            ));
         }
         if !manifest.files.contains_key(&r.file_name) {
             report.problems.push(format!("{}: `{}` is not listed in dataset.json", at(i), r.file_name));

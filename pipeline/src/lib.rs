@@ -58,6 +58,13 @@ pub fn run(source_dir: &Path, out: &Path, cfg: &PipelineConfig) -> Result<Pipeli
     if run_dir.exists() && !cfg.force {
         bail!("{} already exists; pass --force to replace it", run_dir.display());
     }
+    // Every refusal before anything is replaced: the build below swaps OUT/dataset in.
+    if cfg.force && run_dir.exists() && !run_dir.join("config.json").is_file() {
+        bail!(
+            "{} is not a corridor run (no config.json); remove it yourself or choose another --out",
+            run_dir.display()
+        );
+    }
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
 
     eprintln!("[1/3] build  {} → {}", source_dir.display(), dataset.display());
@@ -76,13 +83,7 @@ pub fn run(source_dir: &Path, out: &Path, cfg: &PipelineConfig) -> Result<Pipeli
 
     eprintln!("[2/3] train  {} epochs of {:?} at {} px → {}", cfg.epochs, cfg.model, cfg.input_size, run_dir.display());
     if cfg.force && run_dir.exists() {
-        // Only ever delete what a corridor training wrote.
-        if !run_dir.join("config.json").is_file() {
-            bail!(
-                "{} is not a corridor run (no config.json); remove it yourself or choose another --out",
-                run_dir.display()
-            );
-        }
+        // Only ever a corridor run (checked above, before the build).
         std::fs::remove_dir_all(&run_dir).with_context(|| format!("removing {}", run_dir.display()))?;
     }
     let tcfg = TrainConfig {
