@@ -40,11 +40,32 @@ fn drive_gt_writes_metrics_plots_and_frames() {
     assert_eq!(frames.height(), 48);
     assert!(frames.width() > 64, "several frames side by side");
 
+    // The same folder again without --frames: no camera strip of the earlier run left beside it.
+    let o = corridor(&[
+        "drive",
+        "--controller",
+        "gt",
+        "--runs",
+        "1",
+        "--seed",
+        "7",
+        "--size",
+        "64x48",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!out.join("frames.png").exists(), "the earlier drive's frames.png is still there");
+    assert_eq!(std::fs::read_to_string(out.join("runs.csv")).unwrap().lines().count(), 2);
+
     let o = corridor(&["drive", "--controller", "nope", "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("unknown --controller `nope`"));
     let o = corridor(&["drive", "--rate", "0", "--out", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("--rate = 0 is out of range: it must be finite and in (0, 100] Hz")
+    );
 }
 
 /// The issues score drive with `corridor drive --controller … --runs 20 --seed 31` and no folder:

@@ -81,8 +81,15 @@ struct TrajectoryRow {
 }
 
 /// Write `runs.csv`, `trajectories.csv` and `summary.json` into `out`.
+///
+/// A folder of an earlier drive is reused, so its `frames.png` goes first: a run without
+/// `--frames` would otherwise leave the earlier run's camera strip beside this run's results.
 pub fn write_outputs(out: &Path, d: &DriveOutput) -> Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let stale = out.join("frames.png");
+    if stale.is_file() {
+        std::fs::remove_file(&stale).with_context(|| format!("removing the earlier drive's {}", stale.display()))?;
+    }
     write_csv_atomic(&out.join("runs.csv"), &d.rows)?;
     let traj: Vec<TrajectoryRow> = d
         .runs

@@ -106,19 +106,19 @@ pub struct Args {
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
-    for (name, v, ok) in [
-        ("--rate", a.rate, a.rate > 0.0 && a.rate <= 100.0),
-        ("--latency", a.latency, a.latency >= 0.0 && a.latency <= 60.0),
-        ("--omega-limit", a.omega_limit, a.omega_limit >= 0.0),
-        ("--speed", a.speed, a.speed > 0.0 && a.speed <= 5.0),
-        ("--camera-height", a.camera_height, a.camera_height > 0.05 && a.camera_height < 2.3),
-        ("--max-start-heading", a.max_start_heading, (0.0..=90.0).contains(&a.max_start_heading)),
-        ("--l", a.l, a.l.abs() <= 2.0),
-        ("--lambda", a.lambda, a.lambda > 0.0),
-        ("--omega-scale", a.omega_scale, a.omega_scale > 0.0),
+    for (name, v, ok, range) in [
+        ("--rate", a.rate, a.rate > 0.0 && a.rate <= 100.0, "(0, 100] Hz"),
+        ("--latency", a.latency, a.latency >= 0.0 && a.latency <= 60.0, "[0, 60] s"),
+        ("--omega-limit", a.omega_limit, a.omega_limit >= 0.0, "≥ 0 rad/s"),
+        ("--speed", a.speed, a.speed > 0.0 && a.speed <= 5.0, "(0, 5] m/s"),
+        ("--camera-height", a.camera_height, a.camera_height > 0.05 && a.camera_height < 2.3, "(0.05, 2.3) m"),
+        ("--max-start-heading", a.max_start_heading, (0.0..=90.0).contains(&a.max_start_heading), "[0, 90]°"),
+        ("--l", a.l, a.l.abs() <= 2.0, "[-2, 2] m"),
+        ("--lambda", a.lambda, a.lambda > 0.0, "> 0"),
+        ("--omega-scale", a.omega_scale, a.omega_scale > 0.0, "> 0"),
     ] {
         if !ok || !v.is_finite() {
-            bail!("{name} = {v} is out of range (see --help)");
+            bail!("{name} = {v} is out of range: it must be finite and in {range}");
         }
     }
     if a.runs == 0 {
