@@ -235,9 +235,20 @@ pub fn parse_record(text: &str) -> Result<AnnotationRecord, String> {
         Some(v) if v == u64::from(SCHEMA_VERSION) => {}
         _ => return Err(format!("unsupported schema_version {version} (this build reads {SCHEMA_VERSION})")),
     }
-    let record: AnnotationRecord = serde_json::from_value(value).map_err(|e| format!("bad record: {e}"))?;
+    let mut record: AnnotationRecord = serde_json::from_value(value).map_err(|e| format!("bad record: {e}"))?;
+    record.image = normalized_image_path(&record.image);
     record.validate()?;
     Ok(record)
+}
+
+/// `image` with its `.` and empty segments dropped (`./images//a.jpg` → `images/a.jpg`), so two
+/// spellings of one file are one key of "the last record per (image, annotator) wins"; a hand-
+/// edited or scripted journal otherwise kept an older record of the same photo beside the newer.
+/// (`..` stays: such a path leaves the folder and is refused where it is used.)
+pub fn normalized_image_path(image: &str) -> String {
+    let parts: Vec<&str> = image.split('/').filter(|p| !p.is_empty() && *p != ".").collect();
+    let joined = parts.join("/");
+    if image.starts_with('/') { format!("/{joined}") } else { joined }
 }
 
 /// Read a journal. I/O failure is an error; bad lines are collected in [`Journal::errors`] so the
@@ -295,6 +306,28 @@ pub fn parse_journal(path: &Path, bytes: &[u8]) -> Journal {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn two_spellings_of_one_image_are_one_key() {
+        for (given, want) in [
+            ("images/a.jpg", "images/a.jpg"),
+            ("./images/a.jpg", "images/a.jpg"),
+            ("images//./a.jpg", "images/a.jpg"),
+            ("/abs/./a.jpg", "/abs/a.jpg"),
+            ("../x.jpg", "../x.jpg"),
+        ] {
+            assert_eq!(normalized_image_path(given), want, "{given}");
+        }
+        let text = format!(
+            "{}\n{}\n",
+            line(r#","status":"unreliable""#).replace("\"a.png\"", "\"./a.png\""),
+            line(r#","status":"skipped""#)
+        );
+        let j = parse_journal(Path::new("j.jsonl"), text.as_bytes());
+        let latest = j.latest();
+        assert_eq!(latest.len(), 1, "{latest:?}");
+        assert_eq!(latest.values().next().unwrap().1.status, Status::Skipped);
+    }
 
     #[test]
     fn invalid_utf8_is_named_not_decoded_lossily() {
