@@ -293,6 +293,23 @@ fn label_never_writes_over_the_journal() {
         let o = corridor(&["label", p(&journal), "--out", p(&labels)]);
         assert!(o.status.success(), "re-labeling replaces a labels.csv: {}", err(&o));
     }
+
+    // A record naming a file outside the folder is a bad record, as `build` treats it: no row
+    // that `augment` would then read from wherever it points.
+    let text = String::from_utf8(saved).unwrap();
+    let first = text.lines().find(|l| l.contains("\"status\":\"annotated\"")).unwrap();
+    let rec: serde_json::Value = serde_json::from_str(first).unwrap();
+    let mut evil = rec.clone();
+    evil["image"] = serde_json::json!("../../etc/secret.png");
+    evil["annotator"] = serde_json::json!("evil");
+    let evil_journal = dir.path().join("evil.jsonl");
+    fs::write(&evil_journal, format!("{rec}\n{evil}\n")).unwrap();
+    let o = corridor(&["label", p(&evil_journal), "--out", p(&labels)]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(err(&o).contains("evil.jsonl:2: ../../etc/secret.png: path leaves the source folder"), "{}", err(&o));
+    let rows = fs::read_to_string(&labels).unwrap();
+    assert_eq!(rows.lines().count(), 2, "{rows}");
+    assert!(!rows.contains("secret"));
 }
 
 /// `check` rejects a metadata row whose file lies outside the dataset's images/ folder.

@@ -79,6 +79,11 @@ pub fn label_journal(
         if r.status != Status::Annotated {
             continue;
         }
+        if !corridor_schema::annotation::image_inside_folder(&r.image) {
+            let msg = format!("{}: {}", r.image, corridor_schema::annotation::OUTSIDE_FOLDER);
+            out.errors.push(Located::new(path, Some(line), msg));
+            continue;
+        }
         match label_record(r, profile, intrinsics) {
             Ok(row) => per_image.entry(row.image.clone()).or_default().push(row),
             Err(msg) => out.errors.push(Located::new(path, Some(line), format!("{}: {msg}", r.image))),

@@ -25,6 +25,7 @@ use corridor_augment::seed::choose_noise;
 use corridor_augment::{NoiseConfig, NoiseParams, encode_png_fast};
 use corridor_core::control::LabelProfile;
 use corridor_core::label::label_journal;
+use corridor_schema::annotation::{OUTSIDE_FOLDER, image_inside_folder};
 use corridor_schema::image_io::{decode_rgb, read_capped, sha256_hex};
 use corridor_schema::{DatasetManifest, Intrinsics, MetadataRow, Noise, SCHEMA_VERSION, Split, SplitProtocol, Status};
 use indicatif::{ProgressBar, ProgressStyle};
@@ -295,14 +296,6 @@ impl Drop for Staging {
     }
 }
 
-/// A journal `image` path that stays inside the source folder: relative, no `..`, no root or
-/// drive prefix.
-fn inside_source(image: &str) -> bool {
-    let p = Path::new(image);
-    !image.is_empty()
-        && p.components().all(|c| matches!(c, std::path::Component::Normal(_) | std::path::Component::CurDir))
-}
-
 /// Stage 1: the journal through the control law ([`label_journal`]); reliable images get ω,
 /// `unreliable` ones none. Paths that leave the source folder and duplicate source ids are
 /// named and skipped.
@@ -339,8 +332,8 @@ fn label_sources(source: &Path, opts: &BuildOptions, summary: &mut BuildSummary)
         unreliable.iter().filter(|i| !labeled.contains(*i)).map(|i| (*i, opts.unreliable_labels.get(*i).copied())),
     );
     for (image, omega) in candidates {
-        if !inside_source(image) {
-            summary.skipped.push((image.to_string(), "path leaves the source folder (absolute or with ..)".into()));
+        if !image_inside_folder(image) {
+            summary.skipped.push((image.to_string(), OUTSIDE_FOLDER.into()));
             continue;
         }
         let id = source_id_of(image);

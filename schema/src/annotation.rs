@@ -241,6 +241,18 @@ pub fn parse_record(text: &str) -> Result<AnnotationRecord, String> {
     Ok(record)
 }
 
+/// Whether a record's `image` names a file inside the journal's folder (relative, no `..`): the
+/// only kind a label or a dataset may be made from — anything else reads whatever lies there.
+pub fn image_inside_folder(image: &str) -> bool {
+    !image.is_empty()
+        && Path::new(image)
+            .components()
+            .all(|c| matches!(c, std::path::Component::Normal(_) | std::path::Component::CurDir))
+}
+
+/// What a path outside the folder is called wherever one is refused.
+pub const OUTSIDE_FOLDER: &str = "path leaves the source folder (absolute or with ..)";
+
 /// `image` with its `.` and empty segments dropped (`./images//a.jpg` → `images/a.jpg`), so two
 /// spellings of one file are one key of "the last record per (image, annotator) wins"; a hand-
 /// edited or scripted journal otherwise kept an older record of the same photo beside the newer.
