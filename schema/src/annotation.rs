@@ -273,6 +273,8 @@ pub fn read_journal(path: &Path) -> Result<Journal, SchemaError> {
 /// [`read_journal`] on bytes already in memory; `path` only names the source in errors.
 pub fn parse_journal(path: &Path, bytes: &[u8]) -> Journal {
     let mut journal = Journal::default();
+    // A UTF-8 byte-order mark (Windows editors add one when they save) is not part of line 1.
+    let bytes = bytes.strip_prefix(b"\xEF\xBB\xBF").unwrap_or(bytes);
     let ends_with_newline = bytes.ends_with(b"\n");
     let lines: Vec<&[u8]> = bytes.split(|&b| b == b'\n').collect();
     let n = lines.len();
@@ -318,6 +320,14 @@ pub fn parse_journal(path: &Path, bytes: &[u8]) -> Journal {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_byte_order_mark_is_not_part_of_the_first_record() {
+        let text = format!("\u{feff}{}\n", line(r#","status":"unreliable""#));
+        let j = parse_journal(Path::new("j.jsonl"), text.as_bytes());
+        assert!(j.errors.is_empty(), "{:?}", j.errors);
+        assert_eq!(j.records.len(), 1);
+    }
 
     #[test]
     fn two_spellings_of_one_image_are_one_key() {
