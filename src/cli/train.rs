@@ -201,6 +201,17 @@ pub fn run(a: Args) -> Result<ExitCode> {
     .with_context(|| format!("training on {} into {}", a.dataset.display(), a.out.display()))?;
     if a.json {
         println!("{}", serde_json::to_string(&s)?);
+    } else if s.epochs_run == 0 {
+        // A resume of a run that already has --epochs epochs: say so, not "0 epochs in 0.9 s".
+        println!(
+            "{} already has its {} epochs: nothing to train (pass a larger --epochs to continue); best epoch {}: val loss {:.5}, val R² {:.4} → {}",
+            a.out.display(),
+            s.epochs_total,
+            s.best_epoch,
+            s.best_val_loss,
+            s.best_val_r2,
+            a.out.join("best.bpk").display()
+        );
     } else {
         println!(
             "best epoch {} of {}: val loss {:.5}, val R² {:.4}; {} epochs in {:.1} s ({:.2} img/s) → {}",

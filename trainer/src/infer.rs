@@ -6,7 +6,7 @@ use crate::data::{IMAGENET_MEAN, IMAGENET_STD, resize_rgb};
 use crate::engine::{self, Act};
 use crate::error::TrainerError;
 use crate::model::{BnHost, HEATMAP_SCORED, ModelKind, Regressor, Resnet18, SmallCnn, bn_host, cell_centres, host};
-use crate::training::{BEST_FILE, CONFIG_FILE, RunConfig, load_model, read_json};
+use crate::training::{BEST_FILE, CONFIG_FILE, RunConfig, load_model};
 use burn::nn::BatchNorm;
 use burn::nn::conv::Conv2d;
 use burn::tensor::activation::relu;
@@ -402,7 +402,7 @@ impl Clone for Predictor {
 impl Predictor {
     /// Load `RUN/best.bpk` with the settings of `RUN/config.json`, on the CPU.
     pub fn load(run_dir: &Path) -> Result<Predictor, TrainerError> {
-        let cfg: RunConfig = read_json(&run_dir.join(CONFIG_FILE))?;
+        let cfg = RunConfig::read(&run_dir.join(CONFIG_FILE))?;
         let best = run_dir.join(BEST_FILE);
         if !best.is_file() {
             return Err(TrainerError::file(&best, "missing: the run has not finished an epoch"));

@@ -161,26 +161,8 @@ impl TrainConfig {
         if !(self.weight_decay.is_finite() && self.weight_decay >= 0.0) {
             return bad(format!("--weight-decay must be ≥ 0, got {}", self.weight_decay));
         }
-        let min = match self.model {
-            ModelKind::Resnet18 => 32,
-            ModelKind::Small => 8,
-            // Five stride-2 stages: 32 px leaves one pixel for the head.
-            ModelKind::Medium => 32,
-            // The heatmap's grid is S/8 and stage 5 is S/32: a multiple of 32.
-            ModelKind::Heatmap => 32,
-        };
-        if self.input_size < min || self.input_size > 1024 {
-            return bad(format!(
-                "--input-size must be in {min}..=1024 for {}, got {}",
-                self.model.as_str(),
-                self.input_size
-            ));
-        }
-        if self.model == ModelKind::Heatmap && !self.input_size.is_multiple_of(32) {
-            return bad(format!(
-                "--input-size must be a multiple of 32 for heatmap (its stages 3–5 are S/8, S/16, S/32), got {}",
-                self.input_size
-            ));
+        if let Err(m) = input_size_fits(self.model, self.input_size) {
+            return bad(format!("--input-size {m}"));
         }
         if self.weights.is_some() && self.model != ModelKind::Resnet18 {
             return bad("--weights loads ImageNet ResNet-18 weights: use it with --model resnet18".into());
@@ -233,6 +215,28 @@ impl TrainConfig {
     }
 }
 
+/// Whether `model` can run on `size`×`size` images: `Err("must be …, got N")` when not. One
+/// rule for the `--input-size` of a new run and the `input_size` of a run's config.json read
+/// back (predict, eval, drive, `--init`, `--resume`), so a hand-edited or damaged config.json
+/// is refused with the range `train` would have told, not a panic or a 30 GB allocation later.
+fn input_size_fits(model: ModelKind, size: u32) -> Result<(), String> {
+    let min = match model {
+        ModelKind::Resnet18 => 32,
+        ModelKind::Small => 8,
+        // Five stride-2 stages: 32 px leaves one pixel for the head.
+        ModelKind::Medium => 32,
+        // The heatmap's grid is S/8 and stage 5 is S/32: a multiple of 32.
+        ModelKind::Heatmap => 32,
+    };
+    if size < min || size > 1024 {
+        return Err(format!("must be in {min}..=1024 for {}, got {size}", model.as_str()));
+    }
+    if model == ModelKind::Heatmap && !size.is_multiple_of(32) {
+        return Err(format!("must be a multiple of 32 for heatmap (its stages 3–5 are S/8, S/16, S/32), got {size}"));
+    }
+    Ok(())
+}
+
 /// The leaves of a JSON object by dotted path (`augment.hflip`), in key order.
 fn leaves(v: &serde_json::Value) -> std::collections::BTreeMap<String, serde_json::Value> {
     fn walk(prefix: &str, v: &serde_json::Value, out: &mut std::collections::BTreeMap<String, serde_json::Value>) {
@@ -278,6 +282,19 @@ pub struct RunConfig {
     #[serde(default)]
     pub init_sha256: Option<String>,
     pub train: RunSettings,
+}
+
+impl RunConfig {
+    /// A run's config.json, refused (naming the file) when its model cannot run at its
+    /// `input_size` by the rule `train` applies to `--input-size`: every reader of a run
+    /// folder goes through here.
+    pub fn read(path: &Path) -> Result<RunConfig, TrainerError> {
+        let cfg: RunConfig = read_json(path)?;
+        let hyper = &cfg.train.hyper;
+        input_size_fits(hyper.model, hyper.input_size)
+            .map_err(|m| TrainerError::file(path, format!("input_size {m}")))?;
+        Ok(cfg)
+    }
 }
 
 /// config.json's `train`: the hyperparameters and, beside them in the same object, the run
@@ -333,6 +350,7 @@ pub struct TrainSummary {
 
 pub const CONFIG_FILE: &str = "config.json";
 pub const BEST_FILE: &str = "best.bpk";
+const BEST_JSON: &str = "best.json";
 const CKPT_DIR: &str = "checkpoint";
 const STATE_FILE: &str = "state.json";
 
@@ -455,6 +473,12 @@ pub fn train_with(
     cfg.check_fits(data.n_train, &data.metadata_path)?;
     let run = RunFiles(run_dir.to_path_buf());
     let resumed = check_run(&run, cfg, ctl, &data)?;
+    if let Some(done) = resumed.as_ref().filter(|s| s.epoch >= cfg.epochs) {
+        // `--epochs` as many as the run has (check_run refused fewer): nothing to train, and
+        // config.json stays as it is.
+        let last_img_per_s = done.log.last().map_or(0.0, |l| l.img_per_s);
+        return Ok(summary(done, 0, started, &data, last_img_per_s, cfg));
+    }
     let run_config = RunConfig {
         tool_version: TOOL_VERSION.into(),
         burn_version: "0.22.1".into(),
@@ -466,50 +490,13 @@ pub fn train_with(
         init_sha256: cfg.init.as_deref().map(|r| init_source(r, cfg)).transpose()?.map(|(_, sha)| sha),
         train: RunSettings { hyper: cfg.clone(), control: ctl.clone() },
     };
-    run.create(&run_config)?;
-    let (train_set, val_set) = data.decode(cfg.input_size, ctl.progress)?;
-    let mut learner = Learner::start(cfg, &run, resumed, &train_device)?;
-
-    let steps_per_epoch = data.n_train.div_ceil(cfg.batch);
-    let first_epoch = learner.state.epoch + 1;
-    let remaining = cfg.epochs.saturating_sub(learner.state.epoch);
-    let bar = progress_bar(
-        ctl.progress,
-        (remaining * steps_per_epoch) as u64,
-        "{msg} [{bar:30}] {pos}/{len} steps, {elapsed_precise} elapsed, ETA {eta_precise}",
-    );
-    let mut last_img_per_s = f64::NAN;
-    for epoch in first_epoch..=cfg.epochs {
-        let t0 = Instant::now();
-        let finished = learner.state.epoch;
-        let train_loss = match learner.train_epoch(cfg, &train_set, epoch, &bar) {
-            Ok((next, loss)) => {
-                learner = next;
-                loss
-            }
-            Err(e) => {
-                bar.finish_and_clear();
-                return Err(run.after_divergence(e, finished));
-            }
-        };
-        last_img_per_s = data.n_train as f64 / t0.elapsed().as_secs_f64();
-        let (val_loss, val_r2) = validate(&learner.model, &val_set, cfg, ctl.device, &device);
-        learner.state.log.push(EpochLog {
-            epoch,
-            train_loss,
-            val_loss,
-            val_r2,
-            lr: cfg.lr,
-            img_per_s: last_img_per_s,
-            seconds: t0.elapsed().as_secs_f64(),
-        });
-        learner.checkpoint(&run, epoch, val_loss, val_r2)?;
-        on_epoch(run_dir, &learner.state.log).map_err(|m| TrainerError::file(run_dir, m))?;
-        bar.println(format!(
-            "epoch {epoch:>3}: train loss {train_loss:.5}  val loss {val_loss:.5}  val R² {val_r2:.4}  {last_img_per_s:.1} img/s"
-        ));
-    }
-    bar.finish_and_clear();
+    // From here on the run folder is written to: a failure before an epoch is saved removes
+    // what this call wrote (RunFiles::after_failure), so the corrected command can start afresh.
+    let before = run.before();
+    let mut finished = resumed.as_ref().map_or(0, |s| s.epoch);
+    let epochs = Epochs { cfg, ctl, run: &run, data: &data, device: &device, on_epoch };
+    let trained = run.create(&run_config).and_then(|()| epochs.run(resumed, &train_device, &mut finished));
+    let (learner, remaining, last_img_per_s) = trained.map_err(|e| run.after_failure(e, &before, finished))?;
     let state = &learner.state;
     if state.best_epoch == 0 {
         return Err(TrainerError::file(
@@ -517,18 +504,94 @@ pub fn train_with(
             format!("no epoch finished (the run already has {} epochs)", state.epoch),
         ));
     }
-    Ok(TrainSummary {
+    Ok(summary(state, remaining, started, &data, last_img_per_s, cfg))
+}
+
+/// What `train` reports for a run in `state`, `epochs_run` of its epochs run by this call.
+fn summary(
+    state: &State,
+    epochs_run: usize,
+    started: Instant,
+    data: &DatasetInfo,
+    train_img_per_s: f64,
+    cfg: &TrainConfig,
+) -> TrainSummary {
+    TrainSummary {
         best_val_loss: state.best_val_loss,
         best_val_r2: state.best_val_r2,
         best_epoch: state.best_epoch,
-        epochs_run: remaining,
+        epochs_run,
         epochs_total: state.epoch,
         seconds: started.elapsed().as_secs_f64(),
         train_images: data.n_train,
         val_images: data.n_val,
-        train_img_per_s: last_img_per_s,
+        train_img_per_s,
         pretrained: cfg.weights.is_some(),
-    })
+    }
+}
+
+/// The part of a run after config.json is written: decode, start the model, the epochs.
+struct Epochs<'a> {
+    cfg: &'a TrainConfig,
+    ctl: &'a RunControl,
+    run: &'a RunFiles,
+    data: &'a DatasetInfo,
+    /// The plain device validation runs on.
+    device: &'a Device,
+    on_epoch: EpochHook<'a>,
+}
+
+impl Epochs<'_> {
+    /// The learner after the last epoch, the epochs this call ran and the last one's img/s.
+    /// `finished` follows the last epoch saved (state.json written), for the caller's cleanup.
+    fn run(
+        &self,
+        resumed: Option<State>,
+        train_device: &Device,
+        finished: &mut usize,
+    ) -> Result<(Learner, usize, f64), TrainerError> {
+        let (cfg, ctl, run, data) = (self.cfg, self.ctl, self.run, self.data);
+        let (train_set, val_set) = data.decode(cfg.input_size, ctl.progress)?;
+        let mut learner = Learner::start(cfg, run, resumed, train_device)?;
+
+        let steps_per_epoch = data.n_train.div_ceil(cfg.batch);
+        let first_epoch = learner.state.epoch + 1;
+        let remaining = cfg.epochs.saturating_sub(learner.state.epoch);
+        let bar = progress_bar(
+            ctl.progress,
+            (remaining * steps_per_epoch) as u64,
+            "{msg} [{bar:30}] {pos}/{len} steps, {elapsed_precise} elapsed, ETA {eta_precise}",
+        );
+        let fail = |e: TrainerError| {
+            bar.finish_and_clear();
+            e
+        };
+        let mut last_img_per_s = f64::NAN;
+        for epoch in first_epoch..=cfg.epochs {
+            let t0 = Instant::now();
+            let train_loss;
+            (learner, train_loss) = learner.train_epoch(cfg, &train_set, epoch, &bar).map_err(fail)?;
+            last_img_per_s = data.n_train as f64 / t0.elapsed().as_secs_f64();
+            let (val_loss, val_r2) = validate(&learner.model, &val_set, cfg, ctl.device, self.device);
+            learner.state.log.push(EpochLog {
+                epoch,
+                train_loss,
+                val_loss,
+                val_r2,
+                lr: cfg.lr,
+                img_per_s: last_img_per_s,
+                seconds: t0.elapsed().as_secs_f64(),
+            });
+            learner.checkpoint(run, epoch, val_loss, val_r2).map_err(fail)?;
+            *finished = epoch;
+            (self.on_epoch)(&run.0, &learner.state.log).map_err(|m| fail(TrainerError::file(&run.0, m)))?;
+            bar.println(format!(
+                "epoch {epoch:>3}: train loss {train_loss:.5}  val loss {val_loss:.5}  val R² {val_r2:.4}  {last_img_per_s:.1} img/s"
+            ));
+        }
+        bar.finish_and_clear();
+        Ok((learner, remaining, last_img_per_s))
+    }
 }
 
 /// A dataset folder before its images are decoded: metadata rows, split sizes, checksum.
@@ -591,30 +654,68 @@ impl RunFiles {
         write_json(&self.config(), cfg)
     }
 
-    /// After a failed epoch: when the run has no finished epoch, remove what the trainer wrote
-    /// (config.json, the empty checkpoint folder, the run folder if that leaves it empty) so
-    /// the same command with a lower --lr can start afresh; a run with finished epochs keeps
-    /// them. Never removes anything but these (`remove_dir` refuses a folder that holds files).
-    fn after_divergence(&self, e: TrainerError, finished_epochs: usize) -> TrainerError {
-        let TrainerError::Diverged { message } = e else { return e };
-        let note = if finished_epochs == 0 {
-            let _ = std::fs::remove_file(self.config());
+    /// What the folder holds before this call writes to it: the cleanup after a failure
+    /// removes only what this call made.
+    fn before(&self) -> Before {
+        Before {
+            dir: self.0.exists(),
+            checkpoint_dir: self.checkpoint_dir().exists(),
+            best: self.0.join(BEST_FILE).exists(),
+            best_json: self.0.join(BEST_JSON).exists(),
+        }
+    }
+
+    /// After a failure once config.json is written (a divergence, weights or an image that do
+    /// not load, a failed write): when the run has no finished epoch, remove what the trainer
+    /// wrote (config.json, the first epoch's files, the checkpoint folder and the run folder if
+    /// this call made them and that leaves them empty), so a stub does not block the corrected
+    /// command; a run with a finished epoch keeps everything. Never removes anything but these
+    /// (`remove_dir` refuses a folder that holds files), nor a folder that existed before.
+    fn after_failure(&self, e: TrainerError, before: &Before, finished_epochs: usize) -> TrainerError {
+        if finished_epochs > 0 || self.state().exists() {
+            return match e {
+                TrainerError::Diverged { .. } => e.with_note(format!(
+                    "{} keeps its {finished_epochs} finished epoch(s) (best.bpk); start the retry in another --out",
+                    self.0.display()
+                )),
+                other => other,
+            };
+        }
+        let _ = std::fs::remove_file(self.config());
+        let _ = std::fs::remove_file(model_ckpt(&self.0, 1));
+        let _ = std::fs::remove_file(optim_ckpt(&self.0, 1));
+        if !before.best {
+            let _ = std::fs::remove_file(self.0.join(BEST_FILE));
+        }
+        if !before.best_json {
+            let _ = std::fs::remove_file(self.0.join(BEST_JSON));
+        }
+        if !before.checkpoint_dir {
             let _ = std::fs::remove_dir(self.checkpoint_dir());
-            let _ = std::fs::remove_dir(&self.0);
+        }
+        let note = if !before.dir && std::fs::remove_dir(&self.0).is_ok() {
             format!("{} held no finished epoch and was removed", self.0.display())
         } else {
             format!(
-                "{} keeps its {finished_epochs} finished epoch(s) (best.bpk); start the retry in another --out",
+                "{} held no finished epoch: its config.json was removed, so `train` without --resume starts afresh there",
                 self.0.display()
             )
         };
-        TrainerError::Diverged { message: format!("{message}; {note}") }
+        e.with_note(note)
     }
 }
 
+/// What a run folder held before a call of `train` wrote to it ([`RunFiles::before`]).
+struct Before {
+    dir: bool,
+    checkpoint_dir: bool,
+    best: bool,
+    best_json: bool,
+}
+
 /// The resume check: a fresh run never overwrites a run; a resumed one must continue the same
-/// dataset and hyperparameters (the error names the first that differs). Returns the last
-/// finished epoch's state to continue from, if any.
+/// dataset and hyperparameters (the error names the first that differs) and ask at least the
+/// epochs it has. Returns the last finished epoch's state to continue from, if any.
 fn check_run(
     run: &RunFiles,
     cfg: &TrainConfig,
@@ -631,7 +732,7 @@ fn check_run(
         }
         return Ok(None);
     }
-    let old: RunConfig = read_json(&config_path)?;
+    let old = RunConfig::read(&config_path)?;
     if old.dataset_sha256 != data.sha256 {
         return Err(TrainerError::file(
             &config_path,
@@ -650,7 +751,20 @@ fn check_run(
         ));
     }
     let state_path = run.state();
-    if state_path.exists() { Ok(Some(read_json(&state_path)?)) } else { Ok(None) }
+    if !state_path.exists() {
+        return Ok(None);
+    }
+    let state: State = read_json(&state_path)?;
+    // Fewer epochs than the run holds would rewrite config.json to disagree with its weights.
+    if state.epoch > cfg.epochs {
+        return Err(TrainerError::Config(format!(
+            "{} already has {} epochs; --epochs must be at least {} to resume",
+            run.0.display(),
+            state.epoch,
+            state.epoch
+        )));
+    }
+    Ok(Some(state))
 }
 
 fn weights_sha256(path: &Path) -> Result<String, TrainerError> {
@@ -667,7 +781,7 @@ fn weights_sha256(path: &Path) -> Result<String, TrainerError> {
 /// from 128 px mean the same at 160 px (fine-tuning at a larger size: more of each pixel).
 /// The other models' pooled heads read a fixed grid of cells whose content changes with S.
 fn init_source(init_run: &Path, cfg: &TrainConfig) -> Result<(PathBuf, String), TrainerError> {
-    let src: RunConfig = read_json(&init_run.join(CONFIG_FILE))?;
+    let src = RunConfig::read(&init_run.join(CONFIG_FILE))?;
     let (kind, size) = (src.train.hyper.model, src.train.hyper.input_size);
     let size_free = kind == ModelKind::Heatmap;
     if kind != cfg.model || (size != cfg.input_size && !size_free) {
@@ -796,7 +910,7 @@ impl Learner {
             let bpath = run.0.join(BEST_FILE);
             corridor_schema::io::write_atomic(&bpath, &model_bytes(&self.model, &bpath)?)?;
             write_json(
-                &run.0.join("best.json"),
+                &run.0.join(BEST_JSON),
                 &serde_json::json!({"epoch": epoch, "val_loss": val_loss, "val_r2": val_r2}),
             )?;
         }
