@@ -121,7 +121,12 @@ pub fn resolve_image(images_dir: &Path, image: &str) -> PathBuf {
 }
 
 /// `corridor augment`: every labeled image of `images_dir` → noisy PNGs + `augment.csv` in `out`.
-/// Unreadable images are skipped and reported; the others are still written.
+/// Unreadable images are skipped and reported; the others are still written. A missing
+/// `images_dir` is one error, before anything is written: otherwise every label would be
+/// reported as its own unreadable file and an `augment.csv` with only a header left behind.
+///
+/// `out` is written into as it is: the caller (the CLI) points it at an empty staging folder,
+/// so outputs of an earlier run can never mix with this one's.
 pub fn augment_dir(
     images_dir: &Path,
     labels: &[LabelRow],
@@ -129,6 +134,12 @@ pub fn augment_dir(
     opts: &DirOptions,
 ) -> Result<DirReport, AugmentError> {
     opts.config.validate().map_err(AugmentError::Config)?;
+    if !images_dir.is_dir() {
+        return Err(AugmentError::Image {
+            path: images_dir.to_path_buf(),
+            message: "IMAGES_DIR not found (no such folder)".into(),
+        });
+    }
     std::fs::create_dir_all(out).map_err(|e| corridor_schema::SchemaError::io(out, e))?;
     // Two label rows with one source id would write the same files: refuse up front.
     let mut seen: BTreeMap<String, &str> = BTreeMap::new();

@@ -201,19 +201,41 @@ pub fn deep_feature_omega(x_v: f64, lambda: f64) -> OmegaCw {
     OmegaCw(lambda * (x_v + x_v * x_v * x_v))
 }
 
-/// Invert eq. 9 by Cardano's formula: x³ + x − ω/λ = 0 has one real root (its discriminant is
-/// negative), x = ∛(q + √(q² + 1/27)) + ∛(q − √(q² + 1/27)), q = ω/(2λ).
+/// Invert eq. 9 by Cardano's formula: x³ + x − t = 0, t = ω/λ, has one real root (its
+/// discriminant is negative), x = ∛(q + √(q² + 1/27)) + ∛(q − √(q² + 1/27)), q = t/2.
 ///
-/// The second cube root is computed as −1/(3a) (the two roots multiply to −p/3 = −1/3), which
-/// avoids the cancellation of q − √(q² + 1/27) for large q; one Newton step polishes the result.
+/// Written so that no intermediate overflows or cancels, for every finite ω and non-zero λ
+/// (`corridor deep-feature --omega 1e157` used to square q into infinity and print NaN):
+/// - the two cube roots a and b = −1/(3a) (their product is −p/3) are summed as
+///   x = (a³ + b³)/(a² − ab + b²) = t / (a² + 1/3 + 1/(9a²)): no difference of nearly equal
+///   numbers, so a tiny t keeps its relative precision (x ≈ t);
+/// - for |t| ≥ 1 the cubic is solved for y = x/c, c = |t|^(1/3): y³ + εy = 1 with ε = 1/c² ≤ 1,
+///   whose terms all stay near 1; c comes from ∛|ω| / ∛|λ| when ω/λ itself overflows (x is
+///   still finite: at most ~1e211);
+/// - one Newton step on the (scaled) cubic polishes the last bits.
+///
+/// Returns NaN only for NaN input; ω = 0 gives 0.
 pub fn deep_feature_x_v(omega: OmegaCw, lambda: f64) -> f64 {
-    let q = omega.0 / (2.0 * lambda);
-    let qa = q.abs();
-    let a = (qa + (qa * qa + 1.0 / 27.0).sqrt()).cbrt();
-    let mut x = a - 1.0 / (3.0 * a);
-    let target = qa * 2.0;
-    x -= (x * x * x + x - target) / (3.0 * x * x + 1.0);
-    x.copysign(q)
+    let w = omega.0;
+    if w == 0.0 {
+        return 0.0;
+    }
+    let t = (w / lambda).abs();
+    let c = if t.is_finite() { t.cbrt() } else { w.abs().cbrt() / lambda.abs().cbrt() };
+    let x = if c < 1.0 {
+        let q = t / 2.0;
+        let a2 = (q + (q * q + 1.0 / 27.0).sqrt()).cbrt().powi(2);
+        let x = t / (a2 + 1.0 / 3.0 + 1.0 / (9.0 * a2));
+        x - (x * x * x + x - t) / (3.0 * x * x + 1.0)
+    } else {
+        // c² may overflow (c > 1e154): ε is then 0 and y = 1, the asymptote x = c.
+        let e = 1.0 / (c * c);
+        let a2 = (0.5 + (0.25 + e * e * e / 27.0).sqrt()).cbrt().powi(2);
+        let y = 1.0 / (a2 + e / 3.0 + e * e / (9.0 * a2));
+        let y = y - (y * y * y + e * y - 1.0) / (3.0 * y * y + e);
+        c * y
+    };
+    if (w < 0.0) != (lambda < 0.0) { -x } else { x }
 }
 
 #[cfg(test)]
@@ -331,6 +353,44 @@ mod tests {
             }
         }
         assert_eq!(deep_feature_x_v(OmegaCw(0.0), 100.0), 0.0);
+    }
+
+    /// The root for ω and λ far from the usual range, where Cardano's q² (or ω/λ itself)
+    /// overflows: each x is checked against the law it inverts, in a form that cannot overflow
+    /// (x³ + x against t = ω/λ; or, when t overflows, x against the asymptote ∛ω / ∛λ), and
+    /// against roots worked out independently (60-digit decimal Newton iteration).
+    #[test]
+    fn cardano_stays_finite_and_exact_from_tiny_to_huge_omega() {
+        for lambda in [1e-300, 1e-10, 0.5, 100.0, 1e10, 1e300, -100.0] {
+            for e in -300..=300 {
+                for w in [10f64.powi(e), -3.7 * 10f64.powi(e)] {
+                    let x = deep_feature_x_v(OmegaCw(w), lambda);
+                    assert!(x.is_finite(), "λ={lambda:e} ω={w:e}: {x}");
+                    // (x is 0 only where ω/λ underflows: the root is below f64's range too.)
+                    let want_negative = (w < 0.0) != (lambda < 0.0);
+                    assert!(x == 0.0 || (x < 0.0) == want_negative, "λ={lambda:e} ω={w:e}: sign of {x:e}");
+                    let t = w / lambda;
+                    if t.is_finite() && t.abs() > 1e-300 {
+                        let rel = ((x * x * x + x) - t).abs() / t.abs();
+                        assert!(rel < 2e-15, "λ={lambda:e} ω={w:e}: x={x:e} off by {rel:e}");
+                    } else if t.is_infinite() {
+                        let asym = w.cbrt() / lambda.cbrt();
+                        assert!((x / asym - 1.0).abs() < 2e-15, "λ={lambda:e} ω={w:e}: x={x:e} vs {asym:e}");
+                    }
+                }
+            }
+        }
+        for (w, lambda, want) in [
+            (1e157, 100.0, 4.641588833612779e51),
+            (1.0, 1e-300, 1e100),
+            (1e300, 1e-300, 1e200),
+            (1e-8, 100.0, 1e-10),
+            (-0.74, 100.0, -7.399594842555621e-3),
+            (5.0, 1.0, 1.51598022769282),
+        ] {
+            let x = deep_feature_x_v(OmegaCw(w), lambda);
+            assert!((x / want - 1.0).abs() < 1e-15, "ω={w} λ={lambda}: {x} vs {want}");
+        }
     }
 
     #[test]

@@ -125,7 +125,7 @@ fn check_interrupted() -> Result<()> {
 ///
 /// The stages, each a function below: 0 [`check_output`] (never destroy the source or a folder
 /// that is not a dataset), 1 [`label_sources`], 2 [`decode_sources`] (clean copy + the seeded
-/// noise), 3 [`split_sources`], 4 [`add_test_noises`], 5 [`export_manifest`], 6 [`publish`].
+/// noise), 3 [`split_sources`], 4 [`add_test_noises`], 5 [`export_manifest`], 6 [`Staging::publish`].
 pub fn build(source: &Path, out: &Path, opts: &BuildOptions) -> Result<BuildSummary> {
     opts.split.validate().map_err(anyhow::Error::msg)?;
     opts.noise.validate().map_err(anyhow::Error::msg)?;
@@ -145,6 +145,7 @@ pub fn build(source: &Path, out: &Path, opts: &BuildOptions) -> Result<BuildSumm
     }
     let staging = Staging::create(out)?;
     let tmp = staging.path().to_path_buf();
+    fs::create_dir_all(tmp.join("images")).with_context(|| format!("creating {}", tmp.display()))?;
     let (mut rows, ok) = decode_sources(source, &tmp, &sources, opts, &mut summary)?;
     if ok.is_empty() {
         let (image, why) = summary.skipped.first().cloned().unwrap_or_default();
@@ -159,7 +160,7 @@ pub fn build(source: &Path, out: &Path, opts: &BuildOptions) -> Result<BuildSumm
     add_test_noises(source, &tmp, &ok, &assignment, &mut rows, opts)?;
     export_manifest(source, &tmp, rows, opts, &mut summary)?;
     check_interrupted()?;
-    publish(staging, out)?;
+    staging.publish(out)?;
     summary.skipped.sort();
     Ok(summary)
 }
@@ -168,21 +169,7 @@ pub fn build(source: &Path, out: &Path, opts: &BuildOptions) -> Result<BuildSumm
 /// `--force` there would delete the journal and the photos), and let `--force` replace only a
 /// folder that holds a corridor `dataset.json` — never an arbitrary folder.
 pub fn check_output(source: &Path, out: &Path, force: bool) -> Result<()> {
-    let src = source.canonicalize().with_context(|| format!("source folder {}", source.display()))?;
-    let dst = absolute_normalized(out)?;
-    if dst == src {
-        bail!("--out {} is the source folder itself; choose another folder", out.display());
-    }
-    if dst.starts_with(&src) {
-        bail!("--out {} lies inside the source folder {}; choose a folder outside it", out.display(), source.display());
-    }
-    if src.starts_with(&dst) {
-        bail!(
-            "--out {} contains the source folder {}; replacing it would delete the source",
-            out.display(),
-            source.display()
-        );
-    }
+    refuse_around(source, "the source folder", out)?;
     if out.exists() || out.is_symlink() {
         if !force {
             bail!("{} already exists; pass --force to replace it", out.display());
@@ -197,6 +184,24 @@ choose another --out",
         }
         corridor_schema::dataset::read_manifest(&manifest)
             .with_context(|| format!("{} is not a corridor dataset: --force only replaces a dataset", out.display()))?;
+    }
+    Ok(())
+}
+
+/// Refuse an `out` that is the folder `source` (called `what` in the message), lies inside it or
+/// contains it — `..` and symlinks of its existing part resolved: writing there mixes outputs
+/// with inputs, and replacing it deletes them.
+pub fn refuse_around(source: &Path, what: &str, out: &Path) -> Result<()> {
+    let src = source.canonicalize().with_context(|| format!("{what} {}", source.display()))?;
+    let dst = absolute_normalized(out)?;
+    if dst == src {
+        bail!("--out {} is {what} itself; choose another folder", out.display());
+    }
+    if dst.starts_with(&src) {
+        bail!("--out {} lies inside {what} {}; choose a folder outside it", out.display(), source.display());
+    }
+    if src.starts_with(&dst) {
+        bail!("--out {} contains {what} {}; replacing it would delete it", out.display(), source.display());
     }
     Ok(())
 }
@@ -266,25 +271,54 @@ pub fn recover_stale(out: &Path) -> Result<()> {
     Ok(())
 }
 
-/// The staging folder a build writes into; removed on drop unless [`publish`]ed, so an error or
-/// Ctrl-C leaves nothing behind.
+/// The staging folder a build (or `corridor augment`) writes into, `OUT.tmp-<pid>` beside OUT;
+/// removed on drop unless [`Staging::publish`]ed, so an error or Ctrl-C leaves nothing behind
+/// and a killed run's folder is found by [`recover_stale`].
 pub struct Staging {
     path: PathBuf,
     published: bool,
 }
 
 impl Staging {
-    fn create(out: &Path) -> Result<Staging> {
+    pub fn create(out: &Path) -> Result<Staging> {
         let path = temp_dir_for(out);
         if path.exists() {
             fs::remove_dir_all(&path).with_context(|| format!("removing stale {}", path.display()))?;
         }
-        fs::create_dir_all(path.join("images")).with_context(|| format!("creating {}", path.display()))?;
+        fs::create_dir_all(&path).with_context(|| format!("creating {}", path.display()))?;
         Ok(Staging { path, published: false })
     }
 
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// Stage 6: swap the finished folder in under `out`. An existing `out` is moved aside
+    /// (`OUT.old-<pid>`), the new one renamed in, then the old one removed ([`recover_stale`]
+    /// finishes the job after a crash between the two renames), so `out` always names one
+    /// complete result; should the second rename fail, the old one goes back.
+    pub fn publish(mut self, out: &Path) -> Result<()> {
+        let tmp = self.path.clone();
+        let rename = |from: &Path, to: &Path| {
+            fs::rename(from, to).with_context(|| format!("renaming {} to {}", from.display(), to.display()))
+        };
+        if out.exists() {
+            let old = out.with_file_name(format!("{}.old-{}", base_name(out), std::process::id()));
+            fs::rename(out, &old).with_context(|| format!("moving the old {} aside", out.display()))?;
+            if let Err(e) = rename(&tmp, out) {
+                let _ = fs::rename(&old, out);
+                return Err(e);
+            }
+            self.published = true;
+            fs::remove_dir_all(&old).with_context(|| format!("removing the old {}", old.display()))?;
+        } else {
+            rename(&tmp, out)?;
+            self.published = true;
+        }
+        if let Some(parent) = out.parent() {
+            sync_dir(parent);
+        }
+        Ok(())
     }
 }
 
@@ -508,27 +542,6 @@ fn export_manifest(
     write_file(&tmp.join("dataset.json"), &json)?;
     sync_dir(&tmp.join("images"));
     sync_dir(tmp);
-    Ok(())
-}
-
-/// Stage 6: publish — the final name only ever points at a complete dataset. An existing dataset
-/// is moved aside, the new one renamed in, then the old one removed ([`recover_stale`] finishes
-/// the job if the process dies in between).
-fn publish(mut staging: Staging, out: &Path) -> Result<()> {
-    let tmp = staging.path.clone();
-    if out.exists() {
-        let old = out.with_file_name(format!("{}.old-{}", base_name(out), std::process::id()));
-        fs::rename(out, &old).with_context(|| format!("moving the old {} aside", out.display()))?;
-        fs::rename(&tmp, out).with_context(|| format!("renaming {} to {}", tmp.display(), out.display()))?;
-        staging.published = true;
-        fs::remove_dir_all(&old).with_context(|| format!("removing the old dataset {}", old.display()))?;
-    } else {
-        fs::rename(&tmp, out).with_context(|| format!("renaming {} to {}", tmp.display(), out.display()))?;
-        staging.published = true;
-    }
-    if let Some(parent) = out.parent() {
-        sync_dir(parent);
-    }
     Ok(())
 }
 

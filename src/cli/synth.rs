@@ -106,7 +106,8 @@ pub struct Args {
     pub hfov: Option<[f64; 2]>,
     #[command(flatten)]
     pub threads: super::args::ThreadsArg,
-    /// Write into a folder that already holds a run (its files are replaced)
+    /// Replace the run in a folder that already holds one (it must have synth.json): its
+    /// images, journal and tables are replaced as a whole; files synth did not write are kept
     #[arg(long)]
     pub overwrite: bool,
 }

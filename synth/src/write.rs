@@ -357,37 +357,147 @@ pub struct SynthSummary {
     pub image_bytes: u64,
 }
 
-/// Refuse to write over another run or a human's journal unless asked to.
+/// The files synth writes at the top of its folder (beside `images/`), `synth.json` last: it is
+/// what marks a folder as a synth output, so it is published after everything it describes.
+const TABLES: [&str; 4] = ["annotations.jsonl", "truth.csv", "judgments.csv", "synth.json"];
+
+/// `images/synth_<index>.<png|jpg>`: the name of an image synth writes ([`SynthParams::image_name`]).
+/// Only such files are removed by `--overwrite`; anything else in `images/` is the user's.
+fn is_synth_image(name: &str) -> bool {
+    let Some(rest) = name.strip_prefix("synth_") else { return false };
+    let Some((digits, ext)) = rest.rsplit_once('.') else { return false };
+    digits.len() >= 6 && digits.bytes().all(|b| b.is_ascii_digit()) && (ext == "png" || ext == "jpg")
+}
+
+/// Refuse to write over another run or a human's journal unless asked to, and let `--overwrite`
+/// replace only a synth output: a folder whose journal or tables exist but that has no readable
+/// `synth.json` may hold hours of human annotation, which `--overwrite` must never swap for
+/// synthetic records.
 fn check_out_dir(out: &Path, overwrite: bool) -> Result<()> {
-    if overwrite {
-        return Ok(());
-    }
-    for name in ["annotations.jsonl", "truth.csv", "judgments.csv", "synth.json"] {
-        let p = out.join(name);
-        if p.exists() {
-            bail!("{} already exists; choose an empty --out folder or pass --overwrite", p.display());
-        }
+    if std::fs::symlink_metadata(out).is_ok() && !out.is_dir() {
+        bail!("--out {} exists and is not a folder", out.display());
     }
     let images = out.join("images");
+    let mut occupied = TABLES.iter().map(|n| out.join(n)).filter(|p| p.exists()).collect::<Vec<_>>();
     if images.is_dir() && std::fs::read_dir(&images).with_context(|| images.display().to_string())?.next().is_some() {
-        bail!("{} is not empty; choose an empty --out folder or pass --overwrite", images.display());
+        occupied.push(images);
+    }
+    let Some(first) = occupied.first() else { return Ok(()) };
+    if !overwrite {
+        let what = if first.ends_with("images") { "is not empty" } else { "already exists" };
+        bail!("{} {what}; choose an empty --out folder or pass --overwrite", first.display());
+    }
+    let manifest = out.join("synth.json");
+    if !manifest.is_file() {
+        bail!(
+            "{} holds {} but no synth.json: it is not a corridor synth output, and --overwrite only \
+replaces one; choose another --out",
+            out.display(),
+            first.display()
+        );
+    }
+    corridor_schema::io::read_versioned_json::<SynthDocument>(&manifest)
+        .with_context(|| format!("{} is not a corridor synth output: --overwrite only replaces one", out.display()))?;
+    Ok(())
+}
+
+/// The folder a run renders into before its files are moved under `out`
+/// (`<out>.synth-tmp-<pid>` beside it: the same file system, so every move is a rename). Removed
+/// on drop, so a failed run leaves `out` as it was and no half-written run anywhere.
+struct Staging {
+    path: std::path::PathBuf,
+}
+
+impl Staging {
+    fn create(out: &Path) -> Result<Staging> {
+        // Absolute, so `--out .` or `--out dir/..` still has a name to put the staging folder beside.
+        let abs = if out.exists() { out.canonicalize() } else { std::path::absolute(out) }
+            .with_context(|| format!("resolving --out {}", out.display()))?;
+        let (Some(parent), Some(name)) = (abs.parent(), abs.file_name()) else {
+            bail!("--out {}: a synth run needs a folder with a name (not the file system root)", out.display());
+        };
+        std::fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
+        let prefix = format!("{}.synth-tmp-", name.to_string_lossy());
+        remove_dead_staging(parent, &prefix);
+        let path = parent.join(format!("{prefix}{}", std::process::id()));
+        if path.exists() {
+            std::fs::remove_dir_all(&path).with_context(|| format!("removing stale {}", path.display()))?;
+        }
+        let images = path.join("images");
+        std::fs::create_dir_all(&images).with_context(|| format!("creating {}", images.display()))?;
+        Ok(Staging { path })
+    }
+}
+
+impl Drop for Staging {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.path);
+    }
+}
+
+/// Staging folders of synth runs that were killed (SIGKILL, Ctrl-C, power loss): their process
+/// is gone, so nothing will ever publish or remove them.
+fn remove_dead_staging(parent: &Path, prefix: &str) {
+    let Ok(entries) = std::fs::read_dir(parent) else { return };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let Some(pid) = name.strip_prefix(prefix).and_then(|p| p.parse::<u32>().ok()) else { continue };
+        let path = e.path();
+        if pid != std::process::id() && !Path::new(&format!("/proc/{pid}")).exists() && !path.is_symlink() {
+            let _ = std::fs::remove_dir_all(&path);
+        }
+    }
+}
+
+/// Move a finished run from `staging` under `out`: `out` itself when it does not exist (one
+/// rename), else file by file — the new images (each rename atomically replaces the old file of
+/// that name), then the old run's images this run did not write, then the tables with
+/// `synth.json` last. Files synth does not write (anything else in `out` or `out/images/`) are
+/// left alone. If the process dies half-way, `synth.json` still marks the folder as a synth
+/// output, so rerunning with `--overwrite` completes the replacement.
+fn publish(staging: &Staging, out: &Path, written: &BTreeSet<String>) -> Result<()> {
+    let rename = |from: &Path, to: &Path| {
+        std::fs::rename(from, to).with_context(|| format!("moving {} to {}", from.display(), to.display()))
+    };
+    if std::fs::symlink_metadata(out).is_err() {
+        return rename(&staging.path, out);
+    }
+    let images = out.join("images");
+    std::fs::create_dir_all(&images).with_context(|| format!("creating {}", images.display()))?;
+    for name in written {
+        rename(&staging.path.join("images").join(name), &images.join(name))?;
+    }
+    for e in std::fs::read_dir(&images).with_context(|| format!("listing {}", images.display()))? {
+        let e = e.with_context(|| format!("listing {}", images.display()))?;
+        let name = e.file_name().to_string_lossy().into_owned();
+        if is_synth_image(&name) && !written.contains(&name) && e.file_type().is_ok_and(|t| t.is_file()) {
+            let path = e.path();
+            std::fs::remove_file(&path).with_context(|| format!("removing the old run's {}", path.display()))?;
+        }
+    }
+    for name in TABLES {
+        rename(&staging.path.join(name), &out.join(name))?;
     }
     Ok(())
 }
 
 /// Generate `p.count` images and their ground truth into `out` (in the current rayon pool).
+///
+/// Everything is rendered into a staging folder beside `out` and moved in at the end
+/// ([`publish`]), so with `overwrite` the previous run is replaced as a whole — no image of a
+/// larger earlier run survives beside a smaller journal — and a run that fails leaves it intact.
 pub fn generate(p: &SynthParams, out: &Path, overwrite: bool, progress: &ProgressBar) -> Result<SynthSummary> {
     p.validate()?;
     check_out_dir(out, overwrite)?;
-    let images = out.join("images");
-    std::fs::create_dir_all(&images).with_context(|| format!("creating {}", images.display()))?;
+    let staging = Staging::create(out)?;
+    let dir = staging.path.as_path();
     let unreliable = unreliable_indices(p);
     let results: Vec<(AnnotationRecord, TruthRow, u64)> = (0..p.count)
         .into_par_iter()
         .map(|i| {
             let it = item(p, i, !unreliable.contains(&i))?;
             let bytes = encode(&it.image, p.format, p.jpeg_quality)?;
-            let path = out.join(&it.name);
+            let path = dir.join(&it.name);
             write_atomic(&path, &bytes)?;
             let sha = corridor_schema::image_io::sha256_file(&path)?;
             progress.inc(1);
@@ -400,26 +510,84 @@ pub fn generate(p: &SynthParams, out: &Path, overwrite: bool, progress: &Progres
         journal.push('\n');
     }
     let rows: Vec<TruthRow> = results.iter().map(|(_, r, _)| r.clone()).collect();
-    let path = out.join("annotations.jsonl");
+    let path = dir.join("annotations.jsonl");
     write_atomic(&path, journal.as_bytes()).with_context(|| format!("writing {}", path.display()))?;
-    let path = out.join("truth.csv");
+    let path = dir.join("truth.csv");
     write_csv_atomic(&path, &rows).with_context(|| format!("writing {}", path.display()))?;
     let judged = judgments(p, &rows);
-    let path = out.join("judgments.csv");
+    let path = dir.join("judgments.csv");
     if judged.is_empty() {
         write_atomic(&path, format!("{}\n", JUDGMENT_COLUMNS.join(",")).as_bytes())
     } else {
         write_csv_atomic(&path, &judged)
     }
     .with_context(|| format!("writing {}", path.display()))?;
-    let path = out.join("synth.json");
+    let path = dir.join("synth.json");
     let mut manifest = serde_json::to_string_pretty(&p.document())?;
     manifest.push('\n');
     write_atomic(&path, manifest.as_bytes()).with_context(|| format!("writing {}", path.display()))?;
+    let written: BTreeSet<String> =
+        (0..p.count).map(|i| p.image_name(i).trim_start_matches("images/").to_string()).collect();
+    publish(&staging, out, &written)?;
     let n_unreliable = unreliable.len() as u32;
     Ok(SynthSummary {
         reliable: p.count - n_unreliable,
         unreliable: n_unreliable,
         image_bytes: results.iter().map(|r| r.2).sum(),
     })
+}
+
+#[cfg(test)]
+mod out_dir_tests {
+    use super::*;
+
+    fn run(out: &Path, count: u32, overwrite: bool) -> Result<SynthSummary> {
+        generate(&SynthParams::new(count, 3, ImageSize::new(16, 12)), out, overwrite, &ProgressBar::hidden())
+    }
+
+    fn image_names(out: &Path) -> BTreeSet<String> {
+        std::fs::read_dir(out.join("images"))
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect()
+    }
+
+    #[test]
+    fn overwrite_replaces_the_run_and_keeps_other_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("s");
+        run(&out, 4, false).unwrap();
+        std::fs::write(out.join("images/mine.png"), b"x").unwrap();
+        std::fs::write(out.join("notes.txt"), b"x").unwrap();
+        assert!(run(&out, 2, false).unwrap_err().to_string().contains("--overwrite"));
+        run(&out, 2, true).unwrap();
+        let want: BTreeSet<String> = ["mine.png", "synth_000000.png", "synth_000001.png"].map(String::from).into();
+        assert_eq!(image_names(&out), want);
+        assert!(out.join("notes.txt").is_file());
+        let journal = std::fs::read_to_string(out.join("annotations.jsonl")).unwrap();
+        assert_eq!(journal.lines().count(), 2);
+        // No staging folder is left beside the output.
+        let siblings: Vec<_> = std::fs::read_dir(dir.path()).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(siblings, ["s"]);
+    }
+
+    #[test]
+    fn overwrite_refuses_a_folder_that_is_not_a_synth_output() {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("human");
+        std::fs::create_dir_all(out.join("images")).unwrap();
+        std::fs::write(out.join("annotations.jsonl"), b"{}\n").unwrap();
+        std::fs::write(out.join("images/photo.jpg"), b"x").unwrap();
+        let e = run(&out, 1, true).unwrap_err().to_string();
+        assert!(e.contains("not a corridor synth output"), "{e}");
+        assert_eq!(std::fs::read(out.join("annotations.jsonl")).unwrap(), b"{}\n");
+        assert_eq!(image_names(&out), BTreeSet::from(["photo.jpg".to_string()]));
+    }
+
+    #[test]
+    fn synth_image_names() {
+        assert!(is_synth_image("synth_000012.png") && is_synth_image("synth_1234567.jpg"));
+        assert!(!is_synth_image("synth_12.png") && !is_synth_image("synth_000012.png.bak"));
+        assert!(!is_synth_image("photo.png") && !is_synth_image("synth_00001a.png"));
+    }
 }
