@@ -221,7 +221,7 @@ fn tiny_run(dir: &Path) -> (std::path::PathBuf, std::path::PathBuf, std::path::P
 }
 
 #[test]
-fn eval_refuses_a_bad_annotations_file_and_skips_only_a_torn_last_line() {
+fn eval_names_every_bad_annotations_line_and_refuses_a_file_without_a_vp() {
     let dir = tempfile::tempdir().unwrap();
     let (src, ds, run) = tiny_run(dir.path());
     let journal = fs::read_to_string(src.join("annotations.jsonl")).unwrap();
@@ -247,7 +247,6 @@ fn eval_refuses_a_bad_annotations_file_and_skips_only_a_torn_last_line() {
         ("not_json.jsonl", "not json\n".to_string(), "not_json.jsonl:1: malformed JSON"),
         ("empty.jsonl", String::new(), "no annotated record"),
         ("truncated.jsonl", lines[0][..40].to_string(), "no annotated record"),
-        ("corrupt.jsonl", one_corrupt, "corrupt.jsonl:2: malformed JSON"),
         ("unreliable.jsonl", unreliable_only, "no annotated record"),
     ] {
         let notes = dir.path().join(name);
@@ -259,14 +258,23 @@ fn eval_refuses_a_bad_annotations_file_and_skips_only_a_torn_last_line() {
         assert!(!dir.path().join(out).exists(), "{name}: a refused eval wrote a report");
     }
 
-    // A torn last line (no trailing newline: a crash while appending) is warned about and
-    // skipped; the annotated VPs of the other lines are the ground truth.
-    let torn = dir.path().join("torn.jsonl");
-    fs::write(&torn, format!("{journal}{}", &lines[0][..30])).unwrap();
-    let o = eval(&torn, "torn");
-    assert!(o.status.success(), "{}", stderr(&o));
-    let line = lines.len() + 1;
-    assert!(stderr(&o).contains(&format!("torn.jsonl:{line}")) && stderr(&o).contains("torn"), "{}", stderr(&o));
-    let m = corridor_schema::metrics::read_metrics(&dir.path().join("torn").join("metrics.json")).unwrap();
-    assert_eq!(m.test_sets[0].x_v.ground_truth, "labels");
+    // A torn last line (a crash while appending) and a sealed fragment mid-file (what the
+    // annotator leaves after reopening a crashed journal) are each named and skipped; the
+    // annotated VPs of the other lines are the ground truth.
+    for (name, text, line) in
+        [("torn.jsonl", format!("{journal}{}", &lines[0][..30]), lines.len() + 1), ("corrupt.jsonl", one_corrupt, 2)]
+    {
+        let notes = dir.path().join(name);
+        fs::write(&notes, text).unwrap();
+        let out = format!("ev_{name}");
+        let o = eval(&notes, &out);
+        assert!(o.status.success(), "{name}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains(&format!("warning: --annotations: {}:{line}: malformed JSON", p(&notes))),
+            "{}",
+            stderr(&o)
+        );
+        let m = corridor_schema::metrics::read_metrics(&dir.path().join(out).join("metrics.json")).unwrap();
+        assert_eq!(m.test_sets[0].x_v.ground_truth, "labels");
+    }
 }

@@ -12,9 +12,8 @@ MAE, RMSE with 95 % bootstrap intervals), runs the traditional TVS pipeline on t
 the unreliable images against human LEFT/RIGHT judgments (accuracy, false-positive score, judge consistency, \
 Fleiss' κ). Writes REPORT_DIR/report.html (self-contained, opens offline), metrics.json (schema: \
 schema/metrics.schema.json) and the PNG plots.\n\nJudgments: the --judgments files, or else DATASET/judgments.csv \
-when the dataset has one.\n\n--annotations must be a readable journal: a malformed line is an error \
-(FILE:LINE), except a torn last line (no trailing newline: a crash while appending), which is warned \
-about and skipped; a journal with no annotated vanishing point is an error.\n\nExample:\n  corridor eval runs/demo/run runs/demo/dataset --out runs/demo/report")]
+when the dataset has one.\n\n--annotations is an annotation journal: each unreadable line is named (FILE:LINE) and skipped \
+(a crash while appending leaves one); a journal with no annotated vanishing point is an error.\n\nExample:\n  corridor eval runs/demo/run runs/demo/dataset --out runs/demo/report")]
 pub struct Args {
     /// The training run folder (written by `corridor train`)
     pub run: PathBuf,
@@ -59,32 +58,30 @@ pub fn run(a: Args) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// Refuse a bad --annotations journal before anything runs. The evaluator reads it leniently
-/// (skipping bad lines, as `corridor build` already reported them), so a wrong or corrupt file
-/// used to fall back silently to the deep-feature ground truth with exit 0, and the report
-/// measured x_v against something other than what was asked for.
+/// Read the --annotations journal once before anything runs: the evaluator reads it leniently,
+/// and a wrong or corrupt file used to fall back silently to the deep-feature ground truth with
+/// exit 0, the report measuring x_v against something other than what was asked for.
 ///
-/// A malformed line is an error naming FILE:LINE, except a torn last line (no newline at its
-/// end and unparsable): a crash while appending leaves exactly that, so it is warned about and
-/// skipped, as `corridor label` does. A journal with no annotated record that yields a
-/// vanishing point (empty, only unreliable images, …) is an error too.
+/// Every unreadable line is named (FILE:LINE) as a warning, not an error: the annotator seals a
+/// torn write with a newline and carries on, so a journal that lived through a crash keeps such
+/// a fragment mid-file for good, and its other records are sound. A journal with no annotated
+/// record that yields a vanishing point (empty, not a journal, only unreliable images) is an
+/// error.
 fn check_annotations(path: &Path) -> Result<()> {
     let journal = corridor_schema::read_journal(path)?;
-    let torn_line = if journal.torn_tail { journal.errors.last().and_then(|e| e.line) } else { None };
-    let bad: Vec<String> =
-        journal.errors.iter().filter(|e| torn_line.is_none() || e.line != torn_line).map(|e| e.to_string()).collect();
-    if let Some(first) = bad.first() {
-        let more = if bad.len() > 1 { format!(" (and {} more bad lines)", bad.len() - 1) } else { String::new() };
-        bail!("--annotations: {first}{more}");
+    for e in journal.errors.iter().take(5) {
+        eprintln!("warning: --annotations: {e} (line skipped)");
     }
-    if let Some(e) = journal.errors.last().filter(|_| torn_line.is_some()) {
-        eprintln!("warning: {e}");
+    if journal.errors.len() > 5 {
+        eprintln!("warning: --annotations: {} more unreadable lines skipped", journal.errors.len() - 5);
     }
     if corridor_eval::ground_truth::annotated_vp_fraction(path)?.is_empty() {
         bail!(
-            "--annotations {}: no annotated record with a usable vanishing point ({} records read)",
+            "--annotations {}: no annotated record with a usable vanishing point ({} records read, {} lines \
+             unreadable)",
             path.display(),
-            journal.records.len()
+            journal.records.len(),
+            journal.errors.len()
         );
     }
     Ok(())
