@@ -222,7 +222,9 @@ pub fn compute(journal: &[AnnotationRecord], proposals: &[AnnotationRecord], pro
             (count(Status::Annotated), count(Status::Unreliable), count(Status::Skipped));
         let done: Vec<&&AnnotationRecord> = recs.values().filter(|r| is_decided(r.status)).collect();
         let secs: Vec<f64> = done.iter().filter_map(|r| r.elapsed_ms).map(|ms| ms as f64 / 1e3).collect();
-        let active_s: f64 = recs.values().filter_map(|r| r.elapsed_ms).map(|ms| ms as f64 / 1e3).sum();
+        // (A fold from +0: `Sum` for floats starts at −0.0, which `stats --json` printed as
+        // `"active_s": -0.0` for an annotator with no timed record.)
+        let active_s = recs.values().filter_map(|r| r.elapsed_ms).fold(0.0, |s, ms| s + ms as f64 / 1e3);
         let mut use_ = ProposalUse::default();
         for (image, r) in recs {
             if !is_decided(r.status) || !proposed.contains_key(image) {
@@ -318,5 +320,8 @@ mod tests {
         assert_eq!(a.median_active_s, Some(3.0));
         assert_eq!(a.images_per_hour, Some(1200.0));
         assert_eq!((s.proposals, a.proposals.with_proposal), (0, 0));
+        // No timed record: zero seconds, not −0.
+        let s = compute(&[rec("b.png", "bob", Status::Unreliable, None)], &[], &LabelProfile::paper());
+        assert!(s.annotators[0].active_s == 0.0 && s.annotators[0].active_s.is_sign_positive());
     }
 }
