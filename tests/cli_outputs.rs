@@ -278,3 +278,23 @@ fn eval_names_every_bad_annotations_line_and_refuses_a_file_without_a_vp() {
         assert_eq!(m.test_sets[0].x_v.ground_truth, "labels");
     }
 }
+
+/// `eval` says when the run was trained on another dataset (here: the same source split with
+/// another seed, so its test images were partly trained on), and not when it is its own.
+#[test]
+fn eval_notes_a_run_trained_on_another_dataset() {
+    let dir = tempfile::tempdir().unwrap();
+    let (src, ds, run) = tiny_run(dir.path());
+    let other = dir.path().join("ds_seed2");
+    let o = corridor(&["build", p(&src), "--out", p(&other), "--seed", "2"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let eval = |data: &Path, out: &str| {
+        corridor(&["eval", p(&run), p(data), "--out", p(&dir.path().join(out)), "--resamples", "20", "--quiet"])
+    };
+    let o = eval(&ds, "own");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("trained on another dataset"), "{}", stderr(&o));
+    let o = eval(&other, "other");
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("was trained on another dataset"), "{}", stderr(&o));
+}

@@ -50,6 +50,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
         ..EvalConfig::default()
     };
     cfg.infer.progress = !a.quiet;
+    note_another_dataset(&a.run, &a.dataset);
     let outcome = evaluate(&a.run, &a.dataset, &a.judgments, &a.out, &cfg)?;
     for line in corridor_eval::summary_lines(&outcome.metrics) {
         println!("{line}");
@@ -85,4 +86,27 @@ fn check_annotations(path: &Path) -> Result<()> {
         );
     }
     Ok(())
+}
+
+/// Say so when the run was trained on another dataset than the one it is scored on: legitimate
+/// (the bundled synthetic model on your photos), but if the two were built from the same source
+/// with other seeds, this test split holds images the run trained on and every score is
+/// optimistic — nothing else would tell. (Unreadable files are left to `evaluate`'s errors.)
+fn note_another_dataset(run: &Path, dataset: &Path) {
+    use corridor_trainer::training::{CONFIG_FILE, RunConfig};
+    let (Ok(cfg), Ok(sha)) = (
+        RunConfig::read(&run.join(CONFIG_FILE)),
+        corridor_schema::image_io::sha256_file(&dataset.join("dataset.json")),
+    ) else {
+        return;
+    };
+    if cfg.dataset_sha256 != sha {
+        eprintln!(
+            "note: {} was trained on another dataset ({}, whose dataset.json differs from {}'s): if the two \
+             share sources, its test images may have been trained on and the scores are optimistic",
+            run.display(),
+            cfg.dataset.display(),
+            dataset.display()
+        );
+    }
 }
