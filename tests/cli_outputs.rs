@@ -298,3 +298,25 @@ fn eval_notes_a_run_trained_on_another_dataset() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(stderr(&o).contains("was trained on another dataset"), "{}", stderr(&o));
 }
+
+/// An augment killed between its two renames leaves the previous output as `OUT.old-PID`
+/// and no OUT: the next run puts it back first (as a build does with a dataset), then replaces
+/// it with `--force`, leaving nothing beside OUT.
+#[test]
+fn an_augment_killed_while_replacing_its_output_is_recovered() {
+    let dir = tempfile::tempdir().unwrap();
+    let (src, labels) = (dir.path().join("src"), dir.path().join("labels.csv"));
+    source(&src, "6", &labels);
+    let out = dir.path().join("n");
+    assert!(augment(&src.join("images"), &labels, &out, &[]).status.success());
+    // A pid no process has (pid_max is at most 2^22).
+    let aside = dir.path().join("n.old-4194999");
+    fs::rename(&out, &aside).unwrap();
+    let o = augment(&src.join("images"), &labels, &out, &["--force", "--seed", "5"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("restored"), "{}", stderr(&o));
+    assert!(out.join("augment.csv").is_file());
+    let left: Vec<String> =
+        names(dir.path()).into_iter().filter(|n| n.contains(".old-") || n.contains(".tmp-")).collect();
+    assert!(left.is_empty(), "{left:?}");
+}

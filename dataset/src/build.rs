@@ -242,10 +242,13 @@ fn pid_alive(pid: u32) -> bool {
     pid == std::process::id() || Path::new(&format!("/proc/{pid}")).exists()
 }
 
-/// Leftovers of builds that died (SIGKILL, power loss) next to `out`: staging folders of dead
-/// builds are removed; a moved-aside previous dataset (`.old-PID`) is removed when `out` holds a
-/// dataset, and moved back under `out`'s name when the build died between its two renames.
+/// Leftovers of builds (and augment runs) that died (SIGKILL, power loss) next to `out`: staging
+/// folders of dead runs are removed; a moved-aside previous output (`.old-PID`) is removed when
+/// `out` holds a complete one, and moved back under `out`'s name when the run died between its
+/// two renames.
 pub fn recover_stale(out: &Path) -> Result<()> {
+    // A finished output of either writer of [`Staging`]: a dataset, or an augment output.
+    let complete = |dir: &Path| dir.join("dataset.json").is_file() || dir.join("augment.csv").is_file();
     let (Some(parent), base) = (out.parent(), base_name(out)) else { return Ok(()) };
     let parent = if parent.as_os_str().is_empty() { Path::new(".") } else { parent };
     let Ok(entries) = fs::read_dir(parent) else { return Ok(()) };
@@ -259,10 +262,10 @@ pub fn recover_stale(out: &Path) -> Result<()> {
             fs::remove_dir_all(&path).with_context(|| format!("removing the dead build's {}", path.display()))?;
             eprintln!("removed {} (left by a build that was killed)", path.display());
         } else if leftover_pid(&name, &base, ".old-").is_some_and(|p| !pid_alive(p)) {
-            if out.join("dataset.json").is_file() {
+            if complete(out) {
                 fs::remove_dir_all(&path).with_context(|| format!("removing {}", path.display()))?;
-                eprintln!("removed {} (the previous dataset a killed build had moved aside)", path.display());
-            } else if !out.exists() && path.join("dataset.json").is_file() {
+                eprintln!("removed {} (the previous output a killed run had moved aside)", path.display());
+            } else if !out.exists() && complete(&path) {
                 fs::rename(&path, out).with_context(|| format!("restoring {}", out.display()))?;
                 eprintln!("restored {} from {} (a build was killed while replacing it)", out.display(), path.display());
             }
