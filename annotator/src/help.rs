@@ -193,8 +193,16 @@ pub fn pressed(ui: &egui::Ui, table: &[Binding]) -> Vec<Action> {
     out
 }
 
-/// The overlay listing every key of `table` (and `mouse` lines).
-pub fn overlay(ctx: &egui::Context, title: &str, table: &[Binding], mouse: &[(&str, &str)], open: &mut bool) {
+/// The overlay listing every key of `table` (and `mouse` lines); `saved_to` names the file
+/// each confirmed change goes to (the journal, or judge mode's judgments.csv).
+pub fn overlay(
+    ctx: &egui::Context,
+    title: &str,
+    table: &[Binding],
+    mouse: &[(&str, &str)],
+    saved_to: &str,
+    open: &mut bool,
+) {
     let mut still_open = *open;
     egui::Window::new(title)
         .open(&mut still_open)
@@ -215,7 +223,7 @@ pub fn overlay(ctx: &egui::Context, title: &str, table: &[Binding], mouse: &[(&s
                 }
             });
             ui.separator();
-            ui.label("Every confirmed change is appended to annotations.jsonl and fsync'd before it shows as saved.");
+            ui.label(format!("Every confirmed change is appended to {saved_to} and fsync'd before it shows as saved."));
         });
     *open = still_open;
 }

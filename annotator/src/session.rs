@@ -375,6 +375,9 @@ impl Session {
             self.tick(Instant::now());
             self.index = index;
             self.notice = None;
+            // A refused save was this image's (its change was not applied): shown on the next
+            // image it read as that one not saving.
+            self.save_error = None;
             self.reset_draft();
         }
     }
@@ -504,6 +507,21 @@ impl Session {
             self.reset_draft();
         }
         ok
+    }
+
+    /// S, "skip for now and go on": an undecided image is journaled `skipped` (to come back
+    /// to); an image already marked or flagged unreliable is only left — journaling `skipped`
+    /// there replaced the decision (the last record wins) while the annotator meant to move on.
+    /// Goes to the next image unless the journal refused the write.
+    pub fn skip(&mut self) {
+        let decided = self.current_state().is_some_and(ImageState::is_decided);
+        if decided || self.set_status(ImageState::Skipped) || self.current_state() == Some(&ImageState::Skipped) {
+            self.next();
+        }
+    }
+
+    fn current_state(&self) -> Option<&ImageState> {
+        (!self.entries.is_empty()).then(|| self.current().state())
     }
 
     /// Enter: accept the proposal on offer unchanged (`origin: "proposal"`) and go to the next

@@ -6,6 +6,7 @@ use crate::canvas::{self, CanvasEvent, CanvasInput, Interaction, ProposalOverlay
 use crate::draft::{MarkMode, Side};
 use crate::help::{self, Action};
 use crate::history::ImageState;
+use crate::journal::JOURNAL_FILE;
 use crate::loader::{Loader, TextureCache, prefetch_order};
 use crate::session::{Session, features_of, marks_points};
 use crate::view_grid::GridView;
@@ -136,11 +137,7 @@ impl AnnotateView {
                     s.next();
                 }
             }
-            Action::Skip => {
-                if s.set_status(ImageState::Skipped) || s.current().state() == &ImageState::Skipped {
-                    s.next();
-                }
-            }
+            Action::Skip => s.skip(),
             Action::Clear => {
                 if !s.dismiss_proposal() {
                     s.set_status(ImageState::Cleared);
@@ -220,7 +217,7 @@ impl AnnotateView {
         }
 
         if *help_open {
-            help::overlay(&ctx, "Keys — annotate", help::ANNOTATE_KEYS, help::ANNOTATE_MOUSE, help_open);
+            help::overlay(&ctx, "Keys — annotate", help::ANNOTATE_KEYS, help::ANNOTATE_MOUSE, JOURNAL_FILE, help_open);
         }
     }
 

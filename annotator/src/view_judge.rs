@@ -4,7 +4,7 @@
 
 use crate::canvas::{self, CanvasInput, Interaction, View};
 use crate::help::{self, Action};
-use crate::judge::{JudgeSession, PASSES, Position};
+use crate::judge::{JUDGMENTS_FILE, JudgeSession, PASSES, Position};
 use crate::loader::{Loader, TextureCache};
 use corridor_schema::Choice;
 use egui::{Color32, RichText};
@@ -96,12 +96,18 @@ impl JudgeView {
         let ctx = ui.ctx().clone();
         for a in help::pressed(ui, help::JUDGE_KEYS) {
             match a {
+                Action::Help => *help_open = !*help_open,
+                // The help covers the image: an answer now would judge a hidden picture (and its
+                // reaction time would count the reading).
+                _ if *help_open => {}
                 Action::Left => self.answer(Choice::Left),
                 Action::Right => self.answer(Choice::Right),
                 Action::Unsure => self.answer(Choice::Unsure),
-                Action::Help => *help_open = !*help_open,
                 _ => {}
             }
+        }
+        if *help_open && ui.input(|i| i.key_pressed(egui::Key::Escape)) {
+            *help_open = false;
         }
         self.pump_loader(&ctx);
         let pos = self.session.position();
@@ -176,7 +182,7 @@ impl JudgeView {
             self.shown = Some((pos, Instant::now()));
         }
         if *help_open {
-            help::overlay(&ctx, "Keys — judge", help::JUDGE_KEYS, &[], help_open);
+            help::overlay(&ctx, "Keys — judge", help::JUDGE_KEYS, &[], JUDGMENTS_FILE, help_open);
         }
     }
 

@@ -305,6 +305,17 @@ fn keys_mark_unreliable_skip_jump_and_count_progress() {
     h.get_by_label_contains("done 0 · unreliable 1 · skipped 1 · remaining 1");
     key(&mut h, Key::F1);
     h.get_by_label_contains("mark unreliable");
+    key(&mut h, Key::F1);
+
+    // Back on the decided image a, S only moves on: no `skipped` record replaces its decision.
+    while h.state().annotate().unwrap().session.index() != 0 {
+        key(&mut h, Key::ArrowLeft);
+    }
+    wait_image(&mut h);
+    key(&mut h, Key::S);
+    assert_eq!(h.state().annotate().unwrap().session.index(), 1, "S went on");
+    assert_eq!(journal(dir.path()).len(), 2, "S wrote over a decided image");
+    assert_eq!(h.state().annotate().unwrap().session.entry(0).state(), &ImageState::Unreliable);
 }
 
 #[test]
@@ -785,4 +796,44 @@ fn a_journal_from_a_newer_schema_is_refused_and_left_untouched() {
     // A torn fragment (no version to read) is still only reported: the crash-recovery case.
     std::fs::write(&path, format!("{v1}\n{{\"schema_version\":1,\"ima")).unwrap();
     assert!(AnnotatorApp::open(dir.path(), "ann", Mode::Annotate, None).is_ok());
+}
+
+/// A refused save is about its own image: going to the next image clears it (it used to stay,
+/// red, on every image after, until the next successful save).
+#[test]
+fn a_refused_save_is_not_shown_on_the_next_image() {
+    let dir = tempfile::tempdir().unwrap();
+    make_image(dir.path(), "a.png", 64, 48);
+    std::fs::write(dir.path().join("b_garbage.png"), "not an image").unwrap();
+    make_image(dir.path(), "c.png", 64, 48);
+    let mut h = open(dir.path(), Mode::Annotate);
+    wait_image(&mut h);
+    key(&mut h, Key::ArrowRight);
+    wait_until(&mut h, |a| a.annotate().unwrap().session.current_entry().load_error().is_some());
+    key(&mut h, Key::S);
+    assert!(h.state().annotate().unwrap().session.save_error().is_some(), "a file of unknown size cannot be journaled");
+    key(&mut h, Key::ArrowRight);
+    let s = &h.state().annotate().unwrap().session;
+    assert_eq!(s.index(), 2);
+    assert_eq!(s.save_error(), None);
+}
+
+/// Judge mode: while the help covers the image no answer is taken, Esc closes the help (as in
+/// annotate mode), and the help says where answers go.
+#[test]
+fn judge_mode_takes_no_answer_under_the_help_and_esc_closes_it() {
+    let dir = tempfile::tempdir().unwrap();
+    unreliable_set(dir.path(), &["u1.png", "u2.png"]);
+    let mut h = open(dir.path(), Mode::Judge);
+    wait_until(&mut h, |a| a.judge().unwrap().ready());
+    key(&mut h, Key::F1);
+    h.get_by_label_contains("appended to judgments.csv");
+    key(&mut h, Key::ArrowLeft);
+    key(&mut h, Key::ArrowRight);
+    assert!(!dir.path().join(JUDGMENTS_FILE).exists(), "answered under the help");
+    key(&mut h, Key::Escape);
+    assert!(h.query_by_label_contains("appended to judgments.csv").is_none(), "Esc left the help open");
+    answer(&mut h, 1);
+    let rows = corridor_schema::judgment::read_judgments(&dir.path().join(JUDGMENTS_FILE)).unwrap();
+    assert_eq!(rows.len(), 1);
 }
