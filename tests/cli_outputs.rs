@@ -282,7 +282,7 @@ fn eval_names_every_bad_annotations_line_and_refuses_a_file_without_a_vp() {
 /// `eval` says when the run was trained on another dataset (here: the same source split with
 /// another seed, so its test images were partly trained on), and not when it is its own.
 #[test]
-fn eval_notes_a_run_trained_on_another_dataset() {
+fn eval_writes_outside_its_inputs_and_notes_a_run_trained_on_another_dataset() {
     let dir = tempfile::tempdir().unwrap();
     let (src, ds, run) = tiny_run(dir.path());
     let other = dir.path().join("ds_seed2");
@@ -291,6 +291,12 @@ fn eval_notes_a_run_trained_on_another_dataset() {
     let eval = |data: &Path, out: &str| {
         corridor(&["eval", p(&run), p(data), "--out", p(&dir.path().join(out)), "--resamples", "20", "--quiet"])
     };
+    for inside in [ds.clone(), ds.join("report"), run.clone()] {
+        let o = corridor(&["eval", p(&run), p(&ds), "--out", p(&inside), "--resamples", "20", "--quiet"]);
+        assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+        assert!(stderr(&o).contains("or lies inside it"), "{}", stderr(&o));
+    }
+    assert!(corridor(&["check", p(&ds)]).status.success(), "a refused eval changed the dataset");
     let o = eval(&ds, "own");
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(!stderr(&o).contains("trained on another dataset"), "{}", stderr(&o));

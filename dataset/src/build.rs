@@ -208,7 +208,7 @@ pub fn refuse_around(source: &Path, what: &str, out: &Path) -> Result<()> {
 
 /// `path` made absolute with `.` and `..` resolved and symlinks of its existing part followed, for
 /// comparing with a canonical source folder.
-fn absolute_normalized(path: &Path) -> Result<PathBuf> {
+pub fn absolute_normalized(path: &Path) -> Result<PathBuf> {
     let abs = std::path::absolute(path).with_context(|| format!("resolving {}", path.display()))?;
     // Canonicalize the longest existing ancestor (following symlinks), then append the rest.
     let mut existing = abs.as_path();

@@ -8,8 +8,10 @@ use corridor_schema::Intrinsics;
 #[derive(Debug, Clone, Copy, clap::Args)]
 pub struct ThreadsArg {
     /// Worker threads; 0 = one per core [default: one per core]
-    #[arg(long, value_name = "N")]
-    pub threads: Option<usize>,
+    // (At most 1024: each worker is an OS thread with its own stack and buffers — a typo like
+    // 99999999999 hung the command while it tried to start them.)
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u16).range(0..=1024))]
+    pub threads: Option<u16>,
 }
 
 impl ThreadsArg {
@@ -17,7 +19,7 @@ impl ThreadsArg {
     pub fn count(self) -> usize {
         match self.threads {
             None | Some(0) => std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1),
-            Some(n) => n,
+            Some(n) => usize::from(n),
         }
     }
 
