@@ -276,6 +276,31 @@ fn cv_folds_partition_the_sources_resume_and_reproduce_with_pandas() {
     let o = corridor(&cv_args(&source, &out, "grouped", "2"));
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     assert!(text(&o).contains("other settings") && text(&o).contains("--force"), "{}", text(&o));
+
+    // The same source spelled another way is the same cv; an edited journal is not (its dataset
+    // would be reused with the old labels).
+    let dotted = tmp.path().join(".").join("source");
+    assert!(corridor(&cv_args(&dotted, &out, "grouped", "1")).status.success());
+    let journal = source.join("annotations.jsonl");
+    let text_before = std::fs::read_to_string(&journal).unwrap();
+    std::fs::write(&journal, text_before.replacen("\n", "\n\n", 1)).unwrap();
+    let o = corridor(&cv_args(&source, &out, "grouped", "1"));
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("inputs_sha256"), "{}", text(&o));
+    std::fs::write(&journal, text_before).unwrap();
+
+    // A refused cv leaves no settings behind to block the corrected command.
+    let fresh = tmp.path().join("cv_refused");
+    let mut args = cv_args(&source, &fresh, "grouped", "1");
+    args[5] = "300";
+    let o = corridor(&args);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(!fresh.join("cv-settings.json").exists());
+    let mut args = cv_args(&source, &fresh, "grouped", "1");
+    args.extend(["--lr", "nan"]);
+    let o = corridor(&args);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(!fresh.join("dataset").exists(), "built before checking --lr");
 }
 
 #[test]

@@ -63,7 +63,12 @@ pub struct CvOutcome {
 /// from a different experiment.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 struct CvSettings {
+    /// Canonical, so `./src` and `src` are the same source.
     source: PathBuf,
+    /// sha256 of the source's annotations.jsonl, then of its judgments.csv (or "none"): the
+    /// dataset of a resumed cv is reused, so an edited journal must not go unnoticed.
+    #[serde(default)]
+    inputs_sha256: String,
     folds: u32,
     protocol: SplitProtocol,
     seed: u64,
@@ -153,8 +158,20 @@ pub fn cross_validate(source: &Path, out: &Path, cfg: &CvConfig) -> Result<CvOut
         bail!("the validation share must be in (0, 1), got {}", cfg.val_share);
     }
     let train = TrainConfig { seed: cfg.seed, ..cfg.train.clone() };
+    // Before anything is built or written: a bad --lr used to surface after an 80 MB build.
+    train.validate()?;
+    let canonical = source.canonicalize().with_context(|| format!("source folder {}", source.display()))?;
+    let hash = |name: &str| {
+        let p = canonical.join(name);
+        if p.is_file() {
+            corridor_schema::image_io::sha256_file(&p).map_err(anyhow::Error::from)
+        } else {
+            Ok("none".into())
+        }
+    };
     let settings = CvSettings {
-        source: source.to_path_buf(),
+        source: canonical.clone(),
+        inputs_sha256: format!("{} {}", hash("annotations.jsonl")?, hash("judgments.csv")?),
         folds: cfg.folds,
         protocol: cfg.protocol,
         seed: cfg.seed,
@@ -198,9 +215,6 @@ pub fn cross_validate(source: &Path, out: &Path, cfg: &CvConfig) -> Result<CvOut
         bail!("{} holds dataset/ or folds/ but no {SETTINGS}; pass --force to start over", out.display());
     }
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    write_atomic(&settings_path, &settings_bytes(&settings)?)
-        .with_context(|| format!("writing {}", settings_path.display()))?;
-
     let k_total = cfg.folds;
     if dataset.join("dataset.json").is_file() {
         eprintln!("[build] {} exists: reusing it", dataset.display());
@@ -225,6 +239,10 @@ pub fn cross_validate(source: &Path, out: &Path, cfg: &CvConfig) -> Result<CvOut
         let summary = build(source, &dataset, &opts)?;
         eprint!("{}", summary.render());
     }
+    // Only once the dataset stands: a refused or failed build (too many folds, --out inside
+    // the source) leaves no settings behind to block the corrected command.
+    write_atomic(&settings_path, &settings_bytes(&settings)?)
+        .with_context(|| format!("writing {}", settings_path.display()))?;
 
     let annotations = source.join("annotations.jsonl");
     let mut per_fold = Vec::new();

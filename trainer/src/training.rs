@@ -141,7 +141,9 @@ const MAY_CHANGE_ON_RESUME: &[&str] = &["epochs"];
 const NO_FLAG: &[&str] = &["dampening"];
 
 impl TrainConfig {
-    fn validate(&self) -> Result<(), TrainerError> {
+    /// Every hyperparameter in its range (what `train` checks before it writes anything; `cv`
+    /// checks it before its build).
+    pub fn validate(&self) -> Result<(), TrainerError> {
         let bad = |m: String| Err(TrainerError::Config(m));
         if self.epochs == 0 {
             return bad("--epochs must be at least 1".into());
