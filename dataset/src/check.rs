@@ -50,7 +50,6 @@ impl CheckReport {
     }
 }
 
-/// Check the dataset at `dir`. Runs on the current rayon pool (hashing is parallel).
 /// `images/NAME` with NAME a plain file name: what every build writes.
 fn flat_in_images(file_name: &str) -> bool {
     file_name
@@ -58,6 +57,7 @@ fn flat_in_images(file_name: &str) -> bool {
         .is_some_and(|name| !name.is_empty() && name != "." && name != ".." && !name.contains(['/', '\\']))
 }
 
+/// Check the dataset at `dir`. Runs on the current rayon pool (hashing is parallel).
 pub fn check(dir: &Path) -> CheckReport {
     check_with(dir, true)
 }

@@ -229,11 +229,33 @@ impl Journal {
 
 /// Parse one journal line (already known to be non-empty).
 pub fn parse_record(text: &str) -> Result<AnnotationRecord, String> {
+    parse_line(text).map_err(|e| e.message)
+}
+
+/// Why a line is no record: the message, and the `schema_version` it carries when that version
+/// is the reason (a newer tool wrote it: [`Journal::unsupported_versions`]).
+struct LineError {
+    message: String,
+    other_version: Option<serde_json::Value>,
+}
+
+impl From<String> for LineError {
+    fn from(message: String) -> Self {
+        LineError { message, other_version: None }
+    }
+}
+
+fn parse_line(text: &str) -> Result<AnnotationRecord, LineError> {
     let value: serde_json::Value = serde_json::from_str(text).map_err(|e| format!("malformed JSON: {e}"))?;
-    let version = value.get("schema_version").ok_or("missing `schema_version`")?;
+    let version = value.get("schema_version").ok_or_else(|| "missing `schema_version`".to_string())?;
     match version.as_u64() {
         Some(v) if v == u64::from(SCHEMA_VERSION) => {}
-        _ => return Err(format!("unsupported schema_version {version} (this build reads {SCHEMA_VERSION})")),
+        _ => {
+            return Err(LineError {
+                message: format!("unsupported schema_version {version} (this build reads {SCHEMA_VERSION})"),
+                other_version: Some(version.clone()),
+            });
+        }
     }
     let mut record: AnnotationRecord = serde_json::from_value(value).map_err(|e| format!("bad record: {e}"))?;
     record.image = normalized_image_path(&record.image);
@@ -297,16 +319,13 @@ pub fn parse_journal(path: &Path, bytes: &[u8]) -> Journal {
         if trimmed.is_empty() {
             continue;
         }
-        match parse_record(trimmed) {
+        match parse_line(trimmed) {
             Ok(r) => journal.records.push((line_no, r)),
-            Err(msg) => {
+            Err(LineError { message: msg, other_version }) => {
                 if last {
                     journal.torn_tail = true;
                 }
-                let version = serde_json::from_str::<serde_json::Value>(trimmed)
-                    .ok()
-                    .and_then(|v| v.get("schema_version").cloned());
-                if let Some(v) = version.filter(|v| v.as_u64() != Some(u64::from(SCHEMA_VERSION))) {
+                if let Some(v) = other_version {
                     journal.unsupported_versions.push((line_no, v));
                 }
                 let msg = if last { format!("{msg} (torn last line, ignored)") } else { msg };

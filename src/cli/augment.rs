@@ -92,10 +92,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let out =
         if std::fs::symlink_metadata(&a.out).is_ok() { a.out.canonicalize() } else { std::path::absolute(&a.out) }
             .with_context(|| format!("resolving --out {}", a.out.display()))?;
-    if let Some(parent) = out.parent() {
-        fs::create_dir_all(parent).with_context(|| format!("creating {}", parent.display()))?;
-    }
-    // Staging folders of augment (or build) runs that were killed beside this --out.
+    // Staging folders of augment (or build) runs that were killed beside this --out; the new
+    // staging folder is made beside it, its parents with it.
     corridor_dataset::build::recover_stale(&out)?;
     let staging = Staging::create(&out)?;
     let report = a

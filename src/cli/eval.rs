@@ -43,11 +43,10 @@ pub struct Args {
 pub fn run(a: Args) -> Result<ExitCode> {
     // The report's dozen files inside the dataset would make it fail `corridor check` (files
     // dataset.json does not list); inside the run they mix with its checkpoints.
+    let out = corridor_dataset::build::absolute_normalized(&a.out).ok();
     for (dir, what) in [(&a.dataset, "the dataset"), (&a.run, "the run folder")] {
-        let (Ok(d), Ok(o)) = (dir.canonicalize(), corridor_dataset::build::absolute_normalized(&a.out)) else {
-            continue;
-        };
-        if o.starts_with(&d) {
+        let (Ok(d), Some(out)) = (dir.canonicalize(), &out) else { continue };
+        if out.starts_with(&d) {
             bail!(
                 "--out {} is {what} {} or lies inside it: the report would mix with it; choose a folder outside it",
                 a.out.display(),
