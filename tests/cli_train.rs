@@ -264,40 +264,79 @@ fn wgpu_trains_what_the_cpu_backend_trains() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
     make_dataset(&data);
-    let run_on = |device: &str| {
-        let run = dir.path().join(device);
-        let out = train(&data, &run)
-            .args(["--model", "small", "--epochs", "2", "--batch", "6", "--input-size", "32", "--hflip"])
-            .args(["--seed", "5", "--quiet", "--device", device])
-            .output()
-            .unwrap();
-        assert!(out.status.success(), "{device}: {}", String::from_utf8_lossy(&out.stderr));
-        let log = std::fs::read_to_string(run.join("log.csv")).unwrap();
-        let losses: Vec<(f64, f64)> = log
-            .lines()
-            .skip(1)
-            .map(|l| {
-                let f: Vec<f64> = l.split(',').take(3).map(|x| x.parse().unwrap()).collect();
-                (f[1], f[2])
-            })
-            .collect();
-        let images: Vec<_> = (0..24).map(|i| data.join(format!("images/i{i}.png"))).collect();
-        let out = corridor().arg("predict").arg(&run).args(&images).arg("--json").output().unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-        let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
-        let omegas: Vec<f64> = v.as_array().unwrap().iter().map(|r| r["omega"].as_f64().unwrap()).collect();
-        (losses, omegas)
-    };
-    let (cpu_loss, cpu_omega) = run_on("cpu");
-    let (gpu_loss, gpu_omega) = run_on("wgpu");
+    let cpu = train_on(dir.path(), &data, "cpu").expect("the cpu backend trains");
+    let gpu = train_on(dir.path(), &data, "wgpu").expect("this build has wgpu");
+    assert_close(&cpu, &gpu, "wgpu");
+}
+
+/// Every epoch's (train, val) loss, the run's ω for the 24 images of `make_dataset` and its
+/// best.bpk, of a small run on `device` on 2 threads, in `parent/<device>` (replaced); `None`
+/// when the run failed saying its device is unavailable here (oneDNN not installed).
+type Trained = (Vec<(f64, f64)>, Vec<f64>, Vec<u8>);
+fn train_on(parent: &Path, data: &Path, device: &str) -> Option<Trained> {
+    let run = parent.join(device);
+    let _ = std::fs::remove_dir_all(&run);
+    let out = train(data, &run)
+        .args(["--model", "small", "--epochs", "2", "--batch", "6", "--input-size", "32", "--hflip"])
+        .args(["--seed", "5", "--quiet", "--device", device])
+        // `train` has no --threads: rayon's pool (and so oneDNN's OpenMP threads) from this.
+        .env("RAYON_NUM_THREADS", "2")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    if !out.status.success() && stderr.contains("oneDNN is not installed") {
+        eprintln!("skipped {device}: {stderr}");
+        return None;
+    }
+    assert!(out.status.success(), "{device}: {stderr}");
+    let log = std::fs::read_to_string(run.join("log.csv")).unwrap();
+    let losses: Vec<(f64, f64)> = log
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let f: Vec<f64> = l.split(',').take(3).map(|x| x.parse().unwrap()).collect();
+            (f[1], f[2])
+        })
+        .collect();
+    let images: Vec<_> = (0..24).map(|i| data.join(format!("images/i{i}.png"))).collect();
+    let out = corridor().arg("predict").arg(&run).args(&images).arg("--json").output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let omegas: Vec<f64> = v.as_array().unwrap().iter().map(|r| r["omega"].as_f64().unwrap()).collect();
+    Some((losses, omegas, std::fs::read(run.join("best.bpk")).unwrap()))
+}
+
+/// Two runs of the same network, batches and augmentation draws on two backends (which sum in
+/// other orders): every epoch's losses and every prediction within float tolerance.
+fn assert_close(cpu: &Trained, other: &Trained, name: &str) {
+    let ((cpu_loss, cpu_omega, _), (loss, omega, _)) = (cpu, other);
     assert_eq!(cpu_loss.len(), 2);
     let close = |a: f64, b: f64| (a - b).abs() <= 1e-3 * (1.0 + a.abs());
-    for ((ct, cv), (gt, gv)) in cpu_loss.iter().zip(&gpu_loss) {
-        assert!(close(*ct, *gt) && close(*cv, *gv), "losses cpu {cpu_loss:?} vs wgpu {gpu_loss:?}");
+    for ((ct, cv), (t, v)) in cpu_loss.iter().zip(loss) {
+        assert!(close(*ct, *t) && close(*cv, *v), "losses cpu {cpu_loss:?} vs {name} {loss:?}");
     }
     // Training moved the weights (the comparison is not of two untouched initialisations).
     assert!(cpu_loss[0].0 != cpu_loss[1].0);
-    for (c, g) in cpu_omega.iter().zip(&gpu_omega) {
-        assert!(close(*c, *g), "ω cpu {cpu_omega:?} vs wgpu {gpu_omega:?}");
+    for (c, g) in cpu_omega.iter().zip(omega) {
+        assert!(close(*c, *g), "ω cpu {cpu_omega:?} vs {name} {omega:?}");
     }
+}
+
+/// `--device onednn` (issue 18) trains what the default CPU path trains, within float
+/// tolerance, and gives the same bytes twice at the same thread count. Skipped where
+/// libdnnl.so.2 is missing, unless CORRIDOR_REQUIRE_ONEDNN is set (.ci/run sets it once it has
+/// installed libdnnl2).
+#[test]
+fn onednn_trains_what_the_cpu_backend_trains() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    make_dataset(&data);
+    let Some(onednn) = train_on(dir.path(), &data, "onednn") else {
+        assert!(std::env::var_os("CORRIDOR_REQUIRE_ONEDNN").is_none(), "CORRIDOR_REQUIRE_ONEDNN set, no oneDNN");
+        return;
+    };
+    let cpu = train_on(dir.path(), &data, "cpu").unwrap();
+    assert_close(&cpu, &onednn, "onednn");
+    let again = train_on(dir.path(), &data, "onednn").unwrap();
+    assert!(again.2 == onednn.2, "two oneDNN runs at 2 threads gave different weights");
 }

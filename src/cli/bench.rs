@@ -18,7 +18,8 @@ pub enum Stage {
 #[derive(Debug, clap::Args)]
 #[command(after_help = "Figures are images per second on this machine. Examples:\n  \
 corridor bench augment --threads 1\n  corridor bench synth --json\n  corridor bench tvs --threads 1 --compare-opencv --repeat 5   # ratio: median of 5 paired runs\n  \
-corridor bench infer --threads 2 --compare-torch --repeat 3   # beside PyTorch, median of 3\n\n\
+corridor bench infer --threads 2 --compare-torch --repeat 3   # beside PyTorch, median of 3\n  \
+corridor bench train --threads 2 --onednn --compare-torch      # convolutions on oneDNN (train --device onednn)\n\n\
 --compare-torch runs trainer/scripts/bench_torch.py (a copy is built into corridor) with the same model, \
 batch sizes and threads after each corridor measurement; it needs `pip install torch torchvision`.")]
 pub struct Args {
@@ -36,6 +37,10 @@ pub struct Args {
     /// Run the measurement N times (corridor then PyTorch or OpenCV, back to back) and report the median
     #[arg(long, default_value_t = 1, value_name = "N")]
     pub repeat: usize,
+    /// train: run the convolutions on oneDNN, PyTorch's CPU kernels, as `train --device onednn`
+    /// does, instead of the built-in im2col + GEMM (needs `apt install libdnnl2`)
+    #[arg(long)]
+    pub onednn: bool,
     /// The Python interpreter that has torch and torchvision
     #[arg(long, default_value = "python3", value_name = "PATH")]
     pub python: String,
@@ -200,6 +205,13 @@ pub fn run(a: Args) -> Result<ExitCode> {
     }
     if a.compare_opencv && a.stage != Stage::Tvs {
         anyhow::bail!("--compare-opencv goes with `corridor bench tvs` only");
+    }
+    if a.onednn {
+        if a.stage != Stage::Train {
+            // Inference runs on corridor's own engine (BN folded, NHWC), not burn's convolutions.
+            anyhow::bail!("--onednn applies to `bench train` only");
+        }
+        corridor_trainer::DeviceChoice::Onednn.device()?;
     }
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     let opencv = if a.compare_opencv { Some(OpencvLsd::new()?) } else { None };

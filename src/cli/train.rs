@@ -36,6 +36,10 @@ pub enum DeviceArg {
     Cuda,
     /// Any GPU through wgpu (build with `--features wgpu`)
     Wgpu,
+    /// The CPU backend with its convolutions on oneDNN, PyTorch's CPU kernels: about 1.4× the
+    /// training speed of `cpu`; needs `apt install libdnnl2`; the same bits for the same
+    /// --threads, not across thread counts
+    Onednn,
 }
 
 /// The hyperparameter and device flags `corridor train` and `corridor cv` share.
@@ -125,6 +129,7 @@ impl TrainFlags {
             DeviceArg::Cpu => DeviceChoice::Cpu,
             DeviceArg::Cuda => DeviceChoice::Cuda,
             DeviceArg::Wgpu => DeviceChoice::Wgpu,
+            DeviceArg::Onednn => DeviceChoice::Onednn,
         }
     }
 }

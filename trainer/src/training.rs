@@ -39,13 +39,26 @@ pub enum DeviceChoice {
     Cuda,
     /// Any GPU through wgpu (needs the `wgpu` cargo feature).
     Wgpu,
+    /// The `flex` CPU backend with its 2-D convolutions on oneDNN, PyTorch's CPU kernels
+    /// (issue 18: about 1.4× the default's training speed). Needs `libdnnl.so.2` at run time
+    /// (`apt install libdnnl2`); deterministic for a given thread count, not across thread
+    /// counts (onednn/src/lib.rs says why), so not the default.
+    Onednn,
 }
 
 impl DeviceChoice {
     /// The burn device, or an error saying which cargo feature the build lacks.
     pub fn device(self) -> Result<Device, TrainerError> {
         match self {
-            DeviceChoice::Cpu => Ok(Device::flex()),
+            DeviceChoice::Cpu => {
+                // A process may train on oneDNN and then on the default path (tests do).
+                corridor_onednn::disable();
+                Ok(Device::flex())
+            }
+            DeviceChoice::Onednn => {
+                corridor_onednn::enable().map_err(|e| TrainerError::Device(e.to_string()))?;
+                Ok(Device::flex())
+            }
             DeviceChoice::Cuda => {
                 #[cfg(feature = "cuda")]
                 {
@@ -958,7 +971,7 @@ fn validate(
     device: &Device,
 ) -> (f64, f64) {
     let eval = model.valid();
-    let pred = if device_choice == DeviceChoice::Cpu {
+    let pred = if matches!(device_choice, DeviceChoice::Cpu | DeviceChoice::Onednn) {
         let p = crate::infer::Predictor::from_model(&eval, cfg.input_size);
         let refs: Vec<&[u8]> = val_set.iter().map(|s| s.pixels.as_slice()).collect();
         p.predict_resized(&refs)
