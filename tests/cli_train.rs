@@ -264,23 +264,22 @@ fn wgpu_trains_what_the_cpu_backend_trains() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
     make_dataset(&data);
-    let cpu = train_on(dir.path(), &data, "cpu").expect("the cpu backend trains");
-    let gpu = train_on(dir.path(), &data, "wgpu").expect("this build has wgpu");
+    let cpu = train_on(dir.path(), &data, "cpu", "2").expect("the cpu backend trains");
+    let gpu = train_on(dir.path(), &data, "wgpu", "2").expect("this build has wgpu");
     assert_close(&cpu, &gpu, "wgpu");
 }
 
 /// Every epoch's (train, val) loss, the run's ω for the 24 images of `make_dataset` and its
-/// best.bpk, of a small run on `device` on 2 threads, in `parent/<device>` (replaced); `None`
+/// best.bpk, of a small run on `device` with `--threads`, in `parent/<device>-<threads>`
+/// (replaced); `None`
 /// when the run failed saying its device is unavailable here (oneDNN not installed).
 type Trained = (Vec<(f64, f64)>, Vec<f64>, Vec<u8>);
-fn train_on(parent: &Path, data: &Path, device: &str) -> Option<Trained> {
-    let run = parent.join(device);
+fn train_on(parent: &Path, data: &Path, device: &str, threads: &str) -> Option<Trained> {
+    let run = parent.join(format!("{device}-{threads}"));
     let _ = std::fs::remove_dir_all(&run);
     let out = train(data, &run)
         .args(["--model", "small", "--epochs", "2", "--batch", "6", "--input-size", "32", "--hflip"])
-        .args(["--seed", "5", "--quiet", "--device", device])
-        // `train` has no --threads: rayon's pool (and so oneDNN's OpenMP threads) from this.
-        .env("RAYON_NUM_THREADS", "2")
+        .args(["--seed", "5", "--quiet", "--device", device, "--threads", threads])
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
@@ -331,12 +330,30 @@ fn onednn_trains_what_the_cpu_backend_trains() {
     let dir = tempfile::tempdir().unwrap();
     let data = dir.path().join("data");
     make_dataset(&data);
-    let Some(onednn) = train_on(dir.path(), &data, "onednn") else {
+    let Some(onednn) = train_on(dir.path(), &data, "onednn", "2") else {
         assert!(std::env::var_os("CORRIDOR_REQUIRE_ONEDNN").is_none(), "CORRIDOR_REQUIRE_ONEDNN set, no oneDNN");
         return;
     };
-    let cpu = train_on(dir.path(), &data, "cpu").unwrap();
+    let cpu = train_on(dir.path(), &data, "cpu", "2").unwrap();
     assert_close(&cpu, &onednn, "onednn");
-    let again = train_on(dir.path(), &data, "onednn").unwrap();
+    let again = train_on(dir.path(), &data, "onednn", "2").unwrap();
     assert!(again.2 == onednn.2, "two oneDNN runs at 2 threads gave different weights");
+}
+
+/// `train --threads N`: the default CPU path gives the same bytes at 1 and 3 threads as at 2
+/// (the README's promise), and the flag is a usage error out of its range.
+#[test]
+fn train_threads_do_not_change_the_weights() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    make_dataset(&data);
+    let two = train_on(dir.path(), &data, "cpu", "2").unwrap();
+    for threads in ["1", "3"] {
+        let other = train_on(dir.path(), &data, "cpu", threads).unwrap();
+        assert!(other.2 == two.2, "--threads {threads} gave other weights than --threads 2");
+        assert_eq!(other.0, two.0, "--threads {threads}: other losses");
+    }
+    let out = train(&data, dir.path().join("bad")).args(["--threads", "5000"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(!dir.path().join("bad").exists());
 }

@@ -156,7 +156,8 @@ impl Api {
         // preconditions; every symbol below is declared with the signature of dnnl.h 2.x.
         unsafe {
             let lib = libloading::Library::new(LIBRARY).map_err(|e| {
-                Error(format!("oneDNN is not installed ({LIBRARY}: {e}); on Debian or Ubuntu: apt install libdnnl2"))
+                // libloading's message names the library already ("libdnnl.so.2: cannot open …").
+                Error(format!("oneDNN is not installed ({e}); on Debian or Ubuntu: apt install libdnnl2"))
             })?;
             macro_rules! sym {
                 ($name:literal) => {

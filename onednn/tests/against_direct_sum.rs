@@ -134,12 +134,15 @@ fn three_passes_match_the_direct_sum() {
         let dy = values(c.y_len(), 300 + n as u32);
         let bias = c.bias.then_some(b.as_slice());
         let want = reference(c, &x, &w, bias, &dy);
-        let y = out(dy.len(), |y| forward(c, 2, &x, &w, bias, y));
-        close(&format!("case {n} y"), &y, &want.y);
-        let dx = out(x.len(), |dx| backward_data(c, 2, &w, &dy, dx));
-        close(&format!("case {n} dx"), &dx, &want.dx);
-        let dw = out(w.len(), |dw| backward_weights(c, 2, &x, &dy, dw));
-        close(&format!("case {n} dw"), &dw, &want.dw);
+        // One thread, both cores, and more threads than cores (oneDNN splits differently).
+        for t in [1, 2, 3] {
+            let y = out(dy.len(), |y| forward(c, t, &x, &w, bias, y));
+            close(&format!("case {n}, {t} threads: y"), &y, &want.y);
+            let dx = out(x.len(), |dx| backward_data(c, t, &w, &dy, dx));
+            close(&format!("case {n}, {t} threads: dx"), &dx, &want.dx);
+            let dw = out(w.len(), |dw| backward_weights(c, t, &x, &dy, dw));
+            close(&format!("case {n}, {t} threads: dw"), &dw, &want.dw);
+        }
     }
 }
 

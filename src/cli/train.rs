@@ -168,6 +168,8 @@ pub struct Args {
     /// annotated photos. Excludes --weights.
     #[arg(long, value_name = "RUN")]
     pub init: Option<PathBuf>,
+    #[command(flatten)]
+    pub threads: super::args::ThreadsArg,
     /// No progress bar
     #[arg(long)]
     pub quiet: bool,
@@ -196,14 +198,20 @@ pub fn run(a: Args) -> Result<ExitCode> {
     if cfg.weights.is_none() && cfg.init.is_none() && !ctl.resume {
         eprintln!("no --weights: {} starts from random initialisation", cfg.model.as_str());
     }
-    let s = corridor_trainer::train_with(
-        &a.dataset,
-        &a.out,
-        &cfg,
-        &ctl,
-        &corridor_eval::report::loss_curve::loss_curve_hook,
-    )
-    .with_context(|| format!("training on {} into {}", a.dataset.display(), a.out.display()))?;
+    // The weights do not depend on --threads on the CPU path (`--device onednn`: they do).
+    let s = a
+        .threads
+        .pool()?
+        .install(|| {
+            corridor_trainer::train_with(
+                &a.dataset,
+                &a.out,
+                &cfg,
+                &ctl,
+                &corridor_eval::report::loss_curve::loss_curve_hook,
+            )
+        })
+        .with_context(|| format!("training on {} into {}", a.dataset.display(), a.out.display()))?;
     if a.json {
         println!("{}", serde_json::to_string(&s)?);
     } else if s.epochs_run == 0 {
