@@ -265,12 +265,16 @@ fn cv_folds_partition_the_sources_resume_and_reproduce_with_pandas() {
     let before = std::fs::read(out.join("cv.json")).unwrap();
     std::fs::remove_file(out.join("folds/fold-2/fold.json")).unwrap();
     std::fs::remove_dir_all(out.join("folds/fold-2/report")).unwrap();
-    let o = corridor(&cv_args(&source, &out, "grouped", "1"));
+    // On one worker this time (the first run had one per core): the same bytes, fold 2's training
+    // included.
+    let mut args = cv_args(&source, &out, "grouped", "1");
+    args.extend(["--threads", "1"]);
+    let o = corridor(&args);
     let log = text(&o);
     assert!(o.status.success(), "{log}");
     assert!(log.contains("1 trained now, 2 already complete"), "{log}");
     assert!(log.contains("[fold 3/3] continue"), "{log}");
-    assert!(std::fs::read(out.join("cv.json")).unwrap() == before, "cv.json changed after resuming");
+    assert!(std::fs::read(out.join("cv.json")).unwrap() == before, "cv.json changed after resuming on one thread");
 
     // Other settings in the same folder: refused, naming what differs.
     let o = corridor(&cv_args(&source, &out, "grouped", "2"));

@@ -51,6 +51,8 @@ pub struct Args {
     /// Start over: remove OUT's dataset, folds and results first
     #[arg(long)]
     pub force: bool,
+    #[command(flatten)]
+    pub threads: super::args::ThreadsArg,
     /// No progress bars
     #[arg(long)]
     pub quiet: bool,
@@ -72,7 +74,9 @@ pub fn run(a: Args) -> Result<ExitCode> {
         progress: !a.quiet,
         device: a.train.device(),
     };
-    let o = cross_validate(&a.source_dir, &a.out, &cfg)?;
+    // Build, folds and trainings in a pool of --threads workers (`--device onednn`'s weights
+    // depend on the count; the default path's do not).
+    let o = a.threads.pool()?.install(|| cross_validate(&a.source_dir, &a.out, &cfg))?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&o.cv)?);
     } else {
