@@ -410,12 +410,13 @@ impl Engine {
         Ok(Slot { arg, user, input, blocked: Some((mem, reorder)) })
     }
 
-    fn op(&mut self, c: &Conv2d, dir: Dir) -> Result<&Op, Error> {
+    /// Builds and caches the primitive of `c` in direction `dir` on first use.
+    fn prepare(&mut self, c: &Conv2d, dir: Dir) -> Result<(), Error> {
         if !self.ops.contains_key(&(*c, dir)) {
             let op = self.build(c, dir)?;
             self.ops.insert((*c, dir), op);
         }
-        Ok(&self.ops[&(*c, dir)])
+        Ok(())
     }
 
     fn build(&mut self, c: &Conv2d, dir: Dir) -> Result<Op, Error> {
@@ -564,7 +565,7 @@ fn lengths(what: &str, got: usize, want: usize) -> Result<(), Error> {
 fn with_op(c: &Conv2d, dir: Dir, buffers: &[*mut f32], threads: usize) -> Result<(), Error> {
     let mut engine = engine()?.lock().map_err(|_| Error("oneDNN: engine lock poisoned".into()))?;
     let engine = &mut *engine;
-    engine.op(c, dir)?;
+    engine.prepare(c, dir)?;
     let op = &engine.ops[&(*c, dir)];
     engine.run(op, buffers, threads)
 }
