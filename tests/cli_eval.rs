@@ -4,15 +4,10 @@
 
 use image::{Rgb, RgbImage};
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 
-fn corridor(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_corridor")).args(args).output().expect("run corridor")
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
+mod common;
+use common::{corridor, text};
 
 /// A corridor-like image: floor darker below a horizon, two floor–wall edges meeting at the VP.
 fn corridor_image(w: u32, h: u32, vp_u: f64) -> RgbImage {

@@ -1,19 +1,9 @@
 //! End-to-end tests of `corridor omega`, `deep-feature` and `label` through the real binary.
 
 use std::path::Path;
-use std::process::{Command, Output};
 
-fn corridor(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_corridor")).args(args).output().expect("run corridor")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+mod common;
+use common::{corridor, stderr, stdout};
 
 /// DESIGN §2: VP, median point, size, ω(pinv), ω(transpose).
 const EXAMPLES: [(&str, &str, &str, f64, f64); 4] = [

@@ -6,11 +6,10 @@
 use corridor_schema::{AnnotationRecord, PROPOSALS_FILE, Status, read_journal};
 use std::fs;
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Output;
 
-fn corridor(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_corridor")).args(args).output().expect("run corridor")
-}
+mod common;
+use common::{corridor, p};
 
 fn ok(o: &Output) -> String {
     assert!(
@@ -21,10 +20,6 @@ fn ok(o: &Output) -> String {
         String::from_utf8_lossy(&o.stderr)
     );
     String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn p(path: &Path) -> &str {
-    path.to_str().unwrap()
 }
 
 fn proposals(dir: &Path) -> Vec<AnnotationRecord> {

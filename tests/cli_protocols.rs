@@ -8,19 +8,10 @@ use corridor_schema::{MetadataRow, Noise, Split};
 use image::{Rgb, RgbImage};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
-fn corridor(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_corridor")).args(args).output().expect("run corridor")
-}
-
-fn text(o: &Output) -> String {
-    format!("{}{}", String::from_utf8_lossy(&o.stdout), String::from_utf8_lossy(&o.stderr))
-}
-
-fn p(path: &Path) -> &str {
-    path.to_str().unwrap()
-}
+mod common;
+use common::{corridor, p, text};
 
 /// A corridor-like image: bright wall band above a horizon, a darker floor between two edges
 /// that meet at the VP.

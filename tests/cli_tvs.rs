@@ -5,15 +5,9 @@ use corridor_tvs::scene::Scene;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-fn corridor(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_corridor")).args(args).output().expect("run corridor")
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
+mod common;
+use common::{corridor, stdout};
 
 fn save(dir: &Path, name: &str, vp: Pixel, seed: u64) -> PathBuf {
     let s = Scene::random(320, 240, vp, 4, &mut ChaCha8Rng::seed_from_u64(seed));

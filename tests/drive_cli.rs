@@ -1,10 +1,9 @@
 //! End-to-end test of `corridor drive` through the real binary.
 
-use std::process::{Command, Output};
+use std::process::Command;
 
-fn corridor(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_corridor")).args(args).output().expect("run corridor")
-}
+mod common;
+use common::corridor;
 
 #[test]
 fn drive_gt_writes_metrics_plots_and_frames() {
