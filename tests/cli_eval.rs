@@ -4,7 +4,6 @@
 
 use image::{Rgb, RgbImage};
 use std::path::Path;
-use std::process::Command;
 
 mod common;
 use common::{corridor, text};
@@ -74,6 +73,8 @@ fn pipeline_then_eval_write_a_complete_report() {
         "1",
         "--input-size",
         "32",
+        "--threads",
+        "2",
     ]);
     let log = text(&o);
     assert!(o.status.success(), "{log}");
@@ -124,22 +125,20 @@ fn pipeline_then_eval_write_a_complete_report() {
 
     // Same inputs, one thread instead of all: byte-identical metrics.json and report.html.
     let single = tmp.path().join("single");
-    let o = Command::new(env!("CARGO_BIN_EXE_corridor"))
-        .env("RAYON_NUM_THREADS", "1")
-        .args([
-            "eval",
-            out.join("run").to_str().unwrap(),
-            out.join("dataset").to_str().unwrap(),
-            "--judgments",
-            source.join("judgments.csv").to_str().unwrap(),
-            "--out",
-            single.to_str().unwrap(),
-            "--resamples",
-            "100",
-            "--quiet",
-        ])
-        .output()
-        .unwrap();
+    let o = corridor(&[
+        "eval",
+        out.join("run").to_str().unwrap(),
+        out.join("dataset").to_str().unwrap(),
+        "--judgments",
+        source.join("judgments.csv").to_str().unwrap(),
+        "--out",
+        single.to_str().unwrap(),
+        "--resamples",
+        "100",
+        "--quiet",
+        "--threads",
+        "1",
+    ]);
     assert!(o.status.success(), "{}", text(&o));
     for f in ["metrics.json", "report.html"] {
         assert!(std::fs::read(again.join(f)).unwrap() == std::fs::read(single.join(f)).unwrap(), "{f} differs");

@@ -223,6 +223,11 @@ fn the_bundled_model_steers_mirrors_and_fine_tunes() {
     }
     let out = corridor().arg("predict").arg(&model).args(&args).arg("--json").output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // The same bytes on one worker, and on three with batches that split the list unevenly.
+    for extra in [["--threads", "1", "--batch", "8"], ["--threads", "3", "--batch", "5"]] {
+        let again = corridor().arg("predict").arg(&model).args(&args).arg("--json").args(extra).output().unwrap();
+        assert_eq!(String::from_utf8_lossy(&again.stdout), String::from_utf8_lossy(&out.stdout), "{extra:?}");
+    }
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let w: Vec<f64> = v.as_array().unwrap().iter().map(|r| r["omega"].as_f64().unwrap()).collect();
     for (i, (image, truth)) in turned.iter().enumerate() {

@@ -259,3 +259,49 @@ fn overlays_never_replace_an_input() {
     assert!(dir.path().join("a-1.tvs.png").is_file());
     assert!(dir.path().join("a.tvs.tvs.png").is_file());
 }
+
+/// `--threads` analyses several images at once; the answers, the errors and the overlays come
+/// out in the order given and byte-identical at any thread count (each image's analysis runs on
+/// one worker, in one fixed order).
+#[test]
+fn threads_change_nothing_in_the_output_nor_its_order() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut images: Vec<PathBuf> = (0..7)
+        .map(|i| save(dir.path(), &format!("c{i}.png"), Pixel::new(120.0 + 15.0 * i as f64, 110.0 + 2.0 * i as f64), i))
+        .collect();
+    let bad = dir.path().join("broken.png");
+    std::fs::write(&bad, b"not a png").unwrap();
+    images.insert(3, bad);
+    let run = |threads: &str| {
+        let ov = dir.path().join(format!("ov{threads}"));
+        let mut args = vec!["tvs", "--json", "--threads", threads, "--overlay", ov.to_str().unwrap()];
+        args.extend(images.iter().map(|p| p.to_str().unwrap()));
+        let o = corridor(&args);
+        assert_eq!(o.status.code(), Some(1), "one image is unreadable");
+        let mut files: Vec<(String, Vec<u8>)> = std::fs::read_dir(&ov)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .map(|p| (p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read(&p).unwrap()))
+            .collect();
+        files.sort();
+        (o.stdout, o.stderr, files)
+    };
+    let one = run("1");
+    let lines: Vec<serde_json::Value> =
+        String::from_utf8_lossy(&one.0).lines().map(|l| serde_json::from_str(l).unwrap()).collect();
+    let named: Vec<&str> = lines.iter().map(|l| l["image"].as_str().unwrap()).collect();
+    let readable: Vec<&str> =
+        images.iter().filter(|p| !p.ends_with("broken.png")).map(|p| p.to_str().unwrap()).collect();
+    assert_eq!(named, readable, "answers in the order given, the unreadable one left out");
+    // Each drawn corridor's VP where it was drawn (so the answers are the images', not shuffled).
+    for (i, l) in lines.iter().enumerate() {
+        let u = l["vp"][0].as_f64().unwrap();
+        assert!((u - (120.0 + 15.0 * i as f64)).abs() < 2.0, "{l}");
+    }
+    assert_eq!(one.2.len(), 7, "an overlay per readable image");
+    assert!(String::from_utf8_lossy(&one.1).contains("broken.png"));
+    for threads in ["2", "3"] {
+        assert_eq!(run(threads), one, "--threads {threads} against --threads 1");
+    }
+    assert_eq!(corridor(&["tvs", "--threads", "2000", readable[0]]).status.code(), Some(2));
+}

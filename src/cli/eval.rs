@@ -38,6 +38,8 @@ pub struct Args {
     /// Hide the progress bar
     #[arg(long)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub threads: super::args::ThreadsArg,
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
@@ -64,7 +66,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
     };
     cfg.infer.progress = !a.quiet;
     note_another_dataset(&a.run, &a.dataset);
-    let outcome = evaluate(&a.run, &a.dataset, &a.judgments, &a.out, &cfg)?;
+    // metrics.json does not depend on --threads (the bootstrap's draws are seeded, not per worker).
+    let outcome = a.threads.pool()?.install(|| evaluate(&a.run, &a.dataset, &a.judgments, &a.out, &cfg))?;
     for line in corridor_eval::summary_lines(&outcome.metrics) {
         println!("{line}");
     }

@@ -50,9 +50,16 @@ pub struct Args {
     /// Split protocol: grouped (leak-free), paper (the paper's), or both side by side
     #[arg(long, value_enum, default_value = "grouped")]
     pub protocol: ProtocolArg,
+    #[command(flatten)]
+    pub threads: super::args::ThreadsArg,
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
+    let pool = a.threads.pool()?;
+    pool.install(|| pipeline(a))
+}
+
+fn pipeline(a: Args) -> Result<ExitCode> {
     let cfg = PipelineConfig {
         epochs: a.epochs,
         model: a.model.into(),

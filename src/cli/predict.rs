@@ -25,12 +25,20 @@ pub struct Args {
     /// (ω(image) − ω(mirrored image)) / 2: exactly mirror-symmetric, and more accurate
     #[arg(long)]
     pub no_mirror_average: bool,
+    #[command(flatten)]
+    pub threads: super::args::ThreadsArg,
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
     if a.batch == 0 {
         anyhow::bail!("--batch must be at least 1");
     }
+    // ω does not depend on --threads (each image's sums run in one fixed order).
+    let pool = a.threads.pool()?;
+    pool.install(|| predict(a))
+}
+
+fn predict(a: Args) -> Result<ExitCode> {
     let mut p = Predictor::load(&a.run).with_context(|| format!("loading the run {}", a.run.display()))?;
     p.batch = a.batch;
     if a.no_mirror_average {

@@ -5,6 +5,7 @@ use corridor_schema::Intrinsics;
 use corridor_schema::exif::intrinsics_from_exif;
 use corridor_schema::image_io::load_rgb_with_bytes;
 use corridor_tvs::{Analysis, Status, TvsConfig, analyse, draw_overlay};
+use rayon::prelude::*;
 use std::collections::{HashMap, HashSet};
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -54,6 +55,8 @@ pub struct Args {
     /// intrinsics gets the calibrated search, principal point at the image centre)
     #[arg(long)]
     pub no_exif: bool,
+    #[command(flatten)]
+    pub threads: super::args::ThreadsArg,
 }
 
 /// `FX,FY,CX,CY` → intrinsics; focal lengths must be positive, all four finite.
@@ -173,12 +176,20 @@ fn overlay_path(dir: &Path, image: &Path, taken: &mut HashSet<PathBuf>, inputs: 
     }
 }
 
-fn write_overlay(path: &Path, img: &image::RgbImage) -> Result<()> {
+/// The overlay of `image` as PNG bytes.
+fn png_bytes(image: &Path, overlay: &image::RgbImage) -> Result<Vec<u8>> {
     let mut bytes = Vec::new();
-    img.write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-        .with_context(|| format!("encoding {}", path.display()))?;
-    corridor_schema::io::write_atomic(path, &bytes)?;
-    Ok(())
+    overlay
+        .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .with_context(|| format!("encoding the overlay of {}", image.display()))?;
+    Ok(bytes)
+}
+
+/// One image's answer, whose intrinsics it used, and its overlay (PNG bytes) when asked for.
+struct Done {
+    an: Analysis,
+    from: Option<&'static str>,
+    png: Option<Vec<u8>>,
 }
 
 pub fn run(a: Args) -> Result<ExitCode> {
@@ -188,20 +199,12 @@ pub fn run(a: Args) -> Result<ExitCode> {
     if let Some(dir) = &a.overlay {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
     }
+    let pool = a.threads.pool()?;
     let mut taken = HashSet::new();
     let inputs: HashSet<PathBuf> = a.images.iter().filter_map(|p| p.canonicalize().ok()).collect();
-    let mut failed = 0usize;
-    let stdout = std::io::stdout();
-    for path in &a.images {
-        let name = path.display().to_string();
-        let (bytes, img) = match load_rgb_with_bytes(path) {
-            Ok(x) => x,
-            Err(e) => {
-                eprintln!("error: {e}");
-                failed += 1;
-                continue;
-            }
-        };
+    // One image: decode, choose its intrinsics, analyse, draw its overlay (PNG bytes).
+    let one = |path: &PathBuf| -> Result<Done, String> {
+        let (bytes, img) = load_rgb_with_bytes(path).map_err(|e| e.to_string())?;
         let key = path.canonicalize().unwrap_or_else(|_| path.clone());
         // Whose intrinsics: the image's journal record, then --intrinsics, then the photo's EXIF.
         let chosen =
@@ -213,18 +216,41 @@ pub fn run(a: Args) -> Result<ExitCode> {
             });
         let (intrinsics, from) = (chosen.map(|c| c.0), chosen.map(|c| c.1));
         let an = analyse(&img, &TvsConfig { intrinsics, ..cfg.clone() });
-        let mut out = stdout.lock();
-        if a.json {
-            let mut rec = json_record(&name, &an);
-            rec["intrinsics_source"] = serde_json::json!(from);
-            writeln!(out, "{rec}")?;
-        } else {
-            write!(out, "{}", text_record(&name, &an))?;
-        }
-        drop(out);
-        if let Some(dir) = &a.overlay {
-            let p = overlay_path(dir, path, &mut taken, &inputs);
-            write_overlay(&p, &draw_overlay(&img, &an))?;
+        let png = match &a.overlay {
+            Some(_) => Some(png_bytes(path, &draw_overlay(&img, &an)).map_err(|e| format!("{e:#}"))?),
+            None => None,
+        };
+        Ok(Done { an, from, png })
+    };
+    let mut failed = 0usize;
+    let stdout = std::io::stdout();
+    // A few images per worker at a time, in parallel; answers and overlays come out in the
+    // order given, whatever --threads is, and memory stays bounded for long lists.
+    for chunk in a.images.chunks(4 * pool.current_num_threads()) {
+        let done: Vec<_> = pool.install(|| chunk.par_iter().map(one).collect());
+        for (path, d) in chunk.iter().zip(done) {
+            let Done { an, from, png } = match d {
+                Ok(x) => x,
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    failed += 1;
+                    continue;
+                }
+            };
+            let name = path.display().to_string();
+            let mut out = stdout.lock();
+            if a.json {
+                let mut rec = json_record(&name, &an);
+                rec["intrinsics_source"] = serde_json::json!(from);
+                writeln!(out, "{rec}")?;
+            } else {
+                write!(out, "{}", text_record(&name, &an))?;
+            }
+            drop(out);
+            if let (Some(dir), Some(png)) = (&a.overlay, png) {
+                let p = overlay_path(dir, path, &mut taken, &inputs);
+                corridor_schema::io::write_atomic(&p, &png)?;
+            }
         }
     }
     if failed > 0 {
