@@ -223,18 +223,35 @@ fn the_bundled_model_steers_mirrors_and_fine_tunes() {
     }
     let out = corridor().arg("predict").arg(&model).args(&args).arg("--json").output().unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    // The same bytes on one worker, and on three with batches that split the list unevenly.
-    for extra in [["--threads", "1", "--batch", "8"], ["--threads", "3", "--batch", "5"]] {
+    // The same bytes on one worker and on three. (Not across --batch: the GEMMs' blocking
+    // depends on how many images share a pass, which can move the last bit.)
+    for extra in [["--threads", "1"], ["--threads", "3"]] {
         let again = corridor().arg("predict").arg(&model).args(&args).arg("--json").args(extra).output().unwrap();
         assert_eq!(String::from_utf8_lossy(&again.stdout), String::from_utf8_lossy(&out.stdout), "{extra:?}");
     }
+    // It answers at its config.json's predict_input_size (192 px), not its training 160 px:
+    // `--input-size 192` is the same answer, `--input-size 160` another, 100 px a refusal.
+    let at = |size: &str| {
+        corridor().arg("predict").arg(&model).args(&args).args(["--json", "--input-size", size]).output().unwrap()
+    };
+    assert_eq!(at("192").stdout, out.stdout);
+    assert_ne!(at("160").stdout, out.stdout);
+    let refused = at("100");
+    assert_eq!(refused.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&refused.stderr).contains("multiple of 32"),
+        "{}",
+        String::from_utf8_lossy(&refused.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let w: Vec<f64> = v.as_array().unwrap().iter().map(|r| r["omega"].as_f64().unwrap()).collect();
     for (i, (image, truth)) in turned.iter().enumerate() {
         let (a, m) = (w[2 * i], w[2 * i + 1]);
         assert_eq!(a.signum(), truth.signum(), "{image}: ω {a} but truth {truth}");
-        // The JPEG decoded vs its lossless mirror: the same pixels mirrored, so −ω to rounding.
-        assert!((a + m).abs() < 1e-3, "{image}: {a} vs mirrored {m}");
+        // The JPEG decoded vs its lossless mirror: the same pixels mirrored, so −ω to rounding —
+        // the resize to 192 px rounds to bytes, and resizing the mirror differs from mirroring
+        // the resize by one grey level on ~0.3 % of the pixels (image's Triangle filter).
+        assert!((a + m).abs() < 5e-3, "{image}: {a} vs mirrored {m}");
     }
 
     let data = dir.path().join("data");

@@ -25,6 +25,10 @@ pub struct Args {
     /// (ω(image) − ω(mirrored image)) / 2: exactly mirror-symmetric, and more accurate
     #[arg(long)]
     pub no_mirror_average: bool,
+    /// Resize to N×N instead of the run's own size (its config.json's predict_input_size, else
+    /// its training input_size); heatmap runs only, a multiple of 32
+    #[arg(long, value_name = "N")]
+    pub input_size: Option<u32>,
     #[command(flatten)]
     pub threads: super::args::ThreadsArg,
 }
@@ -40,6 +44,9 @@ pub fn run(a: Args) -> Result<ExitCode> {
 
 fn predict(a: Args) -> Result<ExitCode> {
     let mut p = Predictor::load(&a.run).with_context(|| format!("loading the run {}", a.run.display()))?;
+    if let Some(size) = a.input_size {
+        p = p.at_input_size(size).with_context(|| format!("the run {}", a.run.display()))?;
+    }
     p.batch = a.batch;
     if a.no_mirror_average {
         p.mirror_average = false;

@@ -372,7 +372,10 @@ fn normalise_nhwc(pixels: &[u8], out: &mut [f32]) {
 #[derive(Debug)]
 pub struct Predictor {
     net: CpuNet,
+    /// The size images are resized to; `trained_size` unless the run (config.json's
+    /// `predict_input_size`) or the caller ([`Self::at_input_size`]) chose another.
     input_size: u32,
+    trained_size: u32,
     kind: ModelKind,
     /// The im2col scratch buffer, reused across layers and calls.
     col: std::sync::Mutex<Vec<f32>>,
@@ -391,6 +394,7 @@ impl Clone for Predictor {
         Predictor {
             net: self.net.clone(),
             input_size: self.input_size,
+            trained_size: self.trained_size,
             kind: self.kind,
             col: std::sync::Mutex::new(Vec::new()),
             batch: self.batch,
@@ -408,9 +412,21 @@ impl Predictor {
             return Err(TrainerError::file(&best, "missing: the run has not finished an epoch"));
         }
         let model = load_model(&best, cfg.train.hyper.model, &Device::flex())?;
-        let mut p = Self::from_model(&model, cfg.train.hyper.input_size);
+        // RunConfig::read has checked that the model answers at predict_input_size.
+        let size = cfg.predict_input_size.unwrap_or(cfg.train.hyper.input_size);
+        let mut p = Self::from_model(&model, size);
+        p.trained_size = cfg.train.hyper.input_size;
         p.mirror_average = cfg.train.hyper.augment.hflip;
         Ok(p)
+    }
+
+    /// Answer at `size`×`size` instead (`corridor predict --input-size`): the heatmap CNN at any
+    /// multiple of 32, the other models at their training size only.
+    pub fn at_input_size(mut self, size: u32) -> Result<Predictor, TrainerError> {
+        crate::training::predict_size_fits(self.kind, self.trained_size, size)
+            .map_err(|m| TrainerError::Config(format!("--input-size {m}")))?;
+        self.input_size = size;
+        Ok(self)
     }
 
     /// Wrap an in-memory model (random weights for benchmarks, or a just-trained one).
@@ -418,6 +434,7 @@ impl Predictor {
         Predictor {
             net: CpuNet::new(model),
             input_size,
+            trained_size: input_size,
             kind: model.kind(),
             col: std::sync::Mutex::new(Vec::new()),
             batch: 8,

@@ -296,6 +296,12 @@ pub struct RunConfig {
     /// sha256 of the `--init` run's best.bpk, when the run started from another run.
     #[serde(default)]
     pub init_sha256: Option<String>,
+    /// The size `predict`, `eval` and `drive` resize images to, where it is not the training
+    /// `input_size` (the heatmap CNN only: its weights are size-free, see [`init_source`]).
+    /// Absent = the training size. models/synth sets 192 for its 160-px weights: on 1,840
+    /// held-out 640×480 renders R² 0.823 → 0.847, turn direction the same (its README).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub predict_input_size: Option<u32>,
     pub train: RunSettings,
 }
 
@@ -308,8 +314,25 @@ impl RunConfig {
         let hyper = &cfg.train.hyper;
         input_size_fits(hyper.model, hyper.input_size)
             .map_err(|m| TrainerError::file(path, format!("input_size {m}")))?;
+        if let Some(size) = cfg.predict_input_size {
+            predict_size_fits(hyper.model, hyper.input_size, size)
+                .map_err(|m| TrainerError::file(path, format!("predict_input_size {m}")))?;
+        }
         Ok(cfg)
     }
+}
+
+/// Whether a run of `model` trained at `trained` px can answer at `size` px: any size the model
+/// runs at for the size-free heatmap CNN, only its own size for the others (their pooled heads
+/// read a fixed grid of cells, [`init_source`]).
+pub(crate) fn predict_size_fits(model: ModelKind, trained: u32, size: u32) -> Result<(), String> {
+    if size != trained && model != ModelKind::Heatmap {
+        return Err(format!(
+            "must be the training size {trained} for {} (only the heatmap CNN answers at other sizes), got {size}",
+            model.as_str()
+        ));
+    }
+    input_size_fits(model, size)
 }
 
 /// config.json's `train`: the hyperparameters and, beside them in the same object, the run
@@ -503,6 +526,12 @@ pub fn train_with(
         val_images: data.n_val,
         weights_sha256: cfg.weights.as_deref().map(weights_sha256).transpose()?,
         init_sha256: cfg.init.as_deref().map(|r| init_source(r, cfg)).transpose()?.map(|(_, sha)| sha),
+        // A resumed run keeps the answer size it was given (check_run has read this file).
+        predict_input_size: if ctl.resume {
+            RunConfig::read(&run.config()).ok().and_then(|c| c.predict_input_size)
+        } else {
+            None
+        },
         train: RunSettings { hyper: cfg.clone(), control: ctl.clone() },
     };
     // From here on the run folder is written to: a failure before an epoch is saved removes

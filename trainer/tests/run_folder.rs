@@ -135,3 +135,51 @@ fn the_heatmap_cnn_fine_tunes_at_another_input_size_from_the_same_weights() {
     assert_eq!(c["init_sha256"], corridor_schema::image_io::sha256_file(&source.join("best.bpk")).unwrap());
     assert_eq!(Predictor::load(&run).unwrap().input_size(), 64);
 }
+
+/// config.json's `predict_input_size` (models/synth answers at 192 px with weights trained at
+/// 160): `Predictor::load` resizes to it, exactly as the same weights wrapped at that size do,
+/// and a resume keeps it; a model whose head reads a fixed grid is refused another size, naming
+/// the file and the field, and so is `--input-size` (`at_input_size`).
+#[test]
+fn predict_input_size_is_what_a_loaded_run_answers_at() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    common::make_dataset(&data, 24, 8, 5);
+    let rows = corridor_schema::dataset::read_metadata(&data.join("metadata.csv")).unwrap();
+    let imgs: Vec<_> =
+        rows.iter().map(|r| corridor_schema::image_io::load_rgb(&data.join(&r.file_name)).unwrap()).collect();
+    let heatmap = TrainConfig { model: ModelKind::Heatmap, ..small(1) };
+    let run = dir.path().join("heat");
+    train(&data, &run, &heatmap, &quiet()).unwrap();
+    let set = |run: &std::path::Path, size: u32| {
+        let path = run.join("config.json");
+        let mut c: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+        c["predict_input_size"] = size.into();
+        std::fs::write(&path, serde_json::to_vec_pretty(&c).unwrap()).unwrap();
+    };
+    let at_32 = Predictor::load(&run).unwrap().predict(&imgs).unwrap();
+    let at_64 = Predictor::load(&run).unwrap().at_input_size(64).unwrap().predict(&imgs).unwrap();
+    assert_ne!(at_32, at_64, "another size is another answer");
+    set(&run, 64);
+    let loaded = Predictor::load(&run).unwrap();
+    assert_eq!(loaded.input_size(), 64);
+    assert_eq!(loaded.predict(&imgs).unwrap(), at_64);
+    // --input-size 32 gives the training size's answer back.
+    assert_eq!(loaded.at_input_size(32).unwrap().predict(&imgs).unwrap(), at_32);
+    // A resume to more epochs keeps the field.
+    train(&data, &run, &TrainConfig { epochs: 2, ..heatmap.clone() }, &RunControl { resume: true, ..quiet() }).unwrap();
+    assert_eq!(Predictor::load(&run).unwrap().input_size(), 64);
+    // Not a multiple of 32 for the heatmap CNN: refused on reading, naming file and field.
+    set(&run, 48);
+    let err = Predictor::load(&run).err().expect("48 px refused").to_string();
+    assert!(err.contains("config.json") && err.contains("predict_input_size") && err.contains("48"), "{err}");
+
+    // The small CNN: only its own size.
+    let small_run = dir.path().join("small");
+    train(&data, &small_run, &small(1), &quiet()).unwrap();
+    let err = Predictor::load(&small_run).unwrap().at_input_size(64).err().expect("refused").to_string();
+    assert!(err.contains("--input-size") && err.contains("training size 32"), "{err}");
+    set(&small_run, 64);
+    let err = Predictor::load(&small_run).err().expect("refused").to_string();
+    assert!(err.contains("predict_input_size") && err.contains("training size 32"), "{err}");
+}
