@@ -171,15 +171,18 @@ fn predict_input_size_is_what_a_loaded_run_answers_at() {
     assert_eq!(Predictor::load(&run).unwrap().input_size(), 64);
     // Not a multiple of 32 for the heatmap CNN: refused on reading, naming file and field.
     set(&run, 48);
-    let err = Predictor::load(&run).err().expect("48 px refused").to_string();
+    let Err(err) = Predictor::load(&run).map(|_| ()) else { panic!("48 px accepted") };
+    let err = err.to_string();
     assert!(err.contains("config.json") && err.contains("predict_input_size") && err.contains("48"), "{err}");
 
     // The small CNN: only its own size.
     let small_run = dir.path().join("small");
     train(&data, &small_run, &small(1), &quiet()).unwrap();
-    let err = Predictor::load(&small_run).unwrap().at_input_size(64).err().expect("refused").to_string();
+    let Err(err) = Predictor::load(&small_run).unwrap().at_input_size(64).map(|_| ()) else { panic!("accepted") };
+    let err = err.to_string();
     assert!(err.contains("--input-size") && err.contains("training size 32"), "{err}");
     set(&small_run, 64);
-    let err = Predictor::load(&small_run).err().expect("refused").to_string();
+    let Err(err) = Predictor::load(&small_run).map(|_| ()) else { panic!("accepted") };
+    let err = err.to_string();
     assert!(err.contains("predict_input_size") && err.contains("training size 32"), "{err}");
 }
