@@ -102,19 +102,24 @@ fn pipeline_then_eval_write_a_complete_report() {
     }
 
     // `corridor eval` on the same run and dataset, judgments given explicitly, fewer resamples.
+    let eval_into = |dir: &Path, threads: &str| {
+        corridor(&[
+            "eval",
+            out.join("run").to_str().unwrap(),
+            out.join("dataset").to_str().unwrap(),
+            "--judgments",
+            source.join("judgments.csv").to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+            "--resamples",
+            "100",
+            "--quiet",
+            "--threads",
+            threads,
+        ])
+    };
     let again = tmp.path().join("again");
-    let o = corridor(&[
-        "eval",
-        out.join("run").to_str().unwrap(),
-        out.join("dataset").to_str().unwrap(),
-        "--judgments",
-        source.join("judgments.csv").to_str().unwrap(),
-        "--out",
-        again.to_str().unwrap(),
-        "--resamples",
-        "100",
-        "--quiet",
-    ]);
+    let o = eval_into(&again, "0");
     assert!(o.status.success(), "{}", text(&o));
     let m2 = corridor_schema::metrics::read_metrics(&again.join("metrics.json")).unwrap();
     // Same model, same images: the same point estimates (only the intervals' resamples differ).
@@ -123,22 +128,9 @@ fn pipeline_then_eval_write_a_complete_report() {
     // Without --annotations, x_v is measured against the deep feature of the label.
     assert_eq!(m2.test_sets[0].x_v.ground_truth, "deep_feature");
 
-    // Same inputs, one thread instead of all: byte-identical metrics.json and report.html.
+    // Same inputs, one thread instead of one per core: byte-identical metrics.json and report.html.
     let single = tmp.path().join("single");
-    let o = corridor(&[
-        "eval",
-        out.join("run").to_str().unwrap(),
-        out.join("dataset").to_str().unwrap(),
-        "--judgments",
-        source.join("judgments.csv").to_str().unwrap(),
-        "--out",
-        single.to_str().unwrap(),
-        "--resamples",
-        "100",
-        "--quiet",
-        "--threads",
-        "1",
-    ]);
+    let o = eval_into(&single, "1");
     assert!(o.status.success(), "{}", text(&o));
     for f in ["metrics.json", "report.html"] {
         assert!(std::fs::read(again.join(f)).unwrap() == std::fs::read(single.join(f)).unwrap(), "{f} differs");
