@@ -29,6 +29,19 @@ impl ThreadsArg {
     }
 }
 
+/// The progress bar of a command that works through a list of images (stderr; drawn only on a
+/// terminal, so piped output and tests see nothing of it).
+pub fn image_bar(len: usize) -> anyhow::Result<indicatif::ProgressBar> {
+    let bar = indicatif::ProgressBar::new(len as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:40}] {pos}/{len} images ({per_sec}, eta {eta})",
+        )?
+        .progress_chars("=> "),
+    );
+    Ok(bar)
+}
+
 /// On Ctrl-C, ask a running `build` to stop: it finishes the image in hand, removes its staging
 /// folder and exits 1 — nothing half-written is left under the dataset's name.
 pub fn stop_builds_on_ctrl_c() {

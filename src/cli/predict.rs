@@ -53,6 +53,8 @@ fn predict(a: Args) -> Result<ExitCode> {
     }
     let mut results = Vec::with_capacity(a.images.len());
     let mut failed = 0usize;
+    // On stderr, and only on a terminal (indicatif hides it otherwise): stdout stays the answer.
+    let bar = super::args::image_bar(a.images.len())?;
     // Decode a batch at a time so memory stays bounded for long image lists. A file that does
     // not decode is named (once) and skipped; the others still get their ω (as `tvs` does).
     for paths in a.images.chunks(a.batch) {
@@ -61,7 +63,7 @@ fn predict(a: Args) -> Result<ExitCode> {
         for path in paths {
             match corridor_schema::image_io::load_rgb(path) {
                 Ok(img) if img.width() == 0 || img.height() == 0 => {
-                    eprintln!("error: {}: an empty (0-pixel) image", path.display());
+                    bar.suspend(|| eprintln!("error: {}: an empty (0-pixel) image", path.display()));
                     failed += 1;
                 }
                 Ok(img) => {
@@ -69,14 +71,16 @@ fn predict(a: Args) -> Result<ExitCode> {
                     imgs.push(img);
                 }
                 Err(e) => {
-                    eprintln!("error: {e}");
+                    bar.suspend(|| eprintln!("error: {e}"));
                     failed += 1;
                 }
             }
         }
         let omegas = p.predict(&imgs)?;
         results.extend(good.into_iter().zip(omegas));
+        bar.inc(paths.len() as u64);
     }
+    bar.finish_and_clear();
     if a.json {
         let v: Vec<_> =
             results.iter().map(|(p, w)| serde_json::json!({"image": p.display().to_string(), "omega": w})).collect();

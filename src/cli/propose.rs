@@ -9,7 +9,6 @@ use corridor_schema::folder::{FolderImage, list_images};
 use corridor_schema::image_io::{load_rgb_with_bytes, sha256_hex};
 use corridor_schema::{AnnotationRecord, Intrinsics, Op, PROPOSALS_FILE, SCHEMA_VERSION, Segments, Status};
 use corridor_tvs::{NilReason, Status as TvsStatus, TvsConfig, tvs};
-use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 use std::collections::BTreeMap;
 use std::path::PathBuf;
@@ -129,11 +128,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     let time = time::OffsetDateTime::now_utc()
         .format(&time::format_description::well_known::Rfc3339)
         .context("formatting the time")?;
-    let bar = ProgressBar::new(images.len() as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} images ({per_sec}, eta {eta})")?
-            .progress_chars("=> "),
-    );
+    let bar = super::args::image_bar(images.len())?;
     let start = std::time::Instant::now();
     let pool = a.threads.pool()?;
     // Collected in image order: the file is the same whatever the thread count.

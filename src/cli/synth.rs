@@ -7,7 +7,6 @@ use corridor_schema::{SynthFormat, SynthRanges};
 use corridor_synth::real::{Domain, Family};
 use corridor_synth::write::LookKind;
 use corridor_synth::{SynthParams, generate};
-use indicatif::{ProgressBar, ProgressStyle};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -157,11 +156,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     params.validate()?;
     let threads = a.threads.count();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
-    let bar = ProgressBar::new(u64::from(a.count));
-    bar.set_style(
-        ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} images ({per_sec}, eta {eta})")?
-            .progress_chars("=> "),
-    );
+    let bar = super::args::image_bar(a.count as usize)?;
     let start = std::time::Instant::now();
     let summary = pool.install(|| generate(&params, &a.out, a.overwrite, &bar))?;
     bar.finish_and_clear();

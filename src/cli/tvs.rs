@@ -224,6 +224,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     };
     let mut failed = 0usize;
     let stdout = std::io::stdout();
+    let bar = super::args::image_bar(a.images.len())?;
     // A few images per worker at a time, in parallel; answers and overlays come out in the
     // order given, whatever --threads is, and memory stays bounded for long lists.
     for chunk in a.images.chunks(4 * pool.current_num_threads()) {
@@ -232,27 +233,30 @@ pub fn run(a: Args) -> Result<ExitCode> {
             let Done { an, from, png } = match d {
                 Ok(x) => x,
                 Err(e) => {
-                    eprintln!("error: {e}");
+                    bar.suspend(|| eprintln!("error: {e}"));
                     failed += 1;
                     continue;
                 }
             };
             let name = path.display().to_string();
-            let mut out = stdout.lock();
-            if a.json {
-                let mut rec = json_record(&name, &an);
-                rec["intrinsics_source"] = serde_json::json!(from);
-                writeln!(out, "{rec}")?;
-            } else {
-                write!(out, "{}", text_record(&name, &an))?;
-            }
-            drop(out);
+            bar.suspend(|| -> std::io::Result<()> {
+                let mut out = stdout.lock();
+                if a.json {
+                    let mut rec = json_record(&name, &an);
+                    rec["intrinsics_source"] = serde_json::json!(from);
+                    writeln!(out, "{rec}")
+                } else {
+                    write!(out, "{}", text_record(&name, &an))
+                }
+            })?;
             if let (Some(dir), Some(png)) = (&a.overlay, png) {
                 let p = overlay_path(dir, path, &mut taken, &inputs);
                 corridor_schema::io::write_atomic(&p, &png)?;
             }
         }
+        bar.inc(chunk.len() as u64);
     }
+    bar.finish_and_clear();
     if failed > 0 {
         eprintln!("error: {failed} of {} images could not be read", a.images.len());
         return Ok(ExitCode::from(1));
