@@ -327,3 +327,42 @@ fn paper_cv_deals_images_so_held_out_images_have_twins_in_training() {
     // Folds dealt independently: about 2/3 of the held-out pool images have a twin in training.
     assert!(twins >= 20, "{twins} of 48");
 }
+
+/// TVS's partial answers in predictions.csv: sample_data's test split (built as the pipeline
+/// builds it), scored with the bundled model — no training. Its clean set holds partial answers
+/// (the README's pipeline summary: "2 of them partial"); each has its ω and VP in the `_partial`
+/// columns and blanks in the main ones, and pandas recomputes every `*_with_partial` figure of
+/// metrics.json from them.
+#[test]
+fn predictions_csv_carries_the_partial_answers_that_metrics_json_scores() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let tmp = tempfile::tempdir().unwrap();
+    let dataset = tmp.path().join("dataset");
+    let o = corridor(&["build", p(&root.join("sample_data")), "--out", p(&dataset), "--seed", "0"]);
+    assert!(o.status.success(), "{}", text(&o));
+    let report = tmp.path().join("report");
+    let o = corridor(&[
+        "eval",
+        p(&root.join("models/synth")),
+        p(&dataset),
+        "--out",
+        p(&report),
+        "--resamples",
+        "20",
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let rows = corridor_schema::predictions::read_predictions(&report.join("predictions.csv")).unwrap();
+    let partial: Vec<_> = rows.iter().filter(|r| r.tvs_status == "partial").collect();
+    assert!(!partial.is_empty(), "sample_data's test split has partial answers");
+    for r in &partial {
+        assert!(r.omega_tvs.is_none() && r.x_v_tvs_px.is_none(), "{r:?}");
+        assert!(r.omega_tvs_partial.is_some() && r.x_v_tvs_partial_px.is_some(), "{r:?}");
+    }
+    assert!(rows.iter().filter(|r| r.tvs_status != "partial").all(|r| r.omega_tvs_partial.is_none()));
+    let m = corridor_schema::metrics::read_metrics(&report.join("metrics.json")).unwrap();
+    let n_partial: usize = m.test_sets.iter().map(|t| t.tvs.n_partial).sum();
+    let test_partial = partial.iter().filter(|r| r.split == Split::Test).count();
+    assert_eq!(test_partial, n_partial);
+    pandas_check(&report);
+}

@@ -43,7 +43,8 @@ pub fn rows(results: &[ImageResult], metadata: &[MetadataRow], lambda: Option<f6
             };
             let (status, reason) = tvs_status(&r.tvs);
             // A partial answer's ω (θ_v = 0) is not TVS's answer in the paper's sense: blank here
-            // like NIL, as in metrics.json's main figures; its status and reason say what it was.
+            // like NIL, as in metrics.json's main figures; its status and reason say what it
+            // was, and the two `_partial` columns hold what it gave (the `*_with_partial` figures).
             let x_tvs = r.tvs.vp_u(false);
             PredictionRow {
                 file_name: r.file_name.clone(),
@@ -59,6 +60,8 @@ pub fn rows(results: &[ImageResult], metadata: &[MetadataRow], lambda: Option<f6
                 x_v_true_from: if x_true.is_some() { from.into() } else { String::new() },
                 x_v_cnn_px: lambda.map(|l| deep_feature_vp_u(r.cnn, l, r.size)),
                 x_v_tvs_px: x_tvs,
+                omega_tvs_partial: r.tvs.omega().is_none().then(|| r.tvs.omega_with_partial()).flatten(),
+                x_v_tvs_partial_px: x_tvs.is_none().then(|| r.tvs.vp_u(true)).flatten(),
             }
         })
         .collect()
@@ -111,9 +114,16 @@ mod tests {
             r("c", Noise::Motion, Some(w), TvsOutcome::Nil { reason: "x".into() }, Some(121.0)),
             r("d", Noise::Motion, Some(0.0), TvsOutcome::Nil { reason: "x".into() }, None),
             r("u", Noise::Clean, None, TvsOutcome::Answered { omega: -0.1, vp_u: 3.0 }, None),
+            r(
+                "p",
+                Noise::Clean,
+                Some(w),
+                TvsOutcome::Partial { omega: 0.25, vp_u: 118.5, reason: "no floor–wall edge pair".into() },
+                Some(121.0),
+            ),
         ];
         let metadata: Vec<MetadataRow> =
-            ["a", "b", "c", "d", "u"].iter().map(|n| meta(n, &format!("src_{n}"))).collect();
+            ["a", "b", "c", "d", "u", "p"].iter().map(|n| meta(n, &format!("src_{n}"))).collect();
         let rows = rows(&results, &metadata, Some(100.0));
         assert_eq!(rows[0].source_id, "src_a");
         assert_eq!(
@@ -122,6 +132,15 @@ mod tests {
         );
         assert_eq!((rows[1].tvs_status.as_str(), rows[1].tvs_reason.as_str()), ("nil", "too few segments"));
         assert_eq!((rows[1].omega_tvs, rows[1].x_v_tvs_px), (None, None));
+        // A partial answer: blank in the main columns (as metrics.json's main figures count it),
+        // its ω and VP in the `_partial` ones; an ok or nil row leaves those blank.
+        let part = &rows[5];
+        assert_eq!((part.tvs_status.as_str(), part.tvs_reason.as_str()), ("partial", "no floor–wall edge pair"));
+        assert_eq!((part.omega_tvs, part.x_v_tvs_px), (None, None));
+        assert_eq!((part.omega_tvs_partial, part.x_v_tvs_partial_px), (Some(0.25), Some(118.5)));
+        for row in &rows[..5] {
+            assert_eq!((row.omega_tvs_partial, row.x_v_tvs_partial_px), (None, None), "{}", row.file_name);
+        }
         // Clean set: every image annotated → the annotated VP.
         assert_eq!((rows[0].x_v_true_px, rows[0].x_v_true_from.as_str()), (Some(121.0), "labels"));
         assert!((rows[0].x_v_cnn_px.unwrap() - 122.0).abs() < 1e-9);

@@ -32,6 +32,13 @@ pub struct PredictionRow {
     pub x_v_true_from: String,
     pub x_v_cnn_px: Option<f64>,
     pub x_v_tvs_px: Option<f64>,
+    /// A partial answer's ω (x_v alone, θ_v = 0) and VP u; empty on every other row. Filling
+    /// `omega_tvs` / `x_v_tvs_px` from them gives metrics.json's `*_with_partial` figures. (Absent
+    /// from predictions.csv files written before they existed: read as empty.)
+    #[serde(default)]
+    pub omega_tvs_partial: Option<f64>,
+    #[serde(default)]
+    pub x_v_tvs_partial_px: Option<f64>,
 }
 
 pub const PREDICTION_COLUMNS: &[&str] = &[
@@ -48,11 +55,19 @@ pub const PREDICTION_COLUMNS: &[&str] = &[
     "x_v_true_from",
     "x_v_cnn_px",
     "x_v_tvs_px",
+    "omega_tvs_partial",
+    "x_v_tvs_partial_px",
 ];
 
-/// Read predictions.csv, rejecting any other column set.
+/// The columns before the partial answers' two: what a `corridor cv` fold evaluated by an
+/// earlier release holds, read back when that cv is resumed.
+const PREDICTION_COLUMNS_V1: &[&str] = PREDICTION_COLUMNS.split_at(13).0;
+
+/// Read predictions.csv (this release's columns, or the earlier ones), rejecting any other
+/// column set.
 pub fn read_predictions(path: &Path) -> Result<Vec<PredictionRow>, SchemaError> {
     crate::io::read_csv(path, PREDICTION_COLUMNS)
+        .or_else(|e| crate::io::read_csv(path, PREDICTION_COLUMNS_V1).map_err(|_| e))
 }
 
 #[cfg(test)]
@@ -76,6 +91,25 @@ mod tests {
                 x_v_true_from: "labels".into(),
                 x_v_cnn_px: Some(100.0),
                 x_v_tvs_px: None,
+                omega_tvs_partial: None,
+                x_v_tvs_partial_px: None,
+            },
+            PredictionRow {
+                file_name: "images/b__jpeg.png".into(),
+                source_id: "b".into(),
+                split: Split::Test,
+                noise: Noise::Jpeg,
+                omega_true: Some(-0.5),
+                omega_cnn: -0.25,
+                omega_tvs: None,
+                tvs_status: "partial".into(),
+                tvs_reason: "no floor–wall edge pair".into(),
+                x_v_true_px: Some(90.0),
+                x_v_true_from: "deep_feature".into(),
+                x_v_cnn_px: Some(95.0),
+                x_v_tvs_px: None,
+                omega_tvs_partial: Some(-0.75),
+                x_v_tvs_partial_px: Some(88.25),
             },
             PredictionRow {
                 file_name: "images/u__clean.png".into(),
@@ -91,6 +125,8 @@ mod tests {
                 x_v_true_from: String::new(),
                 x_v_cnn_px: None,
                 x_v_tvs_px: Some(300.0),
+                omega_tvs_partial: None,
+                x_v_tvs_partial_px: None,
             },
         ];
         let dir = tempfile::tempdir().unwrap();
@@ -100,6 +136,25 @@ mod tests {
         assert!(text.starts_with(&(PREDICTION_COLUMNS.join(",") + "\n")), "{text}");
         // Floats print as the shortest string that reads back to the same f64.
         assert!(text.contains(",0.30000000000000004,-0.3333333333333333,,nil,"), "{text}");
+        assert!(text.contains(",partial,no floor–wall edge pair,90.0,deep_feature,95.0,,-0.75,88.25\n"), "{text}");
         assert_eq!(read_predictions(&p).unwrap(), rows);
+
+        // A file of the earlier 13 columns reads with the two new ones empty; any other column
+        // set is refused, naming the file's line 1.
+        let old: String = text
+            .lines()
+            .map(|l| {
+                let f: Vec<&str> = l.split(',').collect();
+                f[..13].join(",") + "\n"
+            })
+            .collect();
+        std::fs::write(&p, &old).unwrap();
+        let back = read_predictions(&p).unwrap();
+        assert_eq!(back[1].omega_tvs_partial, None);
+        assert_eq!(back[1].tvs_status, "partial");
+        assert_eq!(back[0], rows[0]);
+        std::fs::write(&p, old.replacen("x_v_tvs_px", "x_v_tvs", 1)).unwrap();
+        let err = read_predictions(&p).unwrap_err().to_string();
+        assert!(err.contains("predictions.csv") && err.contains("unexpected columns"), "{err}");
     }
 }

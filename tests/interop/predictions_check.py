@@ -4,8 +4,9 @@
 Usage: python3 tests/interop/predictions_check.py REPORT_DIR
 REPORT_DIR is what `corridor eval --out` (or a `corridor cv` fold's report/) wrote. For every test
 set of metrics.json: n, the CNN's R² / MAE / RMSE, TVS's NIL rate and reasons, TVS and the CNN on
-the images TVS answered, TVS with NIL = straight, and the x_v pixel errors; on the unreliable
-split, the image count and TVS's NIL rate. Prints one JSON line; exits non-zero on any mismatch.
+the images TVS answered, TVS with NIL = straight, and the x_v pixel errors, each also with
+TVS's partial answers taken as given (the `*_with_partial` fields, from the `_partial` columns);
+on the unreliable split, the image count and TVS's NIL and partial rates. Prints one JSON line; exits non-zero on any mismatch.
 """
 import json
 import math
@@ -59,7 +60,8 @@ def main(report):
         answered = d[d["omega_tvs"].notna()]
         nil = d[d["omega_tvs"].isna()]
         close(len(nil) / len(d), tvs["nil_rate"], f"{t['noise']}.tvs.nil_rate")
-        assert nil["tvs_reason"].value_counts().to_dict() == tvs["nil_reasons"], (nil["tvs_reason"], tvs)
+        only_nil = d[d["tvs_status"] == "nil"]
+        assert only_nil["tvs_reason"].value_counts().to_dict() == tvs["nil_reasons"], (only_nil["tvs_reason"], tvs)
         if len(answered):
             a = answered
             check_regression(regression(a["omega_true"], a["omega_tvs"]), tvs["answered"], "tvs.answered")
@@ -68,6 +70,32 @@ def main(report):
             assert tvs["answered"] is None and tvs["cnn_on_answered"] is None
         straight = regression(d["omega_true"], d["omega_tvs"].fillna(0.0))["r2"]
         close(straight, tvs["r2_nil_as_straight"], "r2_nil_as_straight")
+
+        # Scored the second way: a partial answer (VP only, θ_v = 0) taken as given.
+        status = d["tvs_status"].value_counts().to_dict()
+        counts = (status.get("ok", 0), status.get("partial", 0), status.get("nil", 0))
+        assert counts == (tvs["n_ok"], tvs["n_partial"], tvs["n_nil"]), (counts, tvs)
+        part = d[d["tvs_status"] == "partial"]
+        assert part["tvs_reason"].value_counts().to_dict() == tvs["partial_reasons"], (part["tvs_reason"], tvs)
+        assert part["omega_tvs_partial"].notna().all() and part["omega_tvs"].isna().all()
+        assert d[d["tvs_status"] != "partial"]["omega_tvs_partial"].isna().all()
+        given = d["omega_tvs"].fillna(d["omega_tvs_partial"])
+        with_p = d[given.notna()]
+        if len(with_p):
+            gp = given[given.notna()]
+            check_regression(regression(with_p["omega_true"], gp), tvs["answered_with_partial"], "tvs.with_partial")
+            check_regression(
+                regression(with_p["omega_true"], with_p["omega_cnn"]),
+                tvs["cnn_on_answered_with_partial"],
+                "cnn_on_answered_with_partial",
+            )
+        else:
+            assert tvs["answered_with_partial"] is None and tvs["cnn_on_answered_with_partial"] is None
+        close(
+            regression(d["omega_true"], given.fillna(0.0))["r2"],
+            tvs["r2_nil_as_straight_with_partial"],
+            "r2_nil_as_straight_with_partial",
+        )
 
         x = t["x_v"]
         both = d[d["x_v_true_px"].notna() & d["x_v_cnn_px"].notna()]
@@ -79,6 +107,9 @@ def main(report):
         tvs_err = (tv["x_v_tvs_px"] - tv["x_v_true_px"]).abs()
         close(mean_or_none(tvs_err), x["tvs_mae_px"], "x_v.tvs_mae_px")
         close(None if len(tvs_err) == 0 else float(np.median(tvs_err)), x["tvs_median_px"], "x_v.tvs_median_px")
+        u_p = d["x_v_tvs_px"].fillna(d["x_v_tvs_partial_px"])
+        tp = d[u_p.notna() & d["x_v_true_px"].notna()]
+        close(mean_or_none((u_p[tp.index] - tp["x_v_true_px"]).abs()), x["tvs_mae_px_with_partial"], "x_v.with_partial")
         same = tv[tv["x_v_cnn_px"].notna()]
         close(mean_or_none((same["x_v_cnn_px"] - same["x_v_true_px"]).abs()), x["cnn_mae_px_on_tvs_answered"], "x_v.same")
         froms = set(d["x_v_true_from"].dropna())
@@ -91,6 +122,7 @@ def main(report):
         d = p[p["split"] == "unreliable"]
         assert len(d) == u["n_images"], (len(d), u["n_images"])
         close(float(d["omega_tvs"].isna().mean()), u["tvs_nil_rate"], "unreliable.tvs_nil_rate")
+        close(float((d["tvs_status"] == "partial").mean()), u["tvs_partial_rate"], "unreliable.tvs_partial_rate")
     print(json.dumps({"rows": len(p), "test_sets": checked}))
 
 
