@@ -45,7 +45,7 @@ rm -rf "$WORK/ft160b"
 # What `corridor predict` and `corridor train --init` read, plus the training record.
 for f in config.json best.bpk best.json log.csv loss.png; do cp "$WORK/ft160b/$f" models/synth/; done
 # v7 answers at 192 px (config.json's predict_input_size; the heatmap CNN is size-free): on
-# held-out 640×480 renders R² 0.823 → 0.847 over 1,840 images, turn direction unchanged (README).
+# held-out 640×480 renders R² 0.823 → 0.847 over 1,840 images, turn direction 97.2 → 97.7 % (README).
 python3 - <<'PY'
 import json
 p = "models/synth/config.json"

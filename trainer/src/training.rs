@@ -299,7 +299,7 @@ pub struct RunConfig {
     /// The size `predict`, `eval` and `drive` resize images to, where it is not the training
     /// `input_size` (the heatmap CNN only: its weights are size-free, see [`init_source`]).
     /// Absent = the training size. models/synth sets 192 for its 160-px weights: on 1,840
-    /// held-out 640×480 renders R² 0.823 → 0.847, turn direction the same (its README).
+    /// held-out 640×480 renders R² 0.823 → 0.847, turn direction 97.2 → 97.7 % (its README).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub predict_input_size: Option<u32>,
     pub train: RunSettings,
