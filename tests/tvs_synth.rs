@@ -216,3 +216,52 @@ fn uncalibrated_tvs_answers_more_realistic_renders_than_the_old_fallback_gate() 
     assert!(gained.iter().filter(|e| **e <= 13.0).count() * 4 >= gained.len() * 3, "{summary}");
     assert!(nil_now >= nil_before, "{summary}");
 }
+
+/// Calibrated, where the Manhattan frame puts the VP inside the image but has no answer for it
+/// (no floor–wall pair, its own partial gates unmet), the pixel-domain answer whose VP agrees
+/// with the frame's is taken (`calibrated_pixel_fallback`). Against the same renders without
+/// it: more answers, none lost, each new one within 1.5° of the true VP, and every unreliable
+/// image still NIL.
+#[test]
+fn calibrated_tvs_takes_the_pixel_answer_where_the_frame_has_none() {
+    let p = realistic(120, 77);
+    let unreliable = unreliable_indices(&p);
+    // Per image: (reliable, error in degrees with the fallback, without), None = NIL.
+    type Outcome = (bool, Option<f64>, Option<f64>);
+    let per_image: Vec<Outcome> = (0..p.count)
+        .into_par_iter()
+        .map(|i| {
+            let reliable = !unreliable.contains(&i);
+            let it = item(&p, i, reliable).expect("synth item");
+            let k = it.truth.intrinsics;
+            let ray = |u: f64, v: f64| {
+                let (x, y) = ((u - k.cx) / k.fx, (v - k.cy) / k.fy);
+                let n = (x * x + y * y + 1.0).sqrt();
+                [x / n, y / n, 1.0 / n]
+            };
+            let err = |fallback: bool| {
+                let cfg =
+                    TvsConfig { intrinsics: Some(k), calibrated_pixel_fallback: fallback, ..TvsConfig::default() };
+                tvs(&it.image, &cfg).ok().map(|f| {
+                    let (a, b) = (ray(f.vp.u, f.vp.v), ray(it.truth.vp.u, it.truth.vp.v));
+                    (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]).abs().min(1.0).acos().to_degrees()
+                })
+            };
+            (reliable, err(true), err(false))
+        })
+        .collect();
+    let answered = |pick: fn(&Outcome) -> Option<f64>| per_image.iter().filter(|o| o.0).filter_map(pick).count();
+    let (n_with, n_without) = (answered(|o| o.1), answered(|o| o.2));
+    let gained: Vec<f64> = per_image.iter().filter(|o| o.0 && o.2.is_none()).filter_map(|o| o.1).collect();
+    let lost = per_image.iter().filter(|o| o.0 && o.2.is_some() && o.1.is_none()).count();
+    let unreliable_answered = per_image.iter().filter(|o| !o.0 && (o.1.is_some() || o.2.is_some())).count();
+    let summary = format!(
+        "answered {n_with} (without the fallback {n_without}) of {}; new answers' errors {gained:.2?}°; lost {lost}; unreliable answered {unreliable_answered} of {}",
+        per_image.iter().filter(|o| o.0).count(),
+        per_image.iter().filter(|o| !o.0).count()
+    );
+    eprintln!("calibrated TVS, pixel fallback, realistic renders (seed 77, 640x480): {summary}");
+    assert!(n_with > n_without && lost == 0, "{summary}");
+    assert!(gained.iter().all(|e| *e <= 1.5), "{summary}");
+    assert_eq!(unreliable_answered, 0, "{summary}");
+}

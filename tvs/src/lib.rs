@@ -105,6 +105,13 @@ pub struct TvsConfig {
     /// needs both sides ([`corridor_like`]). Realistic renders, uncalibrated AUC@10: 0.834 →
     /// 0.841 and 0.891 → 0.909, no unreliable image answered.
     pub partial_one_sided_lines: usize,
+    /// Calibrated, where the Manhattan frame puts the VP inside the image but TVS has no answer
+    /// for it (no floor–wall pair and the frame's gates for a partial answer not met), take the
+    /// pixel-domain search's answer when its VP lies within 3 % of the diagonal of the frame's
+    /// ([`pixel_beside_the_frame`]). Calibrated AUC@10 on 640×480 renders: realistic 0.914 →
+    /// 0.920 and 0.942 → 0.948, eye-height at a 51° field of view 0.898 → 0.904, wide 0.973 →
+    /// 0.981, synth and clutter unchanged; no unreliable image answered.
+    pub calibrated_pixel_fallback: bool,
 }
 
 impl Default for TvsConfig {
@@ -135,6 +142,7 @@ impl Default for TvsConfig {
             estimated_min_support_frac: 0.3,
             estimated_min_lines: 2,
             partial_one_sided_lines: 4,
+            calibrated_pixel_fallback: true,
         }
     }
 }
@@ -351,6 +359,11 @@ fn analyse_at(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
             a.candidates = vec![c.clone()];
             a.chosen = Some(c);
             a.result = features(&a, ImageSize::new(w, h), cfg);
+            if cfg.calibrated_pixel_fallback
+                && let Some(p) = pixel_beside_the_frame(&a, w, h, cfg)
+            {
+                return p;
+            }
             return a;
         }
     }
@@ -380,6 +393,30 @@ fn analyse_at(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
         a.result = features(&a, ImageSize::new(w, h), cfg);
     }
     a
+}
+
+/// Where the calibrated frame put the VP inside the image but answered NIL (no floor–wall pair,
+/// and its partial-answer gates not met), the pixel-domain search's answer, if it has one whose VP
+/// agrees with the frame's within 3 % of the diagonal ([`TvsConfig::calibrated_pixel_fallback`]).
+/// The pixel search's own gates for a partial answer ([`corridor_like`]: lines above and below
+/// the VP, or four on one side) pass where the frame's (the lateral direction's support) do
+/// not. Never where the frame's VP is outside the image: that is an unreliable image, and the
+/// pixel search answered one such (a clutter point inside the frame) when it was asked there.
+fn pixel_beside_the_frame(a: &Analysis, w: u32, h: u32, cfg: &TvsConfig) -> Option<Analysis> {
+    let nil = a.result.as_ref().err()?;
+    if nil.reason == NilReason::VpOutsideFrame || a.kept.len() < cfg.min_lines.max(3) {
+        return None;
+    }
+    let framed = a.chosen.as_ref()?.pixel()?;
+    let mut p = a.clone();
+    p.frame = None;
+    p.source = VpSource::Pixel;
+    p.candidates = vp::candidates(&p.kept, w, h, cfg);
+    p.chosen = vp::choose(&p.kept, &p.candidates, h, cfg);
+    p.result = features(&p, ImageSize::new(w, h), cfg);
+    let vp = p.result.as_ref().ok()?.vp;
+    let near = 0.03 * f64::from(w).hypot(f64::from(h));
+    ((vp.u - framed.u).hypot(vp.v - framed.v) <= near).then_some(p)
 }
 
 /// The corridor direction of `a.frame` as a pixel-domain candidate over the oblique segments
