@@ -50,7 +50,8 @@ python3 - <<'PY'
 import json
 p = "models/synth/config.json"
 c = json.load(open(p))
-c["predict_input_size"] = 192
+# Where `corridor train` would write it (RunConfig's field order): just before "train".
+c = {**{k: v for k, v in c.items() if k != "train"}, "predict_input_size": 192, "train": c["train"]}
 json.dump(c, open(p, "w"), indent=2)
 open(p, "a").write("\n")
 PY
