@@ -367,11 +367,7 @@ fn analyse_at(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
             return a;
         }
     }
-    // A corridor needs two floor–wall edges and a third line to fix the VP.
-    if a.kept.len() >= cfg.min_lines.max(3) {
-        a.candidates = vp::candidates(&a.kept, w, h, cfg);
-        a.chosen = vp::choose(&a.kept, &a.candidates, h, cfg);
-    }
+    pixel_search(&mut a, w, h, cfg);
     if a.chosen.is_none() && cfg.intrinsics.is_none() {
         // No pixel-domain VP: the Manhattan frame with an estimated focal length may still fix
         // one from fewer lines (its three directions constrain each other).
@@ -395,6 +391,16 @@ fn analyse_at(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
     a
 }
 
+/// The pixel-domain VP search over `a.kept`: its candidates and the corridor's among them. A
+/// corridor needs two floor–wall edges and a third line to fix the VP, so fewer segments leave
+/// both empty.
+fn pixel_search(a: &mut Analysis, w: u32, h: u32, cfg: &TvsConfig) {
+    if a.kept.len() >= cfg.min_lines.max(3) {
+        a.candidates = vp::candidates(&a.kept, w, h, cfg);
+        a.chosen = vp::choose(&a.kept, &a.candidates, h, cfg);
+    }
+}
+
 /// Where the calibrated frame put the VP inside the image but answered NIL (no floor–wall pair,
 /// and its partial-answer gates not met), the pixel-domain search's answer, if it has one whose VP
 /// agrees with the frame's within 3 % of the diagonal ([`TvsConfig::calibrated_pixel_fallback`]).
@@ -403,16 +409,13 @@ fn analyse_at(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
 /// not. Never where the frame's VP is outside the image: that is an unreliable image, and the
 /// pixel search answered one such (a clutter point inside the frame) when it was asked there.
 fn pixel_beside_the_frame(a: &Analysis, w: u32, h: u32, cfg: &TvsConfig) -> Option<Analysis> {
-    let nil = a.result.as_ref().err()?;
-    if nil.reason == NilReason::VpOutsideFrame || a.kept.len() < cfg.min_lines.max(3) {
+    if a.result.as_ref().err()?.reason == NilReason::VpOutsideFrame {
         return None;
     }
     let framed = a.chosen.as_ref()?.pixel()?;
-    let mut p = a.clone();
-    p.frame = None;
-    p.source = VpSource::Pixel;
-    p.candidates = vp::candidates(&p.kept, w, h, cfg);
-    p.chosen = vp::choose(&p.kept, &p.candidates, h, cfg);
+    let mut p = Analysis { frame: None, source: VpSource::Pixel, candidates: Vec::new(), chosen: None, ..a.clone() };
+    pixel_search(&mut p, w, h, cfg);
+    p.chosen.as_ref()?;
     p.result = features(&p, ImageSize::new(w, h), cfg);
     let vp = p.result.as_ref().ok()?.vp;
     let near = 0.03 * f64::from(w).hypot(f64::from(h));
