@@ -46,6 +46,10 @@ pub fn rows(results: &[ImageResult], metadata: &[MetadataRow], lambda: Option<f6
             // like NIL, as in metrics.json's main figures; its status and reason say what it
             // was, and the two `_partial` columns hold what it gave (the `*_with_partial` figures).
             let x_tvs = r.tvs.vp_u(false);
+            let (omega_partial, u_partial) = match &r.tvs {
+                TvsOutcome::Partial { omega, vp_u, .. } => (Some(*omega), Some(*vp_u)),
+                TvsOutcome::Answered { .. } | TvsOutcome::Nil { .. } => (None, None),
+            };
             PredictionRow {
                 file_name: r.file_name.clone(),
                 source_id: source.get(r.file_name.as_str()).copied().unwrap_or_default().to_string(),
@@ -60,8 +64,8 @@ pub fn rows(results: &[ImageResult], metadata: &[MetadataRow], lambda: Option<f6
                 x_v_true_from: if x_true.is_some() { from.into() } else { String::new() },
                 x_v_cnn_px: lambda.map(|l| deep_feature_vp_u(r.cnn, l, r.size)),
                 x_v_tvs_px: x_tvs,
-                omega_tvs_partial: r.tvs.omega().is_none().then(|| r.tvs.omega_with_partial()).flatten(),
-                x_v_tvs_partial_px: x_tvs.is_none().then(|| r.tvs.vp_u(true)).flatten(),
+                omega_tvs_partial: omega_partial,
+                x_v_tvs_partial_px: u_partial,
             }
         })
         .collect()
