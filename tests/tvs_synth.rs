@@ -7,8 +7,8 @@
 //! holds them to looser floors that catch a collapse of robustness, not the clean targets.
 
 use corridor_augment::{NoiseConfig, NoiseParams};
-use corridor_core::ImageSize;
-use corridor_schema::Noise;
+use corridor_core::{ImageSize, Pixel};
+use corridor_schema::{Intrinsics, Noise};
 use corridor_synth::{SynthParams, item, unreliable_indices};
 use corridor_tvs::{TvsConfig, tvs};
 use rand::SeedableRng;
@@ -51,6 +51,40 @@ fn figures(outcomes: &[(bool, Option<f64>)]) -> Figures {
         reliable: outcomes.iter().filter(|o| o.0).count(),
         nil: outcomes.iter().filter(|o| !o.0 && o.1.is_none()).count(),
         unreliable: outcomes.iter().filter(|o| !o.0).count(),
+    }
+}
+
+/// The angle in degrees between the rays K⁻¹(u, v, 1) of a found and the true VP, as lines
+/// (sign-free): the error AUC@10 counts (tvs/scripts/vp_auc.py).
+fn angle_deg(k: &Intrinsics, found: Pixel, truth: Pixel) -> f64 {
+    let ray = |p: Pixel| {
+        let (x, y) = ((p.u - k.cx) / k.fx, (p.v - k.cy) / k.fy);
+        let n = (x * x + y * y + 1.0).sqrt();
+        [x / n, y / n, 1.0 / n]
+    };
+    let (a, b) = (ray(found), ray(truth));
+    (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]).abs().min(1.0).acos().to_degrees()
+}
+
+/// Per image of a with/without comparison: (reliable, error with the new setting, error with the
+/// old one), None = NIL.
+type Outcome = (bool, Option<f64>, Option<f64>);
+
+/// The reliable images each setting answers, the new answers' errors, and the answers lost.
+struct Compared {
+    now: usize,
+    before: usize,
+    gained: Vec<f64>,
+    lost: usize,
+}
+
+fn compare(per_image: &[Outcome]) -> Compared {
+    let answered = |pick: fn(&Outcome) -> Option<f64>| per_image.iter().filter(|o| o.0).filter_map(pick).count();
+    Compared {
+        now: answered(|o| o.1),
+        before: answered(|o| o.2),
+        gained: per_image.iter().filter(|o| o.0 && o.2.is_none()).filter_map(|o| o.1).collect(),
+        lost: per_image.iter().filter(|o| o.0 && o.2.is_some() && o.1.is_none()).count(),
     }
 }
 
@@ -131,17 +165,8 @@ fn calibrated_tvs_answers_realistic_renders_and_stays_nil_on_unreliable_ones() {
             let it = item(&p, i, reliable).expect("synth item");
             let k = it.truth.intrinsics;
             let cfg = TvsConfig { intrinsics: Some(k), ..TvsConfig::default() };
-            let ray = |u: f64, v: f64| {
-                let (x, y) = ((u - k.cx) / k.fx, (v - k.cy) / k.fy);
-                let n = (x * x + y * y + 1.0).sqrt();
-                [x / n, y / n, 1.0 / n]
-            };
             match tvs(&it.image, &cfg) {
-                Ok(f) => {
-                    let (a, b) = (ray(f.vp.u, f.vp.v), ray(it.truth.vp.u, it.truth.vp.v));
-                    let cos = (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]).abs().min(1.0);
-                    (reliable, Some(cos.acos().to_degrees()), f.status.is_partial())
-                }
+                Ok(f) => (reliable, Some(angle_deg(&k, f.vp, it.truth.vp)), f.status.is_partial()),
                 Err(_) => (reliable, None, false),
             }
         })
@@ -187,7 +212,6 @@ fn uncalibrated_tvs_answers_more_realistic_renders_than_the_old_fallback_gate() 
         ..TvsConfig::default()
     };
     // Per image: (reliable, error in px now, error in px with the previous gate), None = NIL.
-    type Outcome = (bool, Option<f64>, Option<f64>);
     let per_image: Vec<Outcome> = (0..p.count)
         .into_par_iter()
         .map(|i| {
@@ -199,10 +223,7 @@ fn uncalibrated_tvs_answers_more_realistic_renders_than_the_old_fallback_gate() 
             (reliable, err(&now), err(&before))
         })
         .collect();
-    let answered = |pick: fn(&Outcome) -> Option<f64>| per_image.iter().filter(|o| o.0).filter_map(pick).count();
-    let (n_now, n_before) = (answered(|o| o.1), answered(|o| o.2));
-    let gained: Vec<f64> = per_image.iter().filter(|o| o.0 && o.2.is_none()).filter_map(|o| o.1).collect();
-    let lost = per_image.iter().filter(|o| o.0 && o.2.is_some() && o.1.is_none()).count();
+    let Compared { now: n_now, before: n_before, gained, lost } = compare(&per_image);
     let nil_now = per_image.iter().filter(|o| !o.0 && o.1.is_none()).count();
     let nil_before = per_image.iter().filter(|o| !o.0 && o.2.is_none()).count();
     let summary = format!(
@@ -227,33 +248,21 @@ fn calibrated_tvs_takes_the_pixel_answer_where_the_frame_has_none() {
     let p = realistic(120, 77);
     let unreliable = unreliable_indices(&p);
     // Per image: (reliable, error in degrees with the fallback, without), None = NIL.
-    type Outcome = (bool, Option<f64>, Option<f64>);
     let per_image: Vec<Outcome> = (0..p.count)
         .into_par_iter()
         .map(|i| {
             let reliable = !unreliable.contains(&i);
             let it = item(&p, i, reliable).expect("synth item");
             let k = it.truth.intrinsics;
-            let ray = |u: f64, v: f64| {
-                let (x, y) = ((u - k.cx) / k.fx, (v - k.cy) / k.fy);
-                let n = (x * x + y * y + 1.0).sqrt();
-                [x / n, y / n, 1.0 / n]
-            };
             let err = |fallback: bool| {
                 let cfg =
                     TvsConfig { intrinsics: Some(k), calibrated_pixel_fallback: fallback, ..TvsConfig::default() };
-                tvs(&it.image, &cfg).ok().map(|f| {
-                    let (a, b) = (ray(f.vp.u, f.vp.v), ray(it.truth.vp.u, it.truth.vp.v));
-                    (a[0] * b[0] + a[1] * b[1] + a[2] * b[2]).abs().min(1.0).acos().to_degrees()
-                })
+                tvs(&it.image, &cfg).ok().map(|f| angle_deg(&k, f.vp, it.truth.vp))
             };
             (reliable, err(true), err(false))
         })
         .collect();
-    let answered = |pick: fn(&Outcome) -> Option<f64>| per_image.iter().filter(|o| o.0).filter_map(pick).count();
-    let (n_with, n_without) = (answered(|o| o.1), answered(|o| o.2));
-    let gained: Vec<f64> = per_image.iter().filter(|o| o.0 && o.2.is_none()).filter_map(|o| o.1).collect();
-    let lost = per_image.iter().filter(|o| o.0 && o.2.is_some() && o.1.is_none()).count();
+    let Compared { now: n_with, before: n_without, gained, lost } = compare(&per_image);
     let unreliable_answered = per_image.iter().filter(|o| !o.0 && (o.1.is_some() || o.2.is_some())).count();
     let summary = format!(
         "answered {n_with} (without the fallback {n_without}) of {}; new answers' errors {gained:.2?}°; lost {lost}; unreliable answered {unreliable_answered} of {}",
