@@ -274,3 +274,43 @@ fn calibrated_tvs_takes_the_pixel_answer_where_the_frame_has_none() {
     assert!(gained.iter().all(|e| *e <= 1.5), "{summary}");
     assert_eq!(unreliable_answered, 0, "{summary}");
 }
+
+/// Uncalibrated, where the pixel-domain search has no full answer, the Manhattan frame whose
+/// focal length two of its own finite orthogonal VPs imply (`self_calibrate`) answers instead
+/// when it ranks higher (full over partial, any over NIL). Against the same renders without
+/// it: more answers, none lost, each new one within 1.5° of the true VP at a focal length
+/// within 10 % of the true one, and no unreliable image answered that was NIL.
+#[test]
+fn uncalibrated_tvs_calibrates_itself_from_two_orthogonal_vps() {
+    let p = realistic(200, SEED);
+    let unreliable = unreliable_indices(&p);
+    // Per image: (reliable, error in degrees with self-calibration, without), None = NIL; and
+    // the focal length a self-calibrated answer used ÷ the true one.
+    let per_image: Vec<(Outcome, Option<f64>)> = (0..p.count)
+        .into_par_iter()
+        .map(|i| {
+            let reliable = !unreliable.contains(&i);
+            let it = item(&p, i, reliable).expect("synth item");
+            let k = it.truth.intrinsics;
+            let run = |on: bool| tvs(&it.image, &TvsConfig { self_calibrate: on, ..TvsConfig::default() }).ok();
+            let (with, without) = (run(true), run(false));
+            let focal = with.as_ref().filter(|_| without.is_none()).and_then(|f| f.focal_px).map(|f| f / k.fx);
+            let err = |f: Option<corridor_tvs::TvsFeatures>| f.map(|f| angle_deg(&k, f.vp, it.truth.vp));
+            ((reliable, err(with), err(without)), focal)
+        })
+        .collect();
+    let outcomes: Vec<Outcome> = per_image.iter().map(|o| o.0).collect();
+    let Compared { now, before, gained, lost } = compare(&outcomes);
+    let focal: Vec<f64> = per_image.iter().filter(|o| o.0.0).filter_map(|o| o.1).collect();
+    let unreliable_gained = outcomes.iter().filter(|o| !o.0 && o.1.is_some() && o.2.is_none()).count();
+    let summary = format!(
+        "answered {now} (without self-calibration {before}) of {}; new answers' errors {gained:.2?}°, their focal length ÷ the true one {focal:.3?}; lost {lost}; unreliable newly answered {unreliable_gained} of {}",
+        outcomes.iter().filter(|o| o.0).count(),
+        outcomes.iter().filter(|o| !o.0).count()
+    );
+    eprintln!("uncalibrated TVS, self-calibration, realistic renders (seed {SEED}, 640x480): {summary}");
+    assert!(now > before && lost == 0, "{summary}");
+    assert!(gained.iter().all(|e| *e <= 1.5), "{summary}");
+    assert!(focal.len() == gained.len() && focal.iter().all(|r| (r - 1.0).abs() <= 0.1), "{summary}");
+    assert_eq!(unreliable_gained, 0, "{summary}");
+}

@@ -75,7 +75,8 @@ pub struct TvsConfig {
     pub profile: LabelProfile,
     /// Camera intrinsics: when known, the corridor's VP comes from the calibrated Manhattan-world
     /// search ([`manhattan::search`]); without, from the pixel-domain search of [`vp`], with the
-    /// uncalibrated Manhattan search ([`manhattan::search_uncalibrated`]) as its fallback.
+    /// uncalibrated Manhattan search ([`manhattan::search_uncalibrated`]) as its fallback and
+    /// its self-calibration ([`TvsConfig::self_calibrate`]).
     pub intrinsics: Option<Intrinsics>,
     /// Answer `partial` (VP, ω from x_v with θ_v = 0) where the VP is found but the median line is
     /// not, instead of NIL.
@@ -112,6 +113,18 @@ pub struct TvsConfig {
     /// 0.920 and 0.942 → 0.948, eye-height at a 51° field of view 0.898 → 0.904, wide 0.973 →
     /// 0.981, synth and clutter unchanged; no unreliable image answered.
     pub calibrated_pixel_fallback: bool,
+    /// Without intrinsics, where the pixel-domain search has no full answer, let the image
+    /// calibrate itself: the uncalibrated Manhattan frame whose focal length two of its own
+    /// finite orthogonal VPs imply ((v₁ − c)·(v₂ − c) = −f², within 2–4 % of the true f in the
+    /// median on 640×480 renders) and whose vertical direction has lines of its own answers as
+    /// the calibrated search would, where that ranks higher (full over partial, any over NIL).
+    /// At the finest pass only. A frame fixed by two horizontal directions alone gave a blank
+    /// wall yawed 54° its lateral VP (320×240 synth, mild blur and motion blur). Uncalibrated
+    /// AUC@10 on 640×480 renders: realistic 0.841 → 0.871 (0.909 unchanged on the second
+    /// seed), eye height at 51° 0.873 → 0.891, clutter 0.871 → 0.889, synth and wide unchanged;
+    /// no unreliable image answered; TVS's speed on synth images unchanged (it runs only where
+    /// there is no full answer: +8–12 % of the time on the realistic sets).
+    pub self_calibrate: bool,
 }
 
 impl Default for TvsConfig {
@@ -143,6 +156,7 @@ impl Default for TvsConfig {
             estimated_min_lines: 2,
             partial_one_sided_lines: 4,
             calibrated_pixel_fallback: true,
+            self_calibrate: true,
         }
     }
 }
@@ -315,7 +329,9 @@ fn settled(r: &Result<TvsFeatures, Nil>) -> bool {
 /// no pass gives a full answer, the finest partial one is returned.
 pub fn analyse(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
     let mut first = analyse_at(img, cfg);
-    let mut level_cfg = cfg.clone();
+    // Self-calibration at the finest pass only: a coarser one kept at its focal length moved a
+    // clutter render's VP from a NIL inside the image to a partial answer at another point.
+    let mut level_cfg = TvsConfig { self_calibrate: false, ..cfg.clone() };
     for _ in 0..cfg.coarse_levels {
         if settled(&first.result) {
             break;
@@ -351,44 +367,75 @@ fn analyse_at(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
         source: VpSource::Pixel,
         result: Err(NilReason::TooFewSegments.into()),
     };
+    let all = segments::filter_any(&a.detected, w, h, cfg);
+    // The uncalibrated frame, searched at most once: for the fallback and the self-calibration.
+    let mut own: Option<Option<manhattan::Frame>> = None;
     if let Some(k) = &cfg.intrinsics {
-        let all = segments::filter_any(&a.detected, w, h, cfg);
         a.frame = manhattan::search(&all, k, cfg);
-        if let Some(c) = frame_candidate(&a, h, cfg) {
-            a.source = VpSource::Calibrated;
-            a.candidates = vec![c.clone()];
-            a.chosen = Some(c);
-            a.result = features(&a, ImageSize::new(w, h), cfg);
-            if cfg.calibrated_pixel_fallback
-                && let Some(p) = pixel_beside_the_frame(&a, w, h, cfg)
-            {
-                return p;
-            }
-            return a;
+        if let Some(framed) = from_the_frame(&a, VpSource::Calibrated, w, h, cfg) {
+            return framed;
         }
-    }
-    pixel_search(&mut a, w, h, cfg);
-    if a.chosen.is_none() && cfg.intrinsics.is_none() {
-        // No pixel-domain VP: the Manhattan frame with an estimated focal length may still fix
-        // one from fewer lines (its three directions constrain each other).
-        let all = segments::filter_any(&a.detected, w, h, cfg);
-        a.frame = manhattan::search_uncalibrated(&all, w, h, cfg);
-        // An estimated focal length makes the frame's orthogonality a weaker constraint than a
-        // calibrated one: the corridor's VP still needs lines and support of its own, if less
-        // than a pixel-domain candidate (`estimated_min_*`).
-        let min_support = cfg.estimated_min_support_frac * f64::from(w).hypot(f64::from(h));
-        if let Some(c) =
-            frame_candidate(&a, h, cfg).filter(|c| c.lines >= cfg.estimated_min_lines && c.support >= min_support)
-        {
-            a.source = VpSource::EstimatedFocal;
-            a.candidates.push(c.clone());
-            a.chosen = Some(c);
+        // A calibrated frame that holds no corridor direction leaves the VP to the pixel-domain
+        // search.
+        pixel_search(&mut a, w, h, cfg);
+    } else {
+        pixel_search(&mut a, w, h, cfg);
+        if a.chosen.is_none() {
+            // No pixel-domain VP: the Manhattan frame with an estimated focal length may still
+            // fix one from fewer lines (its three directions constrain each other).
+            a.frame = own.get_or_insert_with(|| manhattan::search_uncalibrated(&all, w, h, cfg)).clone();
+            // An estimated focal length makes the frame's orthogonality a weaker constraint
+            // than a calibrated one: the corridor's VP still needs lines and support of its
+            // own, if less than a pixel-domain candidate (`estimated_min_*`).
+            let min_support = cfg.estimated_min_support_frac * f64::from(w).hypot(f64::from(h));
+            if let Some(c) =
+                frame_candidate(&a, h, cfg).filter(|c| c.lines >= cfg.estimated_min_lines && c.support >= min_support)
+            {
+                a.source = VpSource::EstimatedFocal;
+                a.candidates.push(c.clone());
+                a.chosen = Some(c);
+            }
         }
     }
     if a.chosen.is_some() || a.kept.len() >= cfg.min_lines.max(3) {
         a.result = features(&a, ImageSize::new(w, h), cfg);
     }
+    // Without intrinsics and without a full answer, the frame the image calibrates itself with
+    // (`self_calibrate`), where its answer ranks higher: full over partial, any over NIL.
+    let rank = |r: &Result<TvsFeatures, Nil>| match r {
+        Ok(f) if f.status == Status::Ok => 2,
+        Ok(_) => 1,
+        Err(_) => 0,
+    };
+    if cfg.intrinsics.is_none()
+        && cfg.self_calibrate
+        && rank(&a.result) < 2
+        && let Some(fr) = own.get_or_insert_with(|| manhattan::search_uncalibrated(&all, w, h, cfg)).clone()
+        && fr.focal_implied
+        && fr.inliers[fr.vertical].len() >= 2
+        && let Some(framed) =
+            from_the_frame(&Analysis { frame: Some(fr), ..a.clone() }, VpSource::EstimatedFocal, w, h, cfg)
+        && rank(&framed.result) > rank(&a.result)
+    {
+        return framed;
+    }
     a
+}
+
+/// The answer of the Manhattan frame in `a.frame` (found with the given intrinsics, or with a
+/// focal length the frame's own orthogonal VPs implied): its corridor direction as the chosen
+/// VP, and, where that has no answer, the pixel-domain search's beside it
+/// ([`TvsConfig::calibrated_pixel_fallback`]). `None` when the frame has no corridor direction.
+fn from_the_frame(a: &Analysis, source: VpSource, w: u32, h: u32, cfg: &TvsConfig) -> Option<Analysis> {
+    let c = frame_candidate(a, h, cfg)?;
+    let mut f = Analysis { source, candidates: vec![c.clone()], chosen: Some(c), ..a.clone() };
+    f.result = features(&f, ImageSize::new(w, h), cfg);
+    if cfg.calibrated_pixel_fallback
+        && let Some(p) = pixel_beside_the_frame(&f, w, h, cfg)
+    {
+        return Some(p);
+    }
+    Some(f)
 }
 
 /// The pixel-domain VP search over `a.kept`: its candidates and the corridor's among them. A
