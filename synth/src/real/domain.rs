@@ -52,6 +52,15 @@ pub struct Domain {
     /// the CNN's error grew fourfold in the last 10 m (models/synth/README.md).
     pub end_near: f64,
     pub end_ahead_m: [f64; 2],
+    /// Chance of a wide hall instead of a corridor of the `--corridor-width` / `--corridor-height`
+    /// ranges (a concourse, an atrium, a station or mall walkway: held-out 640×480 renders of
+    /// 8–14 m halls scored R² 0.63 and 90 % of turn directions with a model that had seen
+    /// corridors up to 6 m only, against 0.90 and 100 % on corridors), and its width and height,
+    /// m. 0 by default, so that a seed draws the corridors it drew before; models/synth's
+    /// recipe sets it.
+    pub wide_hall: f64,
+    pub wide_hall_width_m: [f64; 2],
+    pub wide_hall_height_m: [f64; 2],
     /// Polished floor mirroring walls and lights, and its grazing reflectance.
     pub glossy_floor: f64,
     pub gloss: [f64; 2],
@@ -116,6 +125,9 @@ impl Default for Domain {
             cam_z_m: [1.0, 10.0],
             end_near: 0.3,
             end_ahead_m: [2.5, 20.0],
+            wide_hall: 0.0,
+            wide_hall_width_m: [7.0, 14.0],
+            wide_hall_height_m: [3.5, 8.0],
             glossy_floor: 0.55,
             gloss: [0.25, 0.9],
             glass_wall: 0.15,
@@ -189,6 +201,7 @@ impl Domain {
     pub fn validate(&self) -> Result<(), String> {
         let chances = [
             ("end_near", self.end_near),
+            ("wide_hall", self.wide_hall),
             ("glossy_floor", self.glossy_floor),
             ("glass_wall", self.glass_wall),
             ("windows", self.windows),
@@ -224,6 +237,8 @@ impl Domain {
             ("length_m", self.length_m, 8.0, 1000.0),
             ("cam_z_m", self.cam_z_m, 0.3, 100.0),
             ("end_ahead_m", self.end_ahead_m, 2.0, 1000.0),
+            ("wide_hall_width_m", self.wide_hall_width_m, 1.0, 60.0),
+            ("wide_hall_height_m", self.wide_hall_height_m, 2.0, 30.0),
             ("gloss", self.gloss, 0.0, 1.0),
             ("outside_brightness", self.outside_brightness, 0.0, 100.0),
             ("light_kelvin", self.light_kelvin, 1500.0, 12000.0),

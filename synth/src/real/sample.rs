@@ -152,8 +152,13 @@ const HAIR: &[Rgb] =
 /// Draw a realistic corridor, a camera pose in it whose (distorted) VP lies inside the frame
 /// (`reliable`) or outside it, and the look.
 pub fn sample(rng: &mut ChaCha8Rng, size: ImageSize, reliable: bool, r: &SynthRanges, dom: &Domain) -> (Scene, Pose) {
-    let width_m = uniform(rng, r.corridor_width_m);
-    let height_m = uniform(rng, r.corridor_height_m);
+    let mut width_m = uniform(rng, r.corridor_width_m);
+    let mut height_m = uniform(rng, r.corridor_height_m);
+    // Drawn only when it can happen, so that wide_hall = 0 keeps every seed's stream.
+    if dom.wide_hall > 0.0 && rng.random_bool(dom.wide_hall) {
+        width_m = uniform(rng, dom.wide_hall_width_m);
+        height_m = uniform(rng, dom.wide_hall_height_m);
+    }
     let mut length_m = uniform(rng, dom.length_m);
     let half_free = (width_m / 2.0 - WALL_CLEARANCE_M).max(0.0);
     let mut pose = Pose {

@@ -206,3 +206,30 @@ fn the_two_families_are_disjoint() {
     assert!(seen[0].contains("lockers") && seen[1].contains("plants") && seen[1].contains("cabinets"), "{seen:?}");
     assert!(seen[0].len() >= 6 && seen[1].len() >= 5, "{seen:?}");
 }
+
+/// `wide_hall`: at 1 every scene is a hall of its width and height ranges, the camera still
+/// inside it and the VP still on the requested side; at 0 (the default) nothing of it is drawn
+/// (400 eye-height renders of seed 4001 came out byte-identical to those made before it existed).
+#[test]
+fn wide_halls_are_drawn_from_their_ranges_and_leave_the_default_stream_alone() {
+    let size = ImageSize::new(320, 240);
+    let ranges = crate::write::SynthParams::realistic_ranges();
+    let hall = Domain { wide_hall: 1.0, ..Domain::default() };
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    for i in 0..60 {
+        let reliable = i % 4 != 0;
+        let (scene, p) = sample::sample(&mut rng, size, reliable, &ranges, &hall);
+        assert!((7.0..=14.0).contains(&scene.width_m) && (3.5..=8.0).contains(&scene.height_m), "{i}");
+        assert!(p.x_m.abs() <= scene.width_m / 2.0 - crate::scene::ranges::WALL_CLEARANCE_M);
+        assert_eq!(truth(&scene, &p, size).unwrap().reliable, reliable, "{i}");
+    }
+    // The default draws corridors of the ordinary ranges (1.5–6 m wide), whatever wide_hall's
+    // ranges are.
+    let other_ranges = Domain { wide_hall_width_m: [20.0, 30.0], ..Domain::default() };
+    for seed in 0..20 {
+        let (a, pa) = sample::sample(&mut ChaCha8Rng::seed_from_u64(seed), size, true, &ranges, &Domain::default());
+        let (b, pb) = sample::sample(&mut ChaCha8Rng::seed_from_u64(seed), size, true, &ranges, &other_ranges);
+        assert!((1.5..=6.0).contains(&a.width_m));
+        assert_eq!((a.width_m, a.height_m, a.length_m, pa.yaw_rad), (b.width_m, b.height_m, b.length_m, pb.yaw_rad));
+    }
+}
