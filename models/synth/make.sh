@@ -1,7 +1,7 @@
 #!/bin/sh
 # Rebuild models/synth/ from nothing but this repository: synth → build → train, fixed seeds.
 #
-#   sh models/synth/make.sh [WORK_DIR]        (default runs/models-synth; ~70 min on 2 cores)
+#   sh models/synth/make.sh [WORK_DIR]        (default runs/models-synth; ~80 min on 2 cores)
 #
 # Set CORRIDOR to use another binary (default: target/release/corridor, built if missing).
 set -eu
@@ -42,10 +42,25 @@ rm -rf "$WORK/ft160b"
 "$B" train "$WORK/dataset" --out "$WORK/ft160b" --init "$WORK/ft160" --model heatmap --input-size 160 --epochs 2 \
   --batch 16 --lr 0.0001 --hflip --jitter 0.3 --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 \
   --noise 0.01 --seed 17 --quiet
+# v8: 12,000 fresh renders, a quarter of them wide halls (7–14 m wide, 3.5–8 m high: concourses
+# and atriums, which v7 had never seen), the rest as step 1; then v7's weights 4 epochs at the
+# rate of step 5 and 2 at that of step 6.
+"$B" synth --out "$WORK/src8" --count 12000 --seed 34 --size 160x120 --look realistic \
+  --format jpg --jpeg-quality 90 --unreliable-share 0.2 --set wide_hall=0.25 --overwrite
+"$B" build "$WORK/src8" --out "$WORK/dataset8" --seed 34 --synthetic-unreliable-labels --force
+rm -rf "$WORK/ft8a"
+"$B" train "$WORK/dataset8" --out "$WORK/ft8a" --init "$WORK/ft160b" --model heatmap --input-size 160 --epochs 4 \
+  --batch 16 --lr 0.0005 --hflip --jitter 0.3 --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 \
+  --noise 0.01 --seed 46 --quiet
+rm -rf "$WORK/ft8b"
+"$B" train "$WORK/dataset8" --out "$WORK/ft8b" --init "$WORK/ft8a" --model heatmap --input-size 160 --epochs 2 \
+  --batch 16 --lr 0.0001 --hflip --jitter 0.3 --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 \
+  --noise 0.01 --seed 47 --quiet
 # What `corridor predict` and `corridor train --init` read, plus the training record.
-for f in config.json best.bpk best.json log.csv loss.png; do cp "$WORK/ft160b/$f" models/synth/; done
-# v7 answers at 192 px (config.json's predict_input_size; the heatmap CNN is size-free): on
-# held-out 640×480 renders R² 0.823 → 0.847 over 1,840 images, turn direction 97.2 → 97.7 % (README).
+for f in config.json best.bpk best.json log.csv loss.png; do cp "$WORK/ft8b/$f" models/synth/; done
+# It answers at 192 px (config.json's predict_input_size; the heatmap CNN is size-free): v7's
+# weights on held-out 640×480 renders R² 0.823 → 0.847 over 1,840 images, turn direction 97.2 →
+# 97.7 % (README).
 python3 - <<'PY'
 import json
 p = "models/synth/config.json"
