@@ -13,6 +13,14 @@ mkdir -p "$WORK"
 # 12000 realistic corridors at 160×120 (JPEG q90), a fifth of them with the VP out of view.
 "$B" synth --out "$WORK/src" --count 12000 --seed 14 --size 160x120 --look realistic \
   --format jpg --jpeg-quality 90 --unreliable-share 0.2 --overwrite
+# Every training step: the heatmap CNN, batch 16, mirrored copies (ω → −ω) and colour
+# augmentation; each step adds its dataset, run folder, size, epochs, rate and seed.
+train() {
+  data=$1; out=$2; shift 2
+  rm -rf "$WORK/$out"
+  "$B" train "$WORK/$data" --out "$WORK/$out" --model heatmap --batch 16 --hflip --jitter 0.3 \
+    --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 --noise 0.01 --quiet "$@"
+}
 # Label + split + one noise per image; the unreliable frames get their exact ω, saturated at
 # the reliable range (issue 14.4, synth/src/labels.rs).
 "$B" build "$WORK/src" --out "$WORK/dataset" --seed 14 --synthetic-unreliable-labels --force
@@ -20,42 +28,24 @@ mkdir -p "$WORK"
 # vanishing point; v5); mirrored copies (ω → −ω) and colour augmentation (no blur: the previous
 # recipe, the small CNN with --blur 0.8 --noise 0.02, scored lower on held-out renders;
 # models/synth/README.md).
-rm -rf "$WORK/run"
-"$B" train "$WORK/dataset" --out "$WORK/run" --model heatmap --input-size 128 --epochs 10 --batch 16 \
-  --hflip --jitter 0.3 --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 --noise 0.01 \
-  --seed 14 --quiet
+train dataset run --input-size 128 --epochs 10 --seed 14
 # Then a tenth of the learning rate for 4 epochs from those weights (a step schedule, as `train
 # --init` allows): +0.035 val R² where 8 more epochs at the first rate gave less.
-rm -rf "$WORK/ft"
-"$B" train "$WORK/dataset" --out "$WORK/ft" --init "$WORK/run" --model heatmap --input-size 128 --epochs 4 \
-  --batch 16 --lr 0.0005 --hflip --jitter 0.3 --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 \
-  --noise 0.01 --seed 15 --quiet
+train dataset ft --init "$WORK/run" --input-size 128 --epochs 4 --lr 0.0005 --seed 15
 # v7: the same weights fine-tuned at 160 px, the renders' own width (the heatmap CNN is fully
 # convolutional, so `--init` takes another input size): a finer grid to place the VP on and
 # 8×8 JPEG blocks a fifth smaller in the network's eye. Best epoch (lowest val loss) is kept.
-rm -rf "$WORK/ft160"
-"$B" train "$WORK/dataset" --out "$WORK/ft160" --init "$WORK/ft" --model heatmap --input-size 160 --epochs 4 \
-  --batch 16 --lr 0.0005 --hflip --jitter 0.3 --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 \
-  --noise 0.01 --seed 16 --quiet
+train dataset ft160 --init "$WORK/ft" --input-size 160 --epochs 4 --lr 0.0005 --seed 16
 # And a fifth of that rate for 2 epochs (val loss still falling at epoch 2).
-rm -rf "$WORK/ft160b"
-"$B" train "$WORK/dataset" --out "$WORK/ft160b" --init "$WORK/ft160" --model heatmap --input-size 160 --epochs 2 \
-  --batch 16 --lr 0.0001 --hflip --jitter 0.3 --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 \
-  --noise 0.01 --seed 17 --quiet
+train dataset ft160b --init "$WORK/ft160" --input-size 160 --epochs 2 --lr 0.0001 --seed 17
 # v8: 12,000 fresh renders, a quarter of them wide halls (7–14 m wide, 3.5–8 m high: concourses
 # and atriums, which v7 had never seen), the rest as step 1; then v7's weights 4 epochs at the
 # rate of step 5 and 2 at that of step 6.
 "$B" synth --out "$WORK/src8" --count 12000 --seed 34 --size 160x120 --look realistic \
   --format jpg --jpeg-quality 90 --unreliable-share 0.2 --set wide_hall=0.25 --overwrite
 "$B" build "$WORK/src8" --out "$WORK/dataset8" --seed 34 --synthetic-unreliable-labels --force
-rm -rf "$WORK/ft8a"
-"$B" train "$WORK/dataset8" --out "$WORK/ft8a" --init "$WORK/ft160b" --model heatmap --input-size 160 --epochs 4 \
-  --batch 16 --lr 0.0005 --hflip --jitter 0.3 --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 \
-  --noise 0.01 --seed 46 --quiet
-rm -rf "$WORK/ft8b"
-"$B" train "$WORK/dataset8" --out "$WORK/ft8b" --init "$WORK/ft8a" --model heatmap --input-size 160 --epochs 2 \
-  --batch 16 --lr 0.0001 --hflip --jitter 0.3 --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 \
-  --noise 0.01 --seed 47 --quiet
+train dataset8 ft8a --init "$WORK/ft160b" --input-size 160 --epochs 4 --lr 0.0005 --seed 46
+train dataset8 ft8b --init "$WORK/ft8a" --input-size 160 --epochs 2 --lr 0.0001 --seed 47
 # What `corridor predict` and `corridor train --init` read, plus the training record.
 for f in config.json best.bpk best.json log.csv loss.png; do cp "$WORK/ft8b/$f" models/synth/; done
 # It answers at 192 px (config.json's predict_input_size; the heatmap CNN is size-free): v7's
