@@ -367,11 +367,12 @@ fn analyse_at(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
         source: VpSource::Pixel,
         result: Err(NilReason::TooFewSegments.into()),
     };
-    let all = segments::filter_any(&a.detected, w, h, cfg);
     // The uncalibrated frame, searched at most once: for the fallback and the self-calibration.
+    let uncalibrated =
+        |detected: &[[f64; 4]]| manhattan::search_uncalibrated(&segments::filter_any(detected, w, h, cfg), w, h, cfg);
     let mut own: Option<Option<manhattan::Frame>> = None;
     if let Some(k) = &cfg.intrinsics {
-        a.frame = manhattan::search(&all, k, cfg);
+        a.frame = manhattan::search(&segments::filter_any(&a.detected, w, h, cfg), k, cfg);
         if let Some(framed) = from_the_frame(&a, VpSource::Calibrated, w, h, cfg) {
             return framed;
         }
@@ -383,7 +384,7 @@ fn analyse_at(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
         if a.chosen.is_none() {
             // No pixel-domain VP: the Manhattan frame with an estimated focal length may still
             // fix one from fewer lines (its three directions constrain each other).
-            a.frame = own.get_or_insert_with(|| manhattan::search_uncalibrated(&all, w, h, cfg)).clone();
+            a.frame = own.get_or_insert_with(|| uncalibrated(&a.detected)).clone();
             // An estimated focal length makes the frame's orthogonality a weaker constraint
             // than a calibrated one: the corridor's VP still needs lines and support of its
             // own, if less than a pixel-domain candidate (`estimated_min_*`).
@@ -410,7 +411,7 @@ fn analyse_at(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
     if cfg.intrinsics.is_none()
         && cfg.self_calibrate
         && rank(&a.result) < 2
-        && let Some(fr) = own.get_or_insert_with(|| manhattan::search_uncalibrated(&all, w, h, cfg)).clone()
+        && let Some(fr) = own.get_or_insert_with(|| uncalibrated(&a.detected)).clone()
         && fr.focal_implied
         && fr.inliers[fr.vertical].len() >= 2
         && let Some(framed) =
@@ -424,13 +425,16 @@ fn analyse_at(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
 
 /// The answer of the Manhattan frame in `a.frame` (found with the given intrinsics, or with a
 /// focal length the frame's own orthogonal VPs implied): its corridor direction as the chosen
-/// VP, and, where that has no answer, the pixel-domain search's beside it
-/// ([`TvsConfig::calibrated_pixel_fallback`]). `None` when the frame has no corridor direction.
+/// VP, and, where a calibrated frame has no answer, the pixel-domain search's beside it
+/// ([`TvsConfig::calibrated_pixel_fallback`]; a self-calibrated frame is only ever weighed
+/// against this pass's own pixel-domain answer, which that would repeat). `None` when the frame
+/// has no corridor direction.
 fn from_the_frame(a: &Analysis, source: VpSource, w: u32, h: u32, cfg: &TvsConfig) -> Option<Analysis> {
     let c = frame_candidate(a, h, cfg)?;
     let mut f = Analysis { source, candidates: vec![c.clone()], chosen: Some(c), ..a.clone() };
     f.result = features(&f, ImageSize::new(w, h), cfg);
-    if cfg.calibrated_pixel_fallback
+    if source == VpSource::Calibrated
+        && cfg.calibrated_pixel_fallback
         && let Some(p) = pixel_beside_the_frame(&f, w, h, cfg)
     {
         return Some(p);
