@@ -70,8 +70,11 @@ fn angle_deg(k: &Intrinsics, found: Pixel, truth: Pixel) -> f64 {
 /// old one), None = NIL.
 type Outcome = (bool, Option<f64>, Option<f64>);
 
-/// The reliable images each setting answers, the new answers' errors, and the answers lost.
+/// The reliable images each setting answers, the new answers' errors, the answers lost, and how
+/// many images were reliable and unreliable.
 struct Compared {
+    reliable: usize,
+    unreliable: usize,
     now: usize,
     before: usize,
     gained: Vec<f64>,
@@ -81,6 +84,8 @@ struct Compared {
 fn compare(per_image: &[Outcome]) -> Compared {
     let answered = |pick: fn(&Outcome) -> Option<f64>| per_image.iter().filter(|o| o.0).filter_map(pick).count();
     Compared {
+        reliable: per_image.iter().filter(|o| o.0).count(),
+        unreliable: per_image.iter().filter(|o| !o.0).count(),
         now: answered(|o| o.1),
         before: answered(|o| o.2),
         gained: per_image.iter().filter(|o| o.0 && o.2.is_none()).filter_map(|o| o.1).collect(),
@@ -223,13 +228,11 @@ fn uncalibrated_tvs_answers_more_realistic_renders_than_the_old_fallback_gate() 
             (reliable, err(&now), err(&before))
         })
         .collect();
-    let Compared { now: n_now, before: n_before, gained, lost } = compare(&per_image);
+    let Compared { reliable, unreliable, now: n_now, before: n_before, gained, lost } = compare(&per_image);
     let nil_now = per_image.iter().filter(|o| !o.0 && o.1.is_none()).count();
     let nil_before = per_image.iter().filter(|o| !o.0 && o.2.is_none()).count();
     let summary = format!(
-        "answered {n_now} (previous gate {n_before}) of {}; new answers' VP errors {gained:.1?} px; lost {lost}; unreliable NIL {nil_now} (previous {nil_before}) of {}",
-        per_image.iter().filter(|o| o.0).count(),
-        per_image.iter().filter(|o| !o.0).count()
+        "answered {n_now} (previous gate {n_before}) of {reliable}; new answers' VP errors {gained:.1?} px; lost {lost}; unreliable NIL {nil_now} (previous {nil_before}) of {unreliable}",
     );
     eprintln!("uncalibrated TVS on realistic renders (seed 77, 640x480): {summary}");
     assert!(n_now > n_before && lost == 0, "{summary}");
@@ -262,12 +265,10 @@ fn calibrated_tvs_takes_the_pixel_answer_where_the_frame_has_none() {
             (reliable, err(true), err(false))
         })
         .collect();
-    let Compared { now: n_with, before: n_without, gained, lost } = compare(&per_image);
+    let Compared { reliable, unreliable, now: n_with, before: n_without, gained, lost } = compare(&per_image);
     let unreliable_answered = per_image.iter().filter(|o| !o.0 && (o.1.is_some() || o.2.is_some())).count();
     let summary = format!(
-        "answered {n_with} (without the fallback {n_without}) of {}; new answers' errors {gained:.2?}°; lost {lost}; unreliable answered {unreliable_answered} of {}",
-        per_image.iter().filter(|o| o.0).count(),
-        per_image.iter().filter(|o| !o.0).count()
+        "answered {n_with} (without the fallback {n_without}) of {reliable}; new answers' errors {gained:.2?}°; lost {lost}; unreliable answered {unreliable_answered} of {unreliable}",
     );
     eprintln!("calibrated TVS, pixel fallback, realistic renders (seed 77, 640x480): {summary}");
     assert!(n_with > n_without && lost == 0, "{summary}");
@@ -300,13 +301,11 @@ fn uncalibrated_tvs_calibrates_itself_from_two_orthogonal_vps() {
         })
         .collect();
     let outcomes: Vec<Outcome> = per_image.iter().map(|o| o.0).collect();
-    let Compared { now, before, gained, lost } = compare(&outcomes);
+    let Compared { reliable, unreliable, now, before, gained, lost } = compare(&outcomes);
     let focal: Vec<f64> = per_image.iter().filter(|o| o.0.0).filter_map(|o| o.1).collect();
     let unreliable_gained = outcomes.iter().filter(|o| !o.0 && o.1.is_some() && o.2.is_none()).count();
     let summary = format!(
-        "answered {now} (without self-calibration {before}) of {}; new answers' errors {gained:.2?}°, their focal length ÷ the true one {focal:.3?}; lost {lost}; unreliable newly answered {unreliable_gained} of {}",
-        outcomes.iter().filter(|o| o.0).count(),
-        outcomes.iter().filter(|o| !o.0).count()
+        "answered {now} (without self-calibration {before}) of {reliable}; new answers' errors {gained:.2?}°, their focal length ÷ the true one {focal:.3?}; lost {lost}; unreliable newly answered {unreliable_gained} of {unreliable}",
     );
     eprintln!("uncalibrated TVS, self-calibration, realistic renders (seed {SEED}, 640x480): {summary}");
     assert!(now > before && lost == 0, "{summary}");
