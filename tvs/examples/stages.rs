@@ -34,7 +34,7 @@ fn main() -> anyhow::Result<()> {
                 cx: f64::from(w) / 2.0,
                 cy: f64::from(h) / 2.0,
             };
-            let _ = manhattan::search(&all, &k, &cfg);
+            let _ = manhattan::search(&all, &k, corridor_core::camera::ImageSize::new(w, h), &cfg);
             t[2] += s.elapsed().as_secs_f64();
             let s = Instant::now();
             let _ = corridor_tvs::tvs(img, &cfg);

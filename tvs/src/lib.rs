@@ -91,6 +91,15 @@ pub struct TvsConfig {
     pub manhattan_keep: usize,
     /// The corridor's axis needs this much supporting length (fraction of the image diagonal).
     pub manhattan_min_support_frac: f64,
+    /// The horizontal direction nearest the optical axis is the corridor's even without lines of
+    /// its own when its VP is inside the image and within this many degrees of the optical axis
+    /// (`manhattan::search`, step 5; 0 turns it off). Calibrated AUC@10 on 640×480 renders:
+    /// realistic 0.920 → 0.925 and 0.948 → 0.960, eye height at 51° 0.904 → 0.908, wide halls
+    /// 0.861 → 0.870, clutter 0.881 → 0.887, synth and wide unchanged; uncalibrated eye height
+    /// 0.891 → 0.895 (a self-calibrated frame), the rest unchanged; no unreliable image newly
+    /// answered. The same figures from 20° to 30°; at 35° and 45° unreliable renders yawed
+    /// 55–58° at a 70° field of view got their lateral VP, inside the frame, as the corridor's.
+    pub manhattan_implied_axis_deg: f64,
     /// Focal lengths (× image width) the uncalibrated Manhattan search tries.
     pub focal_grid: Vec<f64>,
     /// Without calibration, the Manhattan fallback's corridor VP needs this much supporting
@@ -151,6 +160,7 @@ impl Default for TvsConfig {
             manhattan_sphere_deg: 1.5,
             manhattan_keep: 6,
             manhattan_min_support_frac: 0.15,
+            manhattan_implied_axis_deg: 30.0,
             focal_grid: vec![0.6, 0.8, 1.05, 1.4],
             estimated_min_support_frac: 0.3,
             estimated_min_lines: 2,
@@ -372,7 +382,7 @@ fn analyse_at(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
         |detected: &[[f64; 4]]| manhattan::search_uncalibrated(&segments::filter_any(detected, w, h, cfg), w, h, cfg);
     let mut own: Option<Option<manhattan::Frame>> = None;
     if let Some(k) = &cfg.intrinsics {
-        a.frame = manhattan::search(&segments::filter_any(&a.detected, w, h, cfg), k, cfg);
+        a.frame = manhattan::search(&segments::filter_any(&a.detected, w, h, cfg), k, ImageSize::new(w, h), cfg);
         if let Some(framed) = from_the_frame(&a, VpSource::Calibrated, w, h, cfg) {
             return framed;
         }

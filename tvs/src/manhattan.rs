@@ -21,7 +21,9 @@
 //!    Σ_k Σ_{i∈k} len_i (n_i · R e_k)², the three directions kept exactly orthogonal.
 //! 5. **The corridor's axis** is the horizontal direction (not the vertical one) nearest the
 //!    optical axis, provided it has the support of at least two distinct lines; otherwise the
-//!    other horizontal one.
+//!    other horizontal one — except where the nearest one's VP lies inside the image within
+//!    `manhattan_implied_axis_deg` of the optical axis: then the other two directions fix it
+//!    (orthogonality), and the other horizontal one, 60° or more away, is the lateral direction.
 //!
 //! Without intrinsics, [`focal_from_orthogonal`] recovers the focal length from two finite,
 //! orthogonal VPs (principal point at the centre, square pixels: (v₁ − c)·(v₂ − c) = −f²), and
@@ -31,7 +33,7 @@
 use super::TvsConfig;
 use super::segments::Seg;
 use super::vp::{distinct_lines, to_pixel, weight};
-use corridor_core::camera::{Intrinsics, Pixel};
+use corridor_core::camera::{ImageSize, Intrinsics, Pixel};
 use corridor_core::geometry::vp_from_segments;
 
 type V3 = [f64; 3];
@@ -218,7 +220,7 @@ fn refine(p: &Prepared, k: &Intrinsics, mut dirs: [V3; 3], sin_max: f64) -> [V3;
 const BINS: usize = 90;
 
 /// The Manhattan frame of `segs` (all orientations, longest first) for intrinsics `k`.
-pub fn search(segs: &[Seg], k: &Intrinsics, cfg: &TvsConfig) -> Option<Frame> {
+pub fn search(segs: &[Seg], k: &Intrinsics, size: ImageSize, cfg: &TvsConfig) -> Option<Frame> {
     if segs.len() < 3 {
         return None;
     }
@@ -311,10 +313,23 @@ pub fn search(segs: &[Seg], k: &Intrinsics, cfg: &TvsConfig) -> Option<Frame> {
     // Nearest the optical axis first. (Preferring the better-supported horizontal direction
     // instead loses 7–11 % of AUC@10 on synth corridors: their floor and ceiling tiles give
     // the lateral direction more lines than the corridor's own edges.)
-    let corridor = horiz
-        .iter()
-        .copied()
-        .find(|&i| distinct_lines(segs, &inliers[i], to_image(k, dirs[i])) >= 2 && support[i] >= min_support);
+    let supported =
+        |i: usize| distinct_lines(segs, &inliers[i], to_image(k, dirs[i])) >= 2 && support[i] >= min_support;
+    // Without lines of its own, the nearest one is still the corridor's where its VP is in view
+    // and near the optical axis: the vertical and lateral directions fix it, and falling back to
+    // the lateral one (60° or more away, its VP far outside the frame) could only answer "VP
+    // outside the frame" for an image whose VP is in it — on 640×480 realistic renders most of
+    // the calibrated mode's such NILs were corridors yawed 7–23° with soft or occluded edges.
+    // The cap keeps the lateral direction of a corridor yawed up to 60° (synth's unreliable
+    // range), which lies 30° or more from the axis, from ever being taken this way.
+    let implied = |i: usize| {
+        dirs[i][2] >= cfg.manhattan_implied_axis_deg.to_radians().cos()
+            && to_pixel(to_image(k, dirs[i])).is_some_and(|p| size.contains(p))
+    };
+    let corridor = match horiz.first() {
+        Some(&near) if !supported(near) && implied(near) => Some(near),
+        _ => horiz.iter().copied().find(|&i| supported(i)),
+    };
     Some(Frame { dirs, inliers, support, vertical, corridor, score, k: *k, focal_implied: false })
 }
 
@@ -333,9 +348,10 @@ pub fn search_uncalibrated(segs: &[Seg], width: u32, height: u32, cfg: &TvsConfi
     let (w, h) = (f64::from(width), f64::from(height));
     let c = Pixel::new(w / 2.0, h / 2.0);
     let k_of = |f: f64| Intrinsics { fx: f, fy: f, cx: c.u, cy: c.v };
+    let size = ImageSize::new(width, height);
     let mut best: Option<Frame> = None;
     for &g in &cfg.focal_grid {
-        if let Some(fr) = search(segs, &k_of(g * w), cfg)
+        if let Some(fr) = search(segs, &k_of(g * w), size, cfg)
             && best.as_ref().is_none_or(|b| fr.score > b.score)
         {
             best = Some(fr);
@@ -361,7 +377,7 @@ pub fn search_uncalibrated(segs: &[Seg], width: u32, height: u32, cfg: &TvsConfi
                 if let Some(f) = focal_from_orthogonal(finite[a], finite[b], c)
                     && (0.3 * w..=3.0 * w).contains(&f)
                     && (f - out.k.fx).abs() > 1e-3 * w
-                    && let Some(again) = search(segs, &k_of(f), cfg)
+                    && let Some(again) = search(segs, &k_of(f), size, cfg)
                     && again.score >= out.score
                     && next.as_ref().is_none_or(|n| again.score > n.score)
                 {
@@ -424,7 +440,7 @@ mod tests {
         let k = Intrinsics { fx: 500.0, fy: 500.0, cx: 321.0, cy: 238.0 };
         for (yaw, pitch) in [(0.1, 0.05), (-0.3, 0.12), (0.45, -0.04)] {
             let (segs, truth) = corridor(&k, yaw, pitch);
-            let fr = search(&segs, &k, &TvsConfig::default()).expect("a frame");
+            let fr = search(&segs, &k, ImageSize::new(640, 480), &TvsConfig::default()).expect("a frame");
             // Every true direction is one of the found ones, to 0.01°.
             for t in truth {
                 let best = fr.dirs.iter().map(|d| dot(*d, t).abs()).fold(0.0, f64::max);
@@ -453,9 +469,43 @@ mod tests {
         let mut keep: Vec<Seg> =
             segs.iter().enumerate().filter(|(i, _)| !on_axis[2..].contains(i)).map(|x| *x.1).collect();
         keep.sort_by(|a, b| b.len.total_cmp(&a.len));
-        let fr = search(&keep, &k, &TvsConfig::default()).expect("a frame");
+        let fr = search(&keep, &k, ImageSize::new(640, 480), &TvsConfig::default()).expect("a frame");
         let vp = fr.corridor_vp().expect("corridor VP");
         assert!((vp.u - vp_true.u).hypot(vp.v - vp_true.v) < 0.05, "{vp:?} vs {vp_true:?}");
+    }
+
+    #[test]
+    fn a_corridor_without_lines_of_its_own_near_the_axis_is_still_the_corridor() {
+        // One floor–wall edge left on the corridor's axis: too few lines for it to qualify, so
+        // the old rule fell back to the lateral direction (VP far outside the frame). Yawed 17°
+        // its VP is in view and 17° off the optical axis: the verticals and laterals fix it.
+        let k = Intrinsics { fx: 450.0, fy: 450.0, cx: 320.0, cy: 240.0 };
+        let size = ImageSize::new(640, 480);
+        let one_edge = |yaw: f64| {
+            let (segs, truth) = corridor(&k, yaw, 0.05);
+            let vp = to_pixel(to_image(&k, truth[2])).unwrap();
+            let sin = TvsConfig::default().inlier_deg.to_radians().sin();
+            let on_axis: Vec<usize> =
+                (0..segs.len()).filter(|&i| weight(&segs[i], [vp.u, vp.v, 1.0], sin) > 0.0).collect();
+            assert_eq!(on_axis.len(), 4, "yaw {yaw}");
+            let keep: Vec<Seg> =
+                segs.iter().enumerate().filter(|(i, _)| !on_axis[1..].contains(i)).map(|x| *x.1).collect();
+            (keep, truth, vp)
+        };
+        let (keep, truth, vp_true) = one_edge(0.3);
+        let fr = search(&keep, &k, size, &TvsConfig::default()).expect("a frame");
+        let vp = fr.corridor_vp().expect("corridor VP");
+        assert!((vp.u - vp_true.u).hypot(vp.v - vp_true.v) < 0.05, "{vp:?} vs {vp_true:?}");
+        let old = TvsConfig { manhattan_implied_axis_deg: 0.0, ..TvsConfig::default() };
+        let fr = search(&keep, &k, size, &old).expect("a frame");
+        let c = fr.corridor.expect("the lateral direction");
+        assert!(dot(fr.dirs[c], truth[0]).abs() > 0.9999, "old rule: not the lateral one");
+        // Yawed 40°, past the 30° cap: the lateral direction (50° off the other way) might be
+        // the corridor's as well, and lines decide, as before.
+        let (keep, truth, _) = one_edge(0.7);
+        let fr = search(&keep, &k, size, &TvsConfig::default()).expect("a frame");
+        let c = fr.corridor.expect("the lateral direction");
+        assert!(dot(fr.dirs[c], truth[0]).abs() > 0.9999, "yaw 40°: not the lateral one");
     }
 
     #[test]
