@@ -61,6 +61,14 @@ pub struct Domain {
     pub wide_hall: f64,
     pub wide_hall_width_m: [f64; 2],
     pub wide_hall_height_m: [f64; 2],
+    /// Chance of a street between buildings instead: no ceiling, the sky above and daylight
+    /// from it (brighter on the ground than on the facades), the walls building fronts of this
+    /// height, m, the street this wide, m. The held-out photos of issue 15 are urban as well as
+    /// indoor; with `--set windows=1` the facades carry rows of windows. 0 by default (a seed
+    /// draws what it drew before).
+    pub open_sky: f64,
+    pub open_sky_width_m: [f64; 2],
+    pub open_sky_height_m: [f64; 2],
     /// Polished floor mirroring walls and lights, and its grazing reflectance.
     pub glossy_floor: f64,
     pub gloss: [f64; 2],
@@ -128,6 +136,9 @@ impl Default for Domain {
             wide_hall: 0.0,
             wide_hall_width_m: [7.0, 14.0],
             wide_hall_height_m: [3.5, 8.0],
+            open_sky: 0.0,
+            open_sky_width_m: [8.0, 20.0],
+            open_sky_height_m: [8.0, 25.0],
             glossy_floor: 0.55,
             gloss: [0.25, 0.9],
             glass_wall: 0.15,
@@ -202,6 +213,7 @@ impl Domain {
         let chances = [
             ("end_near", self.end_near),
             ("wide_hall", self.wide_hall),
+            ("open_sky", self.open_sky),
             ("glossy_floor", self.glossy_floor),
             ("glass_wall", self.glass_wall),
             ("windows", self.windows),
@@ -239,6 +251,8 @@ impl Domain {
             ("end_ahead_m", self.end_ahead_m, 2.0, 1000.0),
             ("wide_hall_width_m", self.wide_hall_width_m, 1.0, 60.0),
             ("wide_hall_height_m", self.wide_hall_height_m, 2.0, 30.0),
+            ("open_sky_width_m", self.open_sky_width_m, 1.0, 60.0),
+            ("open_sky_height_m", self.open_sky_height_m, 2.0, 100.0),
             ("gloss", self.gloss, 0.0, 1.0),
             ("outside_brightness", self.outside_brightness, 0.0, 100.0),
             ("light_kelvin", self.light_kelvin, 1500.0, 12000.0),

@@ -318,8 +318,10 @@ pub struct RealLook {
     pub start_wall: Rgb,
     pub outside: Outside,
     pub props: Props,
-    /// Coloured ambient light.
+    /// Coloured ambient light (daylight from the sky under `open_sky`).
     pub ambient: Rgb,
+    /// No ceiling: the sky above a street (`Domain::open_sky`).
+    pub open_sky: bool,
     pub cam: Camera,
     pub seed: u64,
 }
@@ -372,6 +374,7 @@ impl RealLook {
             outside: Outside { sky: [1.0; 3], horizon: [1.0; 3], ground: [0.5; 3], brightness: 1.0, seed: 0 },
             props: Props::default(),
             ambient: [1.0; 3],
+            open_sky: false,
             cam: Camera {
                 lens,
                 exposure_ev: 0.0,

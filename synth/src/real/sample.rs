@@ -159,6 +159,11 @@ pub fn sample(rng: &mut ChaCha8Rng, size: ImageSize, reliable: bool, r: &SynthRa
         width_m = uniform(rng, dom.wide_hall_width_m);
         height_m = uniform(rng, dom.wide_hall_height_m);
     }
+    let open_sky = dom.open_sky > 0.0 && rng.random_bool(dom.open_sky);
+    if open_sky {
+        width_m = uniform(rng, dom.open_sky_width_m);
+        height_m = uniform(rng, dom.open_sky_height_m);
+    }
     let mut length_m = uniform(rng, dom.length_m);
     let half_free = (width_m / 2.0 - WALL_CLEARANCE_M).max(0.0);
     let mut pose = Pose {
@@ -170,12 +175,13 @@ pub fn sample(rng: &mut ChaCha8Rng, size: ImageSize, reliable: bool, r: &SynthRa
         roll_rad: uniform(rng, r.roll_deg).to_radians(),
         hfov_rad: uniform(rng, r.hfov_deg).to_radians(),
     };
-    if rng.random_bool(dom.end_near) {
+    // (A street does not end in a wall a few metres ahead; the draw is kept for the stream.)
+    if rng.random_bool(dom.end_near) && !open_sky {
         length_m = pose.z_m + uniform(rng, dom.end_ahead_m);
     }
     let lens = if rng.random_bool(dom.distortion) { Lens { k: uniform(rng, dom.distortion_k) } } else { Lens::PINHOLE };
     choose_yaw(rng, &mut pose, size, reliable, lens);
-    let real = sample_look(rng, size, width_m, height_m, length_m, &pose, lens, dom);
+    let real = sample_look(rng, size, width_m, height_m, length_m, &pose, lens, dom, open_sky);
     (Scene { width_m, height_m, length_m, look: Look::realistic(real), occluders: vec![] }, pose)
 }
 
@@ -204,6 +210,7 @@ fn sample_look(
     pose: &Pose,
     lens: Lens,
     dom: &Domain,
+    open_sky: bool,
 ) -> RealLook {
     let fam = dom.family;
     let hw = width_m / 2.0;
@@ -256,7 +263,8 @@ fn sample_look(
     let k_alt = if mixed { uniform(rng, dom.light_kelvin) } else { k_main };
     let shape_kind = weighted(rng, fam, &[1.0 - dom.strip_lights - dom.spot_lights, dom.strip_lights, dom.spot_lights]);
     // Ceiling kinds: tiles 0, plain 1, exposed 2 (family a: tiles and exposed, b: plain).
-    let exposed = fam.allows(2) && rng.random_bool(dom.exposed_ceiling);
+    // (Drawn under the open sky too, so the rest of the stream stays the same.)
+    let exposed = fam.allows(2) && rng.random_bool(dom.exposed_ceiling) && !open_sky;
     let (shape, spacing_m) = match shape_kind {
         0 => (
             LightShape::Panel {
@@ -293,7 +301,7 @@ fn sample_look(
         rows,
         z0,
         spacing_m,
-        count: ((length_m - z0 - 0.3) / spacing_m).floor().max(0.0) as u32 + 1,
+        count: if open_sky { 0 } else { ((length_m - z0 - 0.3) / spacing_m).floor().max(0.0) as u32 + 1 },
         emit: scale(kelvin_rgb(k_main), emit_level),
         emit_alt: scale(kelvin_rgb(k_alt), emit_level * rng.random_range(0.7..=1.2)),
         mixed: if mixed { rng.random_range(0.2..=0.6) } else { 0.0 },
@@ -549,7 +557,11 @@ fn sample_look(
     let light_colour = scale(lights.emit, 1.0 / lum(lights.emit).max(1e-3));
     let day = walls[0].glass_share.max(walls[1].glass_share);
     let ambient_level = rng.random_range(0.25..=0.55f32);
-    let ambient = scale(lerp(light_colour, [0.9, 0.95, 1.05], day), ambient_level);
+    let mut ambient = scale(lerp(light_colour, [0.9, 0.95, 1.05], day), ambient_level);
+    if open_sky {
+        // Daylight from the sky: the facades a little darker than the sky itself.
+        ambient = scale([0.9, 0.95, 1.05], outside.brightness * 2.0 * ambient_level);
+    }
 
     // Camera. Auto white balance undoes most of the main lights' colour (a share `awb`), then
     // the white-balance error of the domain.
@@ -585,6 +597,7 @@ fn sample_look(
         outside,
         props,
         ambient,
+        open_sky,
         cam,
         seed,
     }

@@ -92,7 +92,8 @@ pub fn trace(c: &Ctx, o: V3, d: V3) -> Hit {
     if d.y < 0.0 {
         consider(-o.y / d.y, Kind::Floor, V3::new(0.0, 1.0, 0.0));
     } else if d.y > 0.0 {
-        consider((s.height_m - o.y) / d.y, Kind::Ceiling, V3::new(0.0, -1.0, 0.0));
+        let top = if c.r.open_sky { Kind::Outside } else { Kind::Ceiling };
+        consider((s.height_m - o.y) / d.y, top, V3::new(0.0, -1.0, 0.0));
     }
     if d.x < 0.0 {
         consider((-hw - o.x) / d.x, Kind::Wall(0), V3::new(1.0, 0.0, 0.0));
@@ -179,6 +180,10 @@ fn trace_side(c: &Ctx, o: V3, d: V3, t_w: f64, wall: usize, feat: usize, sd: &Si
     }
     if best.kind == Kind::Nothing {
         best = Hit { t: t_w, kind: Kind::Wall(wall), n: V3::new(-sg, 0.0, 0.0) };
+    }
+    // A side street has the sky above it too.
+    if c.r.open_sky && best.kind == (Kind::Side { wall, feat, part: SidePart::Ceiling }) {
+        best.kind = Kind::Outside;
     }
     best
 }
@@ -586,7 +591,12 @@ pub fn shade(c: &Ctx, o: V3, d: V3, fp0: f64, fp_per_m: f64, bounce: bool) -> (R
         }
         Kind::Outside | Kind::Nothing => [0.0; 3],
     };
-    let light = add3(r.ambient, irradiance(c, p, n));
+    let light = if r.open_sky {
+        // Sky light: the full dome on the ground, about half of it on a facade.
+        scale(r.ambient, 0.55 + 0.45 * n.y.max(0.0) as f32)
+    } else {
+        add3(r.ambient, irradiance(c, p, n))
+    };
     let mut col = scale(mul3(albedo, light), ao);
     if let Some(e) = emission {
         col = add3(col, e);
