@@ -62,10 +62,10 @@ pub struct Domain {
     pub wide_hall_width_m: [f64; 2],
     pub wide_hall_height_m: [f64; 2],
     /// Chance of a street between buildings instead: no ceiling, the sky above and daylight
-    /// from it (brighter on the ground than on the facades), the walls building fronts of this
-    /// height, m, the street this wide, m. The held-out photos of issue 15 are urban as well as
-    /// indoor; with `--set windows=1` the facades carry rows of windows. 0 by default (a seed
-    /// draws what it drew before).
+    /// from it (brighter on the ground than on the facades), the walls building fronts with a
+    /// window per bay and storey (`Street`), the street this wide, m, the fronts this high, m.
+    /// The held-out photos of issue 15 are urban as well as indoor, and TVS had been measured
+    /// on corridors and halls only. 0 by default (a seed draws what it drew before).
     pub open_sky: f64,
     pub open_sky_width_m: [f64; 2],
     pub open_sky_height_m: [f64; 2],

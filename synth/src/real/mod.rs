@@ -305,6 +305,23 @@ pub struct Camera {
     pub noise_seed: u64,
 }
 
+/// A street's building fronts: above a ground storey, a grid of windows, a row per storey
+/// and one per bay. Painted on the wall plane, so every window edge along the street runs
+/// exactly to the street's VP (the facade lines a photo of a street is full of).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Street {
+    pub ground_m: f64,
+    pub storey_m: f64,
+    pub bay_m: f64,
+    /// Window width and height, shares of the bay and of the storey.
+    pub window_w: f64,
+    pub window_h: f64,
+    /// The glass (dark, some of the sky in it) and the window frames.
+    pub glass: Rgb,
+    pub frame: Rgb,
+    pub seed: u64,
+}
+
 /// Everything about a realistic corridor beyond its box.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RealLook {
@@ -318,10 +335,10 @@ pub struct RealLook {
     pub start_wall: Rgb,
     pub outside: Outside,
     pub props: Props,
-    /// Coloured ambient light (daylight from the sky under `open_sky`).
+    /// Coloured ambient light (daylight from the sky in a street).
     pub ambient: Rgb,
-    /// No ceiling: the sky above a street (`Domain::open_sky`).
-    pub open_sky: bool,
+    /// A street (`Domain::open_sky`): no ceiling, the sky above, building fronts for walls.
+    pub street: Option<Street>,
     pub cam: Camera,
     pub seed: u64,
 }
@@ -374,7 +391,7 @@ impl RealLook {
             outside: Outside { sky: [1.0; 3], horizon: [1.0; 3], ground: [0.5; 3], brightness: 1.0, seed: 0 },
             props: Props::default(),
             ambient: [1.0; 3],
-            open_sky: false,
+            street: None,
             cam: Camera {
                 lens,
                 exposure_ev: 0.0,

@@ -597,7 +597,16 @@ fn sample_look(
         outside,
         props,
         ambient,
-        open_sky,
+        street: open_sky.then(|| Street {
+            ground_m: rng.random_range(3.0..=5.0),
+            storey_m: rng.random_range(2.9..=3.8),
+            bay_m: rng.random_range(1.4..=4.0),
+            window_w: rng.random_range(0.35..=0.8),
+            window_h: rng.random_range(0.35..=0.7),
+            glass: near(rng, &[[0.08, 0.1, 0.13], [0.18, 0.21, 0.26], [0.32, 0.37, 0.44]]),
+            frame: near(rng, &[[0.15, 0.15, 0.16], [0.8, 0.8, 0.78], [0.45, 0.42, 0.38]]),
+            seed: rng.random(),
+        }),
         cam,
         seed,
     }

@@ -92,7 +92,7 @@ pub fn trace(c: &Ctx, o: V3, d: V3) -> Hit {
     if d.y < 0.0 {
         consider(-o.y / d.y, Kind::Floor, V3::new(0.0, 1.0, 0.0));
     } else if d.y > 0.0 {
-        let top = if c.r.open_sky { Kind::Outside } else { Kind::Ceiling };
+        let top = if c.r.street.is_some() { Kind::Outside } else { Kind::Ceiling };
         consider((s.height_m - o.y) / d.y, top, V3::new(0.0, -1.0, 0.0));
     }
     if d.x < 0.0 {
@@ -182,7 +182,7 @@ fn trace_side(c: &Ctx, o: V3, d: V3, t_w: f64, wall: usize, feat: usize, sd: &Si
         best = Hit { t: t_w, kind: Kind::Wall(wall), n: V3::new(-sg, 0.0, 0.0) };
     }
     // A side street has the sky above it too.
-    if c.r.open_sky && best.kind == (Kind::Side { wall, feat, part: SidePart::Ceiling }) {
+    if c.r.street.is_some() && best.kind == (Kind::Side { wall, feat, part: SidePart::Ceiling }) {
         best.kind = Kind::Outside;
     }
     best
@@ -426,7 +426,29 @@ fn wall_albedo(c: &Ctx, side: usize, z: f64, y: f64, fp: f64) -> Rgb {
             _ => {}
         }
     }
-    wall_surface(w, z, y, fp, seed)
+    let base = wall_surface(w, z, y, fp, seed);
+    match &c.r.street {
+        Some(st) if y > st.ground_m => facade(st, side, z, y - st.ground_m, base, fp),
+        _ => base,
+    }
+}
+
+/// A street's building front above its ground storey (`Street`): window `(i, j)` of bay i and
+/// storey j, a frame around its glass; some windows lit or blinded (a lighter pane).
+pub(super) fn facade(st: &Street, side: usize, z: f64, h: f64, wall: Rgb, fp: f64) -> Rgb {
+    let soft = fp.max(1e-4);
+    let (i, j) = ((z / st.bay_m).floor(), (h / st.storey_m).floor());
+    let (u, v) = (z - i * st.bay_m, h - j * st.storey_m);
+    let (ww, wh) = (st.window_w * st.bay_m, st.window_h * st.storey_m);
+    let (u0, v0) = ((st.bay_m - ww) / 2.0, (st.storey_m - wh) / 2.0);
+    let outer = (u - u0).min(u0 + ww - u).min(v - v0).min(v0 + wh - v);
+    let mut pane = st.glass;
+    let x = hash01(st.seed ^ side as u64, i as i64, j as i64);
+    if x < 0.15 {
+        pane = lerp(pane, [0.75, 0.72, 0.62], 0.6);
+    }
+    let window = lerp(st.frame, pane, ramp(outer - 0.06, soft));
+    lerp(wall, window, ramp(outer, soft))
 }
 
 fn ceiling_albedo(c: &Ctx, x: f64, z: f64, fp: f64) -> Rgb {
@@ -591,7 +613,7 @@ pub fn shade(c: &Ctx, o: V3, d: V3, fp0: f64, fp_per_m: f64, bounce: bool) -> (R
         }
         Kind::Outside | Kind::Nothing => [0.0; 3],
     };
-    let light = if r.open_sky {
+    let light = if r.street.is_some() {
         // Sky light: the full dome on the ground, about half of it on a facade.
         scale(r.ambient, 0.55 + 0.45 * n.y.max(0.0) as f32)
     } else {

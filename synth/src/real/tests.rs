@@ -253,7 +253,7 @@ fn open_sky_streets_have_the_sky_above_and_leave_the_default_stream_alone() {
         assert!((8.0..=20.0).contains(&scene.width_m) && (8.0..=25.0).contains(&scene.height_m), "{i}");
         assert_eq!(truth(&scene, &p, size).unwrap().reliable, reliable, "{i}");
         let r = scene.look.realistic.as_ref().unwrap();
-        assert!(r.open_sky && r.lights.count == 0, "{i}");
+        assert!(r.street.is_some() && r.lights.count == 0, "{i}");
         assert!(!matches!(r.ceiling.pattern, CeilingPattern::Exposed { .. }), "{i}");
         let hit = trace(&Ctx::new(&scene, r), V3::new(p.x_m, p.height_m, p.z_m), up);
         assert!(hit.kind == Kind::Outside, "{i}: {:?}", hit.kind);
@@ -265,8 +265,39 @@ fn open_sky_streets_have_the_sky_above_and_leave_the_default_stream_alone() {
         assert_eq!(a, b, "seed {seed}");
         assert_eq!((pa.x_m, pa.yaw_rad), (pb.x_m, pb.yaw_rad));
         let r = a.look.realistic.as_ref().unwrap();
-        assert!(!r.open_sky);
+        assert!(r.street.is_none());
         let hit = trace(&Ctx::new(&a, r), V3::new(pa.x_m, pa.height_m, pa.z_m), up);
         assert!(matches!(hit.kind, Kind::Ceiling | Kind::Prop(_)), "seed {seed}: {:?}", hit.kind);
+    }
+}
+
+/// A street's building front: bays of 2 m and storeys of 3 m with windows half of each put a
+/// window's glass over z ∈ [0.5, 1.5] (+ 2 m per bay) and h ∈ [0.75, 2.25] (+ 3 m per storey)
+/// above the ground storey, its 6 cm frame just inside that edge, the wall colour outside.
+#[test]
+fn a_facade_is_a_grid_of_framed_windows_on_the_wall_plane() {
+    let st = Street {
+        ground_m: 4.0,
+        storey_m: 3.0,
+        bay_m: 2.0,
+        window_w: 0.5,
+        window_h: 0.5,
+        glass: [0.1, 0.1, 0.1],
+        frame: [0.9, 0.0, 0.0],
+        seed: 1,
+    };
+    let wall = [0.5, 0.5, 0.5];
+    let fp = 1e-4;
+    let lit = crate::texture::lerp(st.glass, [0.75, 0.72, 0.62], 0.6);
+    let same = |a: Rgb, b: Rgb| a.iter().zip(b).all(|(x, y)| (x - y).abs() < 1e-6);
+    let glass_or_lit = |c: Rgb| same(c, st.glass) || same(c, lit);
+    for (bay, storey) in [(0.0, 0.0), (3.0, 2.0), (7.0, 5.0)] {
+        let (z, h) = (bay * 2.0, storey * 3.0);
+        assert!(glass_or_lit(shade::facade(&st, 0, z + 1.0, h + 1.5, wall, fp)), "bay {bay} storey {storey}");
+        assert_eq!(shade::facade(&st, 0, z + 0.3, h + 1.5, wall, fp), wall);
+        assert_eq!(shade::facade(&st, 0, z + 1.0, h + 0.5, wall, fp), wall);
+        assert_eq!(shade::facade(&st, 0, z + 1.0, h + 2.5, wall, fp), wall);
+        assert!(same(shade::facade(&st, 0, z + 0.53, h + 1.5, wall, fp), st.frame));
+        assert!(same(shade::facade(&st, 0, z + 1.0, h + 2.22, wall, fp), st.frame));
     }
 }
