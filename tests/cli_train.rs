@@ -229,13 +229,24 @@ fn the_bundled_model_steers_mirrors_and_fine_tunes() {
         let again = corridor().arg("predict").arg(&model).args(&args).arg("--json").args(extra).output().unwrap();
         assert_eq!(String::from_utf8_lossy(&again.stdout), String::from_utf8_lossy(&out.stdout), "{extra:?}");
     }
-    // It answers at its config.json's predict_input_size (192 px), not its training 160 px:
-    // `--input-size 192` is the same answer, `--input-size 160` another, 100 px a refusal.
+    // It answers at its config.json's predict_input_size (the mean at 160, 192 and 224 px), not
+    // at its training 160 px alone: `--input-size 160,192,224` is the same answer, the mean of
+    // the three single sizes' answers to rounding, `--input-size 160` another, 100 px a refusal.
     let at = |size: &str| {
         corridor().arg("predict").arg(&model).args(&args).args(["--json", "--input-size", size]).output().unwrap()
     };
-    assert_eq!(at("192").stdout, out.stdout);
+    assert_eq!(at("160,192,224").stdout, out.stdout);
     assert_ne!(at("160").stdout, out.stdout);
+    let omegas = |o: &std::process::Output| -> Vec<f64> {
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v.as_array().unwrap().iter().map(|r| r["omega"].as_f64().unwrap()).collect()
+    };
+    let (ours, each) = (omegas(&out), ["160", "192", "224"].map(|s| omegas(&at(s))));
+    for (i, w) in ours.iter().enumerate() {
+        let mean = (each[0][i] + each[1][i] + each[2][i]) / 3.0;
+        // (The JSON prints each ω to 17 digits, so the mean of the printed ones is within 1e-15.)
+        assert!((w - mean).abs() < 1e-12, "image {i}: {w} vs the mean {mean}");
+    }
     let refused = at("100");
     assert_eq!(refused.status.code(), Some(1));
     assert!(
@@ -249,7 +260,7 @@ fn the_bundled_model_steers_mirrors_and_fine_tunes() {
         let (a, m) = (w[2 * i], w[2 * i + 1]);
         assert_eq!(a.signum(), truth.signum(), "{image}: ω {a} but truth {truth}");
         // The JPEG decoded vs its lossless mirror: the same pixels mirrored, so −ω to rounding —
-        // the resize to 192 px rounds to bytes, and resizing the mirror differs from mirroring
+        // each resize rounds to bytes, and resizing the mirror differs from mirroring
         // the resize by one grey level on ~0.3 % of the pixels (image's Triangle filter).
         assert!((a + m).abs() < 5e-3, "{image}: {a} vs mirrored {m}");
     }

@@ -48,15 +48,15 @@ train dataset8 ft8a --init "$WORK/ft160b" --input-size 160 --epochs 4 --lr 0.000
 train dataset8 ft8b --init "$WORK/ft8a" --input-size 160 --epochs 2 --lr 0.0001 --seed 47
 # What `corridor predict` and `corridor train --init` read, plus the training record.
 for f in config.json best.bpk best.json log.csv loss.png; do cp "$WORK/ft8b/$f" models/synth/; done
-# It answers at 192 px (config.json's predict_input_size; the heatmap CNN is size-free): v7's
-# weights on held-out 640×480 renders R² 0.823 → 0.847 over 1,840 images, turn direction 97.2 →
-# 97.7 % (README).
+# It answers the mean of its answers at 160, 192 and 224 px (config.json's predict_input_size;
+# the heatmap CNN is size-free): on 1,840 held-out 640×480 renders R² 0.856 at 192 alone →
+# 0.866, turn direction 1,477 → 1,481 of 1,515 (README).
 python3 - <<'PY'
 import json
 p = "models/synth/config.json"
 c = json.load(open(p))
 # Where `corridor train` would write it (RunConfig's field order): just before "train".
-c = {**{k: v for k, v in c.items() if k != "train"}, "predict_input_size": 192, "train": c["train"]}
+c = {**{k: v for k, v in c.items() if k != "train"}, "predict_input_size": [160, 192, 224], "train": c["train"]}
 json.dump(c, open(p, "w"), indent=2)
 open(p, "a").write("\n")
 PY

@@ -26,9 +26,10 @@ pub struct Args {
     #[arg(long)]
     pub no_mirror_average: bool,
     /// Resize to N×N instead of the run's own size (its config.json's predict_input_size, else
-    /// its training input_size); heatmap runs only, a multiple of 32
-    #[arg(long, value_name = "N")]
-    pub input_size: Option<u32>,
+    /// its training input_size); heatmap runs only, a multiple of 32. Several sizes
+    /// (`160,192,224`) average their answers
+    #[arg(long, value_name = "N[,N…]", value_delimiter = ',')]
+    pub input_size: Vec<u32>,
     #[command(flatten)]
     pub threads: super::args::ThreadsArg,
 }
@@ -44,8 +45,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
 
 fn predict(a: Args) -> Result<ExitCode> {
     let mut p = Predictor::load(&a.run).with_context(|| format!("loading the run {}", a.run.display()))?;
-    if let Some(size) = a.input_size {
-        p = p.at_input_size(size).with_context(|| format!("the run {}", a.run.display()))?;
+    if !a.input_size.is_empty() {
+        p = p.at_input_sizes(&a.input_size).with_context(|| format!("the run {}", a.run.display()))?;
     }
     p.batch = a.batch;
     if a.no_mirror_average {

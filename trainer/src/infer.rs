@@ -372,9 +372,10 @@ fn normalise_nhwc(pixels: &[u8], out: &mut [f32]) {
 #[derive(Debug)]
 pub struct Predictor {
     net: CpuNet,
-    /// The size images are resized to; `trained_size` unless the run (config.json's
-    /// `predict_input_size`) or the caller ([`Self::at_input_size`]) chose another.
-    input_size: u32,
+    /// The sizes images are resized to, each answer averaged (a scale ensemble); the
+    /// `trained_size` unless the run (config.json's `predict_input_size`) or the caller
+    /// ([`Self::at_input_sizes`]) chose others. Never empty.
+    sizes: Vec<u32>,
     trained_size: u32,
     kind: ModelKind,
     /// The im2col scratch buffer, reused across layers and calls.
@@ -393,7 +394,7 @@ impl Clone for Predictor {
     fn clone(&self) -> Self {
         Predictor {
             net: self.net.clone(),
-            input_size: self.input_size,
+            sizes: self.sizes.clone(),
             trained_size: self.trained_size,
             kind: self.kind,
             col: std::sync::Mutex::new(Vec::new()),
@@ -412,9 +413,10 @@ impl Predictor {
             return Err(TrainerError::file(&best, "missing: the run has not finished an epoch"));
         }
         let model = load_model(&best, cfg.train.hyper.model, &Device::flex())?;
-        // RunConfig::read has checked that the model answers at predict_input_size.
-        let size = cfg.predict_input_size.unwrap_or(cfg.train.hyper.input_size);
-        let mut p = Self::from_model(&model, size);
+        // RunConfig::read has checked that the model answers at each predict_input_size.
+        let sizes = cfg.predict_input_size.map_or_else(|| vec![cfg.train.hyper.input_size], |s| s.sizes());
+        let mut p = Self::from_model(&model, cfg.train.hyper.input_size);
+        p.sizes = sizes;
         p.trained_size = cfg.train.hyper.input_size;
         p.mirror_average = cfg.train.hyper.augment.hflip;
         Ok(p)
@@ -422,10 +424,20 @@ impl Predictor {
 
     /// Answer at `size`×`size` instead (`corridor predict --input-size`): the heatmap CNN at any
     /// multiple of 32, the other models at their training size only.
-    pub fn at_input_size(mut self, size: u32) -> Result<Predictor, TrainerError> {
-        crate::training::predict_size_fits(self.kind, self.trained_size, size)
-            .map_err(|m| TrainerError::Config(format!("--input-size {m}")))?;
-        self.input_size = size;
+    pub fn at_input_size(self, size: u32) -> Result<Predictor, TrainerError> {
+        self.at_input_sizes(&[size])
+    }
+
+    /// Answer the mean of the answers at each of `sizes` (`--input-size 160,192,224`).
+    pub fn at_input_sizes(mut self, sizes: &[u32]) -> Result<Predictor, TrainerError> {
+        if sizes.is_empty() {
+            return Err(TrainerError::Config("--input-size: no size given".into()));
+        }
+        for &size in sizes {
+            crate::training::predict_size_fits(self.kind, self.trained_size, size)
+                .map_err(|m| TrainerError::Config(format!("--input-size {m}")))?;
+        }
+        self.sizes = sizes.to_vec();
         Ok(self)
     }
 
@@ -433,7 +445,7 @@ impl Predictor {
     pub fn from_model(model: &Regressor, input_size: u32) -> Predictor {
         Predictor {
             net: CpuNet::new(model),
-            input_size,
+            sizes: vec![input_size],
             trained_size: input_size,
             kind: model.kind(),
             col: std::sync::Mutex::new(Vec::new()),
@@ -442,8 +454,13 @@ impl Predictor {
         }
     }
 
+    /// The first of the sizes it answers at (the only one, unless config.json or
+    /// [`Self::at_input_sizes`] gave several).
     pub fn input_size(&self) -> u32 {
-        self.input_size
+        self.sizes[0]
+    }
+    pub fn input_sizes(&self) -> &[u32] {
+        &self.sizes
     }
     pub fn kind(&self) -> ModelKind {
         self.kind
@@ -456,16 +473,30 @@ impl Predictor {
         }
         let mut out = Vec::with_capacity(images.len());
         for chunk in images.chunks(self.batch.max(1)) {
-            let resized: Vec<Vec<u8>> = chunk.par_iter().map(|img| resize_rgb(img, self.input_size)).collect();
-            let refs: Vec<&[u8]> = resized.iter().map(|v| v.as_slice()).collect();
-            out.extend(self.predict_resized(&refs));
+            // The mean over the sizes, summed in their order (the same bits whatever the threads).
+            let mut sum = vec![0f64; chunk.len()];
+            for &size in &self.sizes {
+                let resized: Vec<Vec<u8>> = chunk.par_iter().map(|img| resize_rgb(img, size)).collect();
+                let refs: Vec<&[u8]> = resized.iter().map(|v| v.as_slice()).collect();
+                for (s, w) in sum.iter_mut().zip(self.predict_at(size, &refs)) {
+                    *s += w;
+                }
+            }
+            let n = self.sizes.len() as f64;
+            out.extend(sum.into_iter().map(|s| if self.sizes.len() == 1 { s } else { s / n }));
         }
         Ok(out)
     }
 
-    /// ω for images already resized to `input_size²` RGB8 (the trainer's cached samples).
+    /// ω for images already resized to `input_size()²` RGB8 (the trainer's cached samples; a
+    /// predictor with several sizes answers these at its first).
     pub fn predict_resized(&self, pixels: &[&[u8]]) -> Vec<f64> {
-        let size = self.input_size as usize;
+        self.predict_at(self.sizes[0], pixels)
+    }
+
+    /// ω for images already resized to `size²` RGB8.
+    fn predict_at(&self, size: u32, pixels: &[&[u8]]) -> Vec<f64> {
+        let size = size as usize;
         let per = 3 * size * size;
         let mut out = Vec::with_capacity(pixels.len());
         for chunk in pixels.chunks(self.batch.max(1)) {

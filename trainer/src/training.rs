@@ -297,11 +297,12 @@ pub struct RunConfig {
     #[serde(default)]
     pub init_sha256: Option<String>,
     /// The size `predict`, `eval` and `drive` resize images to, where it is not the training
-    /// `input_size` (the heatmap CNN only: its weights are size-free, see [`init_source`]).
-    /// Absent = the training size. models/synth sets 192 for its 160-px weights: on 1,840
-    /// held-out 640×480 renders R² 0.823 → 0.847, turn direction 97.2 → 97.7 % (its README).
+    /// `input_size` (the heatmap CNN only: its weights are size-free, see [`init_source`]), or
+    /// a list of sizes whose answers they average. Absent = the training size. models/synth
+    /// sets [160, 192, 224] for its 160-px weights: on 1,840 held-out 640×480 renders R² 0.823
+    /// → 0.847 at 192 alone (v7), 0.856 → 0.866 averaged over the three (v8; its README).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub predict_input_size: Option<u32>,
+    pub predict_input_size: Option<PredictSizes>,
     pub train: RunSettings,
 }
 
@@ -314,11 +315,35 @@ impl RunConfig {
         let hyper = &cfg.train.hyper;
         input_size_fits(hyper.model, hyper.input_size)
             .map_err(|m| TrainerError::file(path, format!("input_size {m}")))?;
-        if let Some(size) = cfg.predict_input_size {
-            predict_size_fits(hyper.model, hyper.input_size, size)
-                .map_err(|m| TrainerError::file(path, format!("predict_input_size {m}")))?;
+        if let Some(sizes) = &cfg.predict_input_size {
+            if sizes.sizes().is_empty() {
+                return Err(TrainerError::file(path, "predict_input_size: an empty list (give one size or more)"));
+            }
+            for size in sizes.sizes() {
+                predict_size_fits(hyper.model, hyper.input_size, size)
+                    .map_err(|m| TrainerError::file(path, format!("predict_input_size {m}")))?;
+            }
         }
         Ok(cfg)
+    }
+}
+
+/// config.json's `predict_input_size`: one size (`192`), or several whose answers are averaged
+/// (`[160, 192, 224]`: a scale ensemble of the size-free heatmap CNN, at the cost of one
+/// forward pass per size).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum PredictSizes {
+    One(u32),
+    Many(Vec<u32>),
+}
+
+impl PredictSizes {
+    pub fn sizes(&self) -> Vec<u32> {
+        match self {
+            PredictSizes::One(s) => vec![*s],
+            PredictSizes::Many(v) => v.clone(),
+        }
     }
 }
 

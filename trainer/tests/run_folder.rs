@@ -138,7 +138,8 @@ fn the_heatmap_cnn_fine_tunes_at_another_input_size_from_the_same_weights() {
 
 /// config.json's `predict_input_size` (models/synth answers at 192 px with weights trained at
 /// 160): `Predictor::load` resizes to it, exactly as the same weights wrapped at that size do,
-/// and a resume keeps it; a model whose head reads a fixed grid is refused another size, naming
+/// and a resume keeps it; a list of sizes (models/synth's [160, 192, 224]) answers the mean of
+/// those sizes' answers; a model whose head reads a fixed grid is refused another size, naming
 /// the file and the field, and so is `--input-size` (`at_input_size`).
 #[test]
 fn predict_input_size_is_what_a_loaded_run_answers_at() {
@@ -151,16 +152,16 @@ fn predict_input_size_is_what_a_loaded_run_answers_at() {
     let heatmap = TrainConfig { model: ModelKind::Heatmap, ..small(1) };
     let run = dir.path().join("heat");
     train(&data, &run, &heatmap, &quiet()).unwrap();
-    let set = |run: &std::path::Path, size: u32| {
+    let set = |run: &std::path::Path, size: serde_json::Value| {
         let path = run.join("config.json");
         let mut c: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
-        c["predict_input_size"] = size.into();
+        c["predict_input_size"] = size;
         std::fs::write(&path, serde_json::to_vec_pretty(&c).unwrap()).unwrap();
     };
     let at_32 = Predictor::load(&run).unwrap().predict(&imgs).unwrap();
     let at_64 = Predictor::load(&run).unwrap().at_input_size(64).unwrap().predict(&imgs).unwrap();
     assert_ne!(at_32, at_64, "another size is another answer");
-    set(&run, 64);
+    set(&run, 64.into());
     let loaded = Predictor::load(&run).unwrap();
     assert_eq!(loaded.input_size(), 64);
     assert_eq!(loaded.predict(&imgs).unwrap(), at_64);
@@ -169,11 +170,29 @@ fn predict_input_size_is_what_a_loaded_run_answers_at() {
     // A resume to more epochs keeps the field.
     train(&data, &run, &TrainConfig { epochs: 2, ..heatmap.clone() }, &RunControl { resume: true, ..quiet() }).unwrap();
     assert_eq!(Predictor::load(&run).unwrap().input_size(), 64);
-    // Not a multiple of 32 for the heatmap CNN: refused on reading, naming file and field.
-    set(&run, 48);
-    let Err(err) = Predictor::load(&run).map(|_| ()) else { panic!("48 px accepted") };
-    let err = err.to_string();
-    assert!(err.contains("config.json") && err.contains("predict_input_size") && err.contains("48"), "{err}");
+    let at_64 = Predictor::load(&run).unwrap().predict(&imgs).unwrap();
+    let at_32 = Predictor::load(&run).unwrap().at_input_size(32).unwrap().predict(&imgs).unwrap();
+    // Two sizes: the mean of their answers, image by image, in the file and from --input-size;
+    // a resume keeps the list.
+    let mean: Vec<f64> = at_32.iter().zip(&at_64).map(|(a, b)| (a + b) / 2.0).collect();
+    set(&run, serde_json::json!([32, 64]));
+    let both = Predictor::load(&run).unwrap();
+    assert_eq!(both.input_sizes(), &[32, 64]);
+    assert_eq!(both.predict(&imgs).unwrap(), mean);
+    let flag = Predictor::load(&run).unwrap().at_input_sizes(&[64, 32]).unwrap();
+    let flagged = flag.predict(&imgs).unwrap();
+    assert!(flagged.iter().zip(&mean).all(|(a, b)| (a - b).abs() < 1e-12), "{flagged:?} vs {mean:?}");
+    train(&data, &run, &TrainConfig { epochs: 3, ..heatmap.clone() }, &RunControl { resume: true, ..quiet() }).unwrap();
+    assert_eq!(Predictor::load(&run).unwrap().input_sizes(), &[32, 64]);
+    // Not a multiple of 32 for the heatmap CNN, alone or in a list, or an empty list: refused on
+    // reading, naming file and field.
+    for bad in [serde_json::json!(48), serde_json::json!([32, 48]), serde_json::json!([])] {
+        set(&run, bad.clone());
+        let Err(err) = Predictor::load(&run).map(|_| ()) else { panic!("{bad} accepted") };
+        let err = err.to_string();
+        assert!(err.contains("config.json") && err.contains("predict_input_size"), "{bad}: {err}");
+        assert!(bad == serde_json::json!([]) || err.contains("48"), "{bad}: {err}");
+    }
 
     // The small CNN: only its own size.
     let small_run = dir.path().join("small");
@@ -181,7 +200,7 @@ fn predict_input_size_is_what_a_loaded_run_answers_at() {
     let Err(err) = Predictor::load(&small_run).unwrap().at_input_size(64).map(|_| ()) else { panic!("accepted") };
     let err = err.to_string();
     assert!(err.contains("--input-size") && err.contains("training size 32"), "{err}");
-    set(&small_run, 64);
+    set(&small_run, 64.into());
     let Err(err) = Predictor::load(&small_run).map(|_| ()) else { panic!("accepted") };
     let err = err.to_string();
     assert!(err.contains("predict_input_size") && err.contains("training size 32"), "{err}");
