@@ -136,10 +136,10 @@ fn the_heatmap_cnn_fine_tunes_at_another_input_size_from_the_same_weights() {
     assert_eq!(Predictor::load(&run).unwrap().input_size(), 64);
 }
 
-/// config.json's `predict_input_size` (models/synth answers at 192 px with weights trained at
-/// 160): `Predictor::load` resizes to it, exactly as the same weights wrapped at that size do,
-/// and a resume keeps it; a list of sizes (models/synth's [160, 192, 224]) answers the mean of
-/// those sizes' answers; a model whose head reads a fixed grid is refused another size, naming
+/// config.json's `predict_input_size` (models/synth answers at 160, 192 and 224 px with weights
+/// trained at 160): `Predictor::load` resizes to it, exactly as the same weights wrapped at that
+/// size do, and a resume keeps it; a list of sizes answers the mean of those sizes' answers; a
+/// model whose head reads a fixed grid is refused another size, naming
 /// the file and the field, and so is `--input-size` (`at_input_size`).
 #[test]
 fn predict_input_size_is_what_a_loaded_run_answers_at() {
