@@ -313,3 +313,50 @@ fn uncalibrated_tvs_calibrates_itself_from_two_orthogonal_vps() {
     assert!(focal.len() == gained.len() && focal.iter().all(|r| (r - 1.0).abs() <= 0.1), "{summary}");
     assert_eq!(unreliable_gained, 0, "{summary}");
 }
+
+/// Calibrated, the horizontal direction nearest the optical axis is the corridor's even without
+/// lines of its own, where its VP is in the image within 30° of the axis
+/// (`manhattan_implied_axis_deg`): the old rule fell back to the lateral direction, whose VP lies
+/// far outside the frame, and answered "VP outside the frame" for corridors in view. Against the
+/// old rule on the same renders: more answers, none lost, each new one within 1.5° of the true
+/// VP; more images whose reported VP (answered, or NIL with the VP it found) is within 2°; every
+/// unreliable image still NIL.
+#[test]
+fn calibrated_tvs_keeps_a_corridor_its_frame_implies() {
+    let p = realistic(200, 77);
+    let unreliable = unreliable_indices(&p);
+    // Per image: (reliable, (answer error, reported-VP error) now, and with the old rule).
+    type Errors = (Option<f64>, Option<f64>);
+    let per_image: Vec<(bool, Errors, Errors)> = (0..p.count)
+        .into_par_iter()
+        .map(|i| {
+            let reliable = !unreliable.contains(&i);
+            let it = item(&p, i, reliable).expect("synth item");
+            let k = it.truth.intrinsics;
+            let err = |deg: f64| {
+                let cfg = TvsConfig { intrinsics: Some(k), manhattan_implied_axis_deg: deg, ..TvsConfig::default() };
+                match tvs(&it.image, &cfg) {
+                    Ok(f) => (Some(angle_deg(&k, f.vp, it.truth.vp)), Some(angle_deg(&k, f.vp, it.truth.vp))),
+                    Err(nil) => (None, nil.vp.map(|vp| angle_deg(&k, vp, it.truth.vp))),
+                }
+            };
+            (reliable, err(TvsConfig::default().manhattan_implied_axis_deg), err(0.0))
+        })
+        .collect();
+    let answers: Vec<Outcome> = per_image.iter().map(|(r, now, old)| (*r, now.0, old.0)).collect();
+    let Compared { reliable, unreliable, now, before, gained, lost } = compare(&answers);
+    let within = |pick: fn(&(bool, Errors, Errors)) -> Option<f64>| {
+        per_image.iter().filter(|o| o.0).filter_map(pick).filter(|e| *e <= 2.0).count()
+    };
+    let (seen_now, seen_before) = (within(|o| o.1.1), within(|o| o.2.1));
+    let unreliable_answered = per_image.iter().filter(|o| !o.0 && (o.1.0.is_some() || o.2.0.is_some())).count();
+    let summary = format!(
+        "answered {now} (old rule {before}) of {reliable}; new answers' errors {gained:.2?}°; lost {lost}; \
+         VP reported within 2° {seen_now} (old rule {seen_before}); unreliable answered {unreliable_answered} of {unreliable}",
+    );
+    eprintln!("calibrated TVS, implied axis, realistic renders (seed 77, 640x480): {summary}");
+    assert!(now > before && lost == 0, "{summary}");
+    assert!(gained.iter().all(|e| *e <= 1.5), "{summary}");
+    assert!(seen_now >= seen_before + 3, "{summary}");
+    assert_eq!(unreliable_answered, 0, "{summary}");
+}
