@@ -414,10 +414,10 @@ impl Predictor {
         }
         let model = load_model(&best, cfg.train.hyper.model, &Device::flex())?;
         // RunConfig::read has checked that the model answers at each predict_input_size.
-        let sizes = cfg.predict_input_size.map_or_else(|| vec![cfg.train.hyper.input_size], |s| s.sizes());
         let mut p = Self::from_model(&model, cfg.train.hyper.input_size);
-        p.sizes = sizes;
-        p.trained_size = cfg.train.hyper.input_size;
+        if let Some(sizes) = &cfg.predict_input_size {
+            p.sizes = sizes.sizes().to_vec();
+        }
         p.mirror_average = cfg.train.hyper.augment.hflip;
         Ok(p)
     }
@@ -430,13 +430,8 @@ impl Predictor {
 
     /// Answer the mean of the answers at each of `sizes` (`--input-size 160,192,224`).
     pub fn at_input_sizes(mut self, sizes: &[u32]) -> Result<Predictor, TrainerError> {
-        if sizes.is_empty() {
-            return Err(TrainerError::Config("--input-size: no size given".into()));
-        }
-        for &size in sizes {
-            crate::training::predict_size_fits(self.kind, self.trained_size, size)
-                .map_err(|m| TrainerError::Config(format!("--input-size {m}")))?;
-        }
+        crate::training::predict_sizes_fit(self.kind, self.trained_size, sizes)
+            .map_err(|m| TrainerError::Config(format!("--input-size {m}")))?;
         self.sizes = sizes.to_vec();
         Ok(self)
     }
@@ -474,7 +469,9 @@ impl Predictor {
         let mut out = Vec::with_capacity(images.len());
         for chunk in images.chunks(self.batch.max(1)) {
             // The mean over the sizes, summed in their order (the same bits whatever the threads).
-            let mut sum = vec![0f64; chunk.len()];
+            // From −0.0, the identity of IEEE addition, and ÷ 1 is exact: one size gives its
+            // answers bit for bit.
+            let mut sum = vec![-0.0f64; chunk.len()];
             for &size in &self.sizes {
                 let resized: Vec<Vec<u8>> = chunk.par_iter().map(|img| resize_rgb(img, size)).collect();
                 let refs: Vec<&[u8]> = resized.iter().map(|v| v.as_slice()).collect();
@@ -483,7 +480,7 @@ impl Predictor {
                 }
             }
             let n = self.sizes.len() as f64;
-            out.extend(sum.into_iter().map(|s| if self.sizes.len() == 1 { s } else { s / n }));
+            out.extend(sum.into_iter().map(|s| s / n));
         }
         Ok(out)
     }

@@ -316,13 +316,8 @@ impl RunConfig {
         input_size_fits(hyper.model, hyper.input_size)
             .map_err(|m| TrainerError::file(path, format!("input_size {m}")))?;
         if let Some(sizes) = &cfg.predict_input_size {
-            if sizes.sizes().is_empty() {
-                return Err(TrainerError::file(path, "predict_input_size: an empty list (give one size or more)"));
-            }
-            for size in sizes.sizes() {
-                predict_size_fits(hyper.model, hyper.input_size, size)
-                    .map_err(|m| TrainerError::file(path, format!("predict_input_size {m}")))?;
-            }
+            predict_sizes_fit(hyper.model, hyper.input_size, sizes.sizes())
+                .map_err(|m| TrainerError::file(path, format!("predict_input_size {m}")))?;
         }
         Ok(cfg)
     }
@@ -339,10 +334,10 @@ pub enum PredictSizes {
 }
 
 impl PredictSizes {
-    pub fn sizes(&self) -> Vec<u32> {
+    pub fn sizes(&self) -> &[u32] {
         match self {
-            PredictSizes::One(s) => vec![*s],
-            PredictSizes::Many(v) => v.clone(),
+            PredictSizes::One(s) => std::slice::from_ref(s),
+            PredictSizes::Many(v) => v,
         }
     }
 }
@@ -358,6 +353,15 @@ pub(crate) fn predict_size_fits(model: ModelKind, trained: u32, size: u32) -> Re
         ));
     }
     input_size_fits(model, size)
+}
+
+/// [`predict_size_fits`] for each of one or more sizes (config.json's `predict_input_size` and
+/// `predict --input-size` alike).
+pub(crate) fn predict_sizes_fit(model: ModelKind, trained: u32, sizes: &[u32]) -> Result<(), String> {
+    if sizes.is_empty() {
+        return Err("must list one size or more, got []".into());
+    }
+    sizes.iter().try_for_each(|&size| predict_size_fits(model, trained, size))
 }
 
 /// config.json's `train`: the hyperparameters and, beside them in the same object, the run

@@ -323,7 +323,8 @@ pub fn search(segs: &[Seg], k: &Intrinsics, size: ImageSize, cfg: &TvsConfig) ->
     // The cap keeps the lateral direction of a corridor yawed up to 60° (synth's unreliable
     // range), which lies 30° or more from the axis, from ever being taken this way.
     let implied = |i: usize| {
-        dirs[i][2] >= cfg.manhattan_implied_axis_deg.to_radians().cos()
+        cfg.manhattan_implied_axis_deg > 0.0
+            && dirs[i][2] >= cfg.manhattan_implied_axis_deg.to_radians().cos()
             && to_pixel(to_image(k, dirs[i])).is_some_and(|p| size.contains(p))
     };
     let corridor = match horiz.first() {
@@ -455,20 +456,26 @@ mod tests {
         }
     }
 
+    /// [`corridor`] with only the first `edges` of its four edges along the corridor's axis (the
+    /// longest first), and the corridor's true VP.
+    fn corridor_with_edges(k: &Intrinsics, yaw: f64, pitch: f64, edges: usize) -> (Vec<Seg>, [V3; 3], Pixel) {
+        let (segs, truth) = corridor(k, yaw, pitch);
+        let vp = to_pixel(to_image(k, truth[2])).unwrap();
+        let sin = TvsConfig::default().inlier_deg.to_radians().sin();
+        let on_axis: Vec<usize> = (0..segs.len()).filter(|&i| weight(&segs[i], [vp.u, vp.v, 1.0], sin) > 0.0).collect();
+        assert_eq!(on_axis.len(), 4, "yaw {yaw}");
+        let mut keep: Vec<Seg> =
+            segs.iter().enumerate().filter(|(i, _)| !on_axis[edges..].contains(i)).map(|x| *x.1).collect();
+        keep.sort_by(|a, b| b.len.total_cmp(&a.len));
+        (keep, truth, vp)
+    }
+
     #[test]
     fn a_corridor_with_two_edges_only_is_fixed_by_orthogonality() {
         // Only the two floor–wall edges converge to the corridor's VP: pixel-domain voting needs
         // three lines, the Manhattan frame gets it from the verticals and the laterals too.
         let k = Intrinsics { fx: 450.0, fy: 450.0, cx: 320.0, cy: 240.0 };
-        let (segs, truth) = corridor(&k, 0.2, 0.08);
-        let vp_true = to_pixel(to_image(&k, truth[2])).unwrap();
-        let h = [vp_true.u, vp_true.v, 1.0];
-        let sin = TvsConfig::default().inlier_deg.to_radians().sin();
-        let on_axis: Vec<usize> = (0..segs.len()).filter(|&i| weight(&segs[i], h, sin) > 0.0).collect();
-        assert_eq!(on_axis.len(), 4);
-        let mut keep: Vec<Seg> =
-            segs.iter().enumerate().filter(|(i, _)| !on_axis[2..].contains(i)).map(|x| *x.1).collect();
-        keep.sort_by(|a, b| b.len.total_cmp(&a.len));
+        let (keep, _, vp_true) = corridor_with_edges(&k, 0.2, 0.08, 2);
         let fr = search(&keep, &k, ImageSize::new(640, 480), &TvsConfig::default()).expect("a frame");
         let vp = fr.corridor_vp().expect("corridor VP");
         assert!((vp.u - vp_true.u).hypot(vp.v - vp_true.v) < 0.05, "{vp:?} vs {vp_true:?}");
@@ -481,17 +488,7 @@ mod tests {
         // its VP is in view and 17° off the optical axis: the verticals and laterals fix it.
         let k = Intrinsics { fx: 450.0, fy: 450.0, cx: 320.0, cy: 240.0 };
         let size = ImageSize::new(640, 480);
-        let one_edge = |yaw: f64| {
-            let (segs, truth) = corridor(&k, yaw, 0.05);
-            let vp = to_pixel(to_image(&k, truth[2])).unwrap();
-            let sin = TvsConfig::default().inlier_deg.to_radians().sin();
-            let on_axis: Vec<usize> =
-                (0..segs.len()).filter(|&i| weight(&segs[i], [vp.u, vp.v, 1.0], sin) > 0.0).collect();
-            assert_eq!(on_axis.len(), 4, "yaw {yaw}");
-            let keep: Vec<Seg> =
-                segs.iter().enumerate().filter(|(i, _)| !on_axis[1..].contains(i)).map(|x| *x.1).collect();
-            (keep, truth, vp)
-        };
+        let one_edge = |yaw: f64| corridor_with_edges(&k, yaw, 0.05, 1);
         let (keep, truth, vp_true) = one_edge(0.3);
         let fr = search(&keep, &k, size, &TvsConfig::default()).expect("a frame");
         let vp = fr.corridor_vp().expect("corridor VP");

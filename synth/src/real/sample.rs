@@ -557,11 +557,12 @@ fn sample_look(
     let light_colour = scale(lights.emit, 1.0 / lum(lights.emit).max(1e-3));
     let day = walls[0].glass_share.max(walls[1].glass_share);
     let ambient_level = rng.random_range(0.25..=0.55f32);
-    let mut ambient = scale(lerp(light_colour, [0.9, 0.95, 1.05], day), ambient_level);
-    if open_sky {
+    let ambient = if open_sky {
         // Daylight from the sky: the facades a little darker than the sky itself.
-        ambient = scale([0.9, 0.95, 1.05], outside.brightness * 2.0 * ambient_level);
-    }
+        scale([0.9, 0.95, 1.05], outside.brightness * 2.0 * ambient_level)
+    } else {
+        scale(lerp(light_colour, [0.9, 0.95, 1.05], day), ambient_level)
+    };
 
     // Camera. Auto white balance undoes most of the main lights' colour (a share `awb`), then
     // the white-balance error of the domain.
