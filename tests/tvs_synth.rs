@@ -9,7 +9,7 @@
 use corridor_augment::{NoiseConfig, NoiseParams};
 use corridor_core::{ImageSize, Pixel};
 use corridor_schema::{Intrinsics, Noise};
-use corridor_synth::{SynthParams, item, unreliable_indices};
+use corridor_synth::{Item, SynthParams, item, unreliable_indices};
 use corridor_tvs::{TvsConfig, tvs};
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -17,6 +17,19 @@ use rayon::prelude::*;
 
 /// The seed this test picks for `corridor synth`.
 const SEED: u64 = 2026;
+
+/// Every item of `p` rendered (in parallel, kept in order) and mapped by `f(index, reliable,
+/// item)`: what each test below measures per image.
+fn per_render<T: Send>(p: &SynthParams, f: impl Fn(u32, bool, &Item) -> T + Sync) -> Vec<T> {
+    let unreliable = unreliable_indices(p);
+    (0..p.count)
+        .into_par_iter()
+        .map(|i| {
+            let reliable = !unreliable.contains(&i);
+            f(i, reliable, &item(p, i, reliable).expect("synth item"))
+        })
+        .collect()
+}
 
 struct Figures {
     median_err_px: f64,
@@ -97,30 +110,24 @@ fn compare(per_image: &[Outcome]) -> Compared {
 fn two_hundred_synth_images_clean_and_per_noise() {
     let mut p = SynthParams::new(200, SEED, ImageSize::new(320, 240));
     p.unreliable_share = 0.2;
-    let unreliable = unreliable_indices(&p);
     let cfg = TvsConfig::default();
     let noises = [Noise::Clean, Noise::GaussianMild, Noise::GaussianStrong, Noise::Motion, Noise::Jpeg];
     // Per image: (reliable, per noise: VP error if answered). A NIL on a reliable image and an
     // answer on an unreliable one are both None / Some respectively in the same slot.
-    let per_image: Vec<Vec<(bool, Option<f64>)>> = (0..p.count)
-        .into_par_iter()
-        .map(|i| {
-            let reliable = !unreliable.contains(&i);
-            let it = item(&p, i, reliable).expect("synth item");
-            noises
-                .iter()
-                .enumerate()
-                .map(|(k, &noise)| {
-                    let mut rng = ChaCha8Rng::seed_from_u64(SEED ^ (u64::from(i) << 8) ^ k as u64);
-                    let params = NoiseParams::sample(noise, 320, &NoiseConfig::default(), &mut rng);
-                    let img = params.apply(&it.image).expect("noise");
-                    let got = tvs(&img, &cfg).ok();
-                    let err = got.map(|f| (f.vp.u - it.truth.vp.u).hypot(f.vp.v - it.truth.vp.v));
-                    (reliable, err)
-                })
-                .collect()
-        })
-        .collect();
+    let per_image: Vec<Vec<(bool, Option<f64>)>> = per_render(&p, |i, reliable, it| {
+        noises
+            .iter()
+            .enumerate()
+            .map(|(k, &noise)| {
+                let mut rng = ChaCha8Rng::seed_from_u64(SEED ^ (u64::from(i) << 8) ^ k as u64);
+                let params = NoiseParams::sample(noise, 320, &NoiseConfig::default(), &mut rng);
+                let img = params.apply(&it.image).expect("noise");
+                let got = tvs(&img, &cfg).ok();
+                let err = got.map(|f| (f.vp.u - it.truth.vp.u).hypot(f.vp.v - it.truth.vp.v));
+                (reliable, err)
+            })
+            .collect()
+    });
     let mut report = Vec::new();
     let mut all = Vec::new();
     for (k, noise) in noises.iter().enumerate() {
@@ -161,21 +168,15 @@ fn realistic(count: u32, seed: u64) -> SynthParams {
 #[test]
 fn calibrated_tvs_answers_realistic_renders_and_stays_nil_on_unreliable_ones() {
     let p = realistic(60, SEED);
-    let unreliable = unreliable_indices(&p);
     // Per image: (reliable, angular VP error in degrees if answered, partial?).
-    let per_image: Vec<(bool, Option<f64>, bool)> = (0..p.count)
-        .into_par_iter()
-        .map(|i| {
-            let reliable = !unreliable.contains(&i);
-            let it = item(&p, i, reliable).expect("synth item");
-            let k = it.truth.intrinsics;
-            let cfg = TvsConfig { intrinsics: Some(k), ..TvsConfig::default() };
-            match tvs(&it.image, &cfg) {
-                Ok(f) => (reliable, Some(angle_deg(&k, f.vp, it.truth.vp)), f.status.is_partial()),
-                Err(_) => (reliable, None, false),
-            }
-        })
-        .collect();
+    let per_image: Vec<(bool, Option<f64>, bool)> = per_render(&p, |_, reliable, it| {
+        let k = it.truth.intrinsics;
+        let cfg = TvsConfig { intrinsics: Some(k), ..TvsConfig::default() };
+        match tvs(&it.image, &cfg) {
+            Ok(f) => (reliable, Some(angle_deg(&k, f.vp, it.truth.vp)), f.status.is_partial()),
+            Err(_) => (reliable, None, false),
+        }
+    });
     let reliable: Vec<_> = per_image.iter().filter(|o| o.0).collect();
     let mut errs: Vec<f64> = reliable.iter().filter_map(|o| o.1).collect();
     errs.sort_by(f64::total_cmp);
@@ -208,7 +209,6 @@ fn calibrated_tvs_answers_realistic_renders_and_stays_nil_on_unreliable_ones() {
 #[test]
 fn uncalibrated_tvs_answers_more_realistic_renders_than_the_old_fallback_gate() {
     let p = realistic(120, 77);
-    let unreliable = unreliable_indices(&p);
     let now = TvsConfig::default();
     let before = TvsConfig {
         estimated_min_support_frac: 0.45,
@@ -217,17 +217,11 @@ fn uncalibrated_tvs_answers_more_realistic_renders_than_the_old_fallback_gate() 
         ..TvsConfig::default()
     };
     // Per image: (reliable, error in px now, error in px with the previous gate), None = NIL.
-    let per_image: Vec<Outcome> = (0..p.count)
-        .into_par_iter()
-        .map(|i| {
-            let reliable = !unreliable.contains(&i);
-            let it = item(&p, i, reliable).expect("synth item");
-            let err = |cfg: &TvsConfig| {
-                tvs(&it.image, cfg).ok().map(|f| (f.vp.u - it.truth.vp.u).hypot(f.vp.v - it.truth.vp.v))
-            };
-            (reliable, err(&now), err(&before))
-        })
-        .collect();
+    let per_image: Vec<Outcome> = per_render(&p, |_, reliable, it| {
+        let err =
+            |cfg: &TvsConfig| tvs(&it.image, cfg).ok().map(|f| (f.vp.u - it.truth.vp.u).hypot(f.vp.v - it.truth.vp.v));
+        (reliable, err(&now), err(&before))
+    });
     let Compared { reliable, unreliable, now: n_now, before: n_before, gained, lost } = compare(&per_image);
     let nil_now = per_image.iter().filter(|o| !o.0 && o.1.is_none()).count();
     let nil_before = per_image.iter().filter(|o| !o.0 && o.2.is_none()).count();
@@ -249,22 +243,15 @@ fn uncalibrated_tvs_answers_more_realistic_renders_than_the_old_fallback_gate() 
 #[test]
 fn calibrated_tvs_takes_the_pixel_answer_where_the_frame_has_none() {
     let p = realistic(120, 77);
-    let unreliable = unreliable_indices(&p);
     // Per image: (reliable, error in degrees with the fallback, without), None = NIL.
-    let per_image: Vec<Outcome> = (0..p.count)
-        .into_par_iter()
-        .map(|i| {
-            let reliable = !unreliable.contains(&i);
-            let it = item(&p, i, reliable).expect("synth item");
-            let k = it.truth.intrinsics;
-            let err = |fallback: bool| {
-                let cfg =
-                    TvsConfig { intrinsics: Some(k), calibrated_pixel_fallback: fallback, ..TvsConfig::default() };
-                tvs(&it.image, &cfg).ok().map(|f| angle_deg(&k, f.vp, it.truth.vp))
-            };
-            (reliable, err(true), err(false))
-        })
-        .collect();
+    let per_image: Vec<Outcome> = per_render(&p, |_, reliable, it| {
+        let k = it.truth.intrinsics;
+        let err = |fallback: bool| {
+            let cfg = TvsConfig { intrinsics: Some(k), calibrated_pixel_fallback: fallback, ..TvsConfig::default() };
+            tvs(&it.image, &cfg).ok().map(|f| angle_deg(&k, f.vp, it.truth.vp))
+        };
+        (reliable, err(true), err(false))
+    });
     let Compared { reliable, unreliable, now: n_with, before: n_without, gained, lost } = compare(&per_image);
     let unreliable_answered = per_image.iter().filter(|o| !o.0 && (o.1.is_some() || o.2.is_some())).count();
     let summary = format!(
@@ -284,22 +271,16 @@ fn calibrated_tvs_takes_the_pixel_answer_where_the_frame_has_none() {
 #[test]
 fn uncalibrated_tvs_calibrates_itself_from_two_orthogonal_vps() {
     let p = realistic(200, SEED);
-    let unreliable = unreliable_indices(&p);
     // Per image: (reliable, error in degrees with self-calibration, without), None = NIL; and
     // the focal length a self-calibrated answer used ÷ the true one.
-    let per_image: Vec<(Outcome, Option<f64>)> = (0..p.count)
-        .into_par_iter()
-        .map(|i| {
-            let reliable = !unreliable.contains(&i);
-            let it = item(&p, i, reliable).expect("synth item");
-            let k = it.truth.intrinsics;
-            let run = |on: bool| tvs(&it.image, &TvsConfig { self_calibrate: on, ..TvsConfig::default() }).ok();
-            let (with, without) = (run(true), run(false));
-            let focal = with.as_ref().filter(|_| without.is_none()).and_then(|f| f.focal_px).map(|f| f / k.fx);
-            let err = |f: Option<corridor_tvs::TvsFeatures>| f.map(|f| angle_deg(&k, f.vp, it.truth.vp));
-            ((reliable, err(with), err(without)), focal)
-        })
-        .collect();
+    let per_image: Vec<(Outcome, Option<f64>)> = per_render(&p, |_, reliable, it| {
+        let k = it.truth.intrinsics;
+        let run = |on: bool| tvs(&it.image, &TvsConfig { self_calibrate: on, ..TvsConfig::default() }).ok();
+        let (with, without) = (run(true), run(false));
+        let focal = with.as_ref().filter(|_| without.is_none()).and_then(|f| f.focal_px).map(|f| f / k.fx);
+        let err = |f: Option<corridor_tvs::TvsFeatures>| f.map(|f| angle_deg(&k, f.vp, it.truth.vp));
+        ((reliable, err(with), err(without)), focal)
+    });
     let outcomes: Vec<Outcome> = per_image.iter().map(|o| o.0).collect();
     let Compared { reliable, unreliable, now, before, gained, lost } = compare(&outcomes);
     let focal: Vec<f64> = per_image.iter().filter(|o| o.0.0).filter_map(|o| o.1).collect();
@@ -324,25 +305,19 @@ fn uncalibrated_tvs_calibrates_itself_from_two_orthogonal_vps() {
 #[test]
 fn calibrated_tvs_keeps_a_corridor_its_frame_implies() {
     let p = realistic(200, 77);
-    let unreliable = unreliable_indices(&p);
     // Per image: (reliable, (answer error, reported-VP error) now, and with the old rule).
     type Errors = (Option<f64>, Option<f64>);
-    let per_image: Vec<(bool, Errors, Errors)> = (0..p.count)
-        .into_par_iter()
-        .map(|i| {
-            let reliable = !unreliable.contains(&i);
-            let it = item(&p, i, reliable).expect("synth item");
-            let k = it.truth.intrinsics;
-            let err = |deg: f64| {
-                let cfg = TvsConfig { intrinsics: Some(k), manhattan_implied_axis_deg: deg, ..TvsConfig::default() };
-                match tvs(&it.image, &cfg) {
-                    Ok(f) => (Some(angle_deg(&k, f.vp, it.truth.vp)), Some(angle_deg(&k, f.vp, it.truth.vp))),
-                    Err(nil) => (None, nil.vp.map(|vp| angle_deg(&k, vp, it.truth.vp))),
-                }
-            };
-            (reliable, err(TvsConfig::default().manhattan_implied_axis_deg), err(0.0))
-        })
-        .collect();
+    let per_image: Vec<(bool, Errors, Errors)> = per_render(&p, |_, reliable, it| {
+        let k = it.truth.intrinsics;
+        let err = |deg: f64| {
+            let cfg = TvsConfig { intrinsics: Some(k), manhattan_implied_axis_deg: deg, ..TvsConfig::default() };
+            match tvs(&it.image, &cfg) {
+                Ok(f) => (Some(angle_deg(&k, f.vp, it.truth.vp)), Some(angle_deg(&k, f.vp, it.truth.vp))),
+                Err(nil) => (None, nil.vp.map(|vp| angle_deg(&k, vp, it.truth.vp))),
+            }
+        };
+        (reliable, err(TvsConfig::default().manhattan_implied_axis_deg), err(0.0))
+    });
     let answers: Vec<Outcome> = per_image.iter().map(|(r, now, old)| (*r, now.0, old.0)).collect();
     let Compared { reliable, unreliable, now, before, gained, lost } = compare(&answers);
     let within = |pick: fn(&(bool, Errors, Errors)) -> Option<f64>| {
