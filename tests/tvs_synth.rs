@@ -203,7 +203,7 @@ fn calibrated_tvs_answers_realistic_renders_and_stays_nil_on_unreliable_ones() {
 /// the Manhattan fallback (focal length estimated) needs two lines and 0.3 of the diagonal of
 /// support instead of the pixel search's three and 0.45 (its other two directions constrain
 /// it), and answers partial like the calibrated search when the frame's own VPs imply its
-/// focal length; a pixel-domain VP with four lines on one side is answered partial too. Against
+/// focal length; a pixel-domain VP with lines on one side only is answered partial too. Against
 /// the previous gates on the same renders: more answers, each new one a real VP, and no more
 /// unreliable images answered.
 #[test]
@@ -233,6 +233,34 @@ fn uncalibrated_tvs_answers_more_realistic_renders_than_the_old_fallback_gate() 
     // A new answer is a VP: within 2 % of the width (13 px) for most.
     assert!(gained.iter().filter(|e| **e <= 13.0).count() * 4 >= gained.len() * 3, "{summary}");
     assert!(nil_now >= nil_before, "{summary}");
+}
+
+/// Uncalibrated, a pixel-domain VP that three distinct lines meet on one side only (all below
+/// the horizon: a street's kerb, skirting and wall foot; or all above: a hall's ceiling edges) is
+/// answered partial (`partial_one_sided_lines` 3, the pixel search's own `min_lines`; 4 before).
+/// Against 4 on the same renders: more answers, none lost, each new one within 1° of the true
+/// VP, and no unreliable image answered.
+#[test]
+fn uncalibrated_tvs_answers_a_vp_three_lines_meet_on_one_side() {
+    let p = realistic(200, 77);
+    let per_image: Vec<Outcome> = per_render(&p, |_, reliable, it| {
+        let k = it.truth.intrinsics;
+        let err = |lines: usize| {
+            let cfg = TvsConfig { partial_one_sided_lines: lines, ..TvsConfig::default() };
+            tvs(&it.image, &cfg).ok().map(|f| angle_deg(&k, f.vp, it.truth.vp))
+        };
+        (reliable, err(TvsConfig::default().partial_one_sided_lines), err(4))
+    });
+    let Compared { reliable, unreliable, now, before, gained, lost } = compare(&per_image);
+    let unreliable_answered = per_image.iter().filter(|o| !o.0 && (o.1.is_some() || o.2.is_some())).count();
+    let summary = format!(
+        "answered {now} (at 4 lines {before}) of {reliable}; new answers' errors {gained:.2?}°; lost {lost}; \
+         unreliable answered {unreliable_answered} of {unreliable}",
+    );
+    eprintln!("uncalibrated TVS, one-sided VPs, realistic renders (seed 77, 640x480): {summary}");
+    assert!(now > before && lost == 0, "{summary}");
+    assert!(gained.iter().all(|e| *e <= 1.0), "{summary}");
+    assert_eq!(unreliable_answered, 0, "{summary}");
 }
 
 /// Calibrated, where the Manhattan frame puts the VP inside the image but has no answer for it
