@@ -106,6 +106,20 @@ fn compare(per_image: &[Outcome]) -> Compared {
     }
 }
 
+/// Per render of `p`: (reliable, VP error in degrees with the config `now` gives for the
+/// render's true intrinsics, with the one `before` gives), None = NIL.
+fn degrees_now_and_before(
+    p: &SynthParams,
+    now: impl Fn(Intrinsics) -> TvsConfig + Sync,
+    before: impl Fn(Intrinsics) -> TvsConfig + Sync,
+) -> Vec<Outcome> {
+    per_render(p, |_, reliable, it| {
+        let k = it.truth.intrinsics;
+        let err = |cfg: TvsConfig| tvs(&it.image, &cfg).ok().map(|f| angle_deg(&k, f.vp, it.truth.vp));
+        (reliable, err(now(k)), err(before(k)))
+    })
+}
+
 #[test]
 fn two_hundred_synth_images_clean_and_per_noise() {
     let mut p = SynthParams::new(200, SEED, ImageSize::new(320, 240));
@@ -242,15 +256,11 @@ fn uncalibrated_tvs_answers_more_realistic_renders_than_the_old_fallback_gate() 
 /// VP, and no unreliable image answered.
 #[test]
 fn uncalibrated_tvs_answers_a_vp_three_lines_meet_on_one_side() {
-    let p = realistic(200, 77);
-    let per_image: Vec<Outcome> = per_render(&p, |_, reliable, it| {
-        let k = it.truth.intrinsics;
-        let err = |lines: usize| {
-            let cfg = TvsConfig { partial_one_sided_lines: lines, ..TvsConfig::default() };
-            tvs(&it.image, &cfg).ok().map(|f| angle_deg(&k, f.vp, it.truth.vp))
-        };
-        (reliable, err(TvsConfig::default().partial_one_sided_lines), err(4))
-    });
+    let per_image = degrees_now_and_before(
+        &realistic(200, 77),
+        |_| TvsConfig::default(),
+        |_| TvsConfig { partial_one_sided_lines: 4, ..TvsConfig::default() },
+    );
     let Compared { reliable, unreliable, now, before, gained, lost } = compare(&per_image);
     let unreliable_answered = per_image.iter().filter(|o| !o.0 && (o.1.is_some() || o.2.is_some())).count();
     let summary = format!(
@@ -270,16 +280,12 @@ fn uncalibrated_tvs_answers_a_vp_three_lines_meet_on_one_side() {
 /// image still NIL.
 #[test]
 fn calibrated_tvs_takes_the_pixel_answer_where_the_frame_has_none() {
-    let p = realistic(120, 77);
     // Per image: (reliable, error in degrees with the fallback, without), None = NIL.
-    let per_image: Vec<Outcome> = per_render(&p, |_, reliable, it| {
-        let k = it.truth.intrinsics;
-        let err = |fallback: bool| {
-            let cfg = TvsConfig { intrinsics: Some(k), calibrated_pixel_fallback: fallback, ..TvsConfig::default() };
-            tvs(&it.image, &cfg).ok().map(|f| angle_deg(&k, f.vp, it.truth.vp))
-        };
-        (reliable, err(true), err(false))
-    });
+    let per_image = degrees_now_and_before(
+        &realistic(120, 77),
+        |k| TvsConfig { intrinsics: Some(k), ..TvsConfig::default() },
+        |k| TvsConfig { intrinsics: Some(k), calibrated_pixel_fallback: false, ..TvsConfig::default() },
+    );
     let Compared { reliable, unreliable, now: n_with, before: n_without, gained, lost } = compare(&per_image);
     let unreliable_answered = per_image.iter().filter(|o| !o.0 && (o.1.is_some() || o.2.is_some())).count();
     let summary = format!(
