@@ -112,15 +112,15 @@ pub struct TvsConfig {
     pub estimated_min_lines: usize,
     /// A pixel-domain VP without a median line is answered partial with support on one side
     /// only (all above, or all below) when this many distinct lines meet there; with fewer it
-    /// needs both sides ([`corridor_like`]). At 4 (stop 19), realistic renders, uncalibrated
+    /// needs both sides ([`corridor_like`]). At 4 (2026-12-17), realistic renders, uncalibrated
     /// AUC@10: 0.834 → 0.841 and 0.891 → 0.909, no unreliable image answered. At 3 (stop 33:
     /// the pixel search's own `min_lines`, so its side no longer matters), on 640×480 renders:
     /// realistic seed 77 0.909 → 0.921, streets 0.858 → 0.870, wide halls 0.811 → 0.814, the
     /// rest unchanged (synth, wide, clutter, eye height and the 320×240 noise sets
     /// byte-identical; realistic 2026 one partial answer 0.33° → 0.15° off); five more answers,
-    /// 0.1–0.6° off; no unreliable image answered. The images it
-    /// answers show one side of the corridor only: a street's kerb, skirting and wall foot
-    /// below the horizon, or a hall's ceiling edges above it.
+    /// 0.1–0.6° off; no unreliable image answered. The images it answers show one side of the
+    /// corridor only: a street's kerb, skirting and wall foot below the horizon, or a hall's
+    /// ceiling edges above it.
     pub partial_one_sided_lines: usize,
     /// Calibrated, where the Manhattan frame puts the VP inside the image but TVS has no answer
     /// for it (no floor–wall pair and the frame's gates for a partial answer not met), take the
