@@ -422,13 +422,9 @@ impl Predictor {
         Ok(p)
     }
 
-    /// Answer at `size`×`size` instead (`corridor predict --input-size`): the heatmap CNN at any
-    /// multiple of 32, the other models at their training size only.
-    pub fn at_input_size(self, size: u32) -> Result<Predictor, TrainerError> {
-        self.at_input_sizes(&[size])
-    }
-
-    /// Answer the mean of the answers at each of `sizes` (`--input-size 160,192,224`).
+    /// Answer the mean of the answers at each of `sizes` instead (`corridor predict --input-size
+    /// 192`, or `160,192,224`): the heatmap CNN at any multiple of 32, the other models at their
+    /// training size only.
     pub fn at_input_sizes(mut self, sizes: &[u32]) -> Result<Predictor, TrainerError> {
         crate::training::predict_sizes_fit(self.kind, self.trained_size, sizes)
             .map_err(|m| TrainerError::Config(format!("--input-size {m}")))?;
@@ -449,11 +445,6 @@ impl Predictor {
         }
     }
 
-    /// The first of the sizes it answers at (the only one, unless config.json or
-    /// [`Self::at_input_sizes`] gave several).
-    pub fn input_size(&self) -> u32 {
-        self.sizes[0]
-    }
     pub fn input_sizes(&self) -> &[u32] {
         &self.sizes
     }
@@ -485,8 +476,8 @@ impl Predictor {
         Ok(out)
     }
 
-    /// ω for images already resized to `input_size()²` RGB8 (the trainer's cached samples; a
-    /// predictor with several sizes answers these at its first).
+    /// ω for images already resized to the first of `input_sizes()`, squared, RGB8 (the
+    /// trainer's cached samples; a predictor with several sizes answers these at its first).
     pub fn predict_resized(&self, pixels: &[&[u8]]) -> Vec<f64> {
         self.predict_at(self.sizes[0], pixels)
     }

@@ -133,14 +133,14 @@ fn the_heatmap_cnn_fine_tunes_at_another_input_size_from_the_same_weights() {
     let c: serde_json::Value = serde_json::from_slice(&std::fs::read(run.join("config.json")).unwrap()).unwrap();
     assert_eq!(c["train"]["input_size"], 64);
     assert_eq!(c["init_sha256"], corridor_schema::image_io::sha256_file(&source.join("best.bpk")).unwrap());
-    assert_eq!(Predictor::load(&run).unwrap().input_size(), 64);
+    assert_eq!(Predictor::load(&run).unwrap().input_sizes(), &[64]);
 }
 
 /// config.json's `predict_input_size` (models/synth answers at 160, 192 and 224 px with weights
 /// trained at 160): `Predictor::load` resizes to it, exactly as the same weights wrapped at that
 /// size do, and a resume keeps it; a list of sizes answers the mean of those sizes' answers; a
 /// model whose head reads a fixed grid is refused another size, naming
-/// the file and the field, and so is `--input-size` (`at_input_size`).
+/// the file and the field, and so is `--input-size` (`at_input_sizes`).
 #[test]
 fn predict_input_size_is_what_a_loaded_run_answers_at() {
     let dir = tempfile::tempdir().unwrap();
@@ -159,19 +159,19 @@ fn predict_input_size_is_what_a_loaded_run_answers_at() {
         std::fs::write(&path, serde_json::to_vec_pretty(&c).unwrap()).unwrap();
     };
     let at_32 = Predictor::load(&run).unwrap().predict(&imgs).unwrap();
-    let at_64 = Predictor::load(&run).unwrap().at_input_size(64).unwrap().predict(&imgs).unwrap();
+    let at_64 = Predictor::load(&run).unwrap().at_input_sizes(&[64]).unwrap().predict(&imgs).unwrap();
     assert_ne!(at_32, at_64, "another size is another answer");
     set(&run, 64.into());
     let loaded = Predictor::load(&run).unwrap();
-    assert_eq!(loaded.input_size(), 64);
+    assert_eq!(loaded.input_sizes(), &[64]);
     assert_eq!(loaded.predict(&imgs).unwrap(), at_64);
     // --input-size 32 gives the training size's answer back.
-    assert_eq!(loaded.at_input_size(32).unwrap().predict(&imgs).unwrap(), at_32);
+    assert_eq!(loaded.at_input_sizes(&[32]).unwrap().predict(&imgs).unwrap(), at_32);
     // A resume to more epochs keeps the field.
     train(&data, &run, &TrainConfig { epochs: 2, ..heatmap.clone() }, &RunControl { resume: true, ..quiet() }).unwrap();
-    assert_eq!(Predictor::load(&run).unwrap().input_size(), 64);
+    assert_eq!(Predictor::load(&run).unwrap().input_sizes(), &[64]);
     let at_64 = Predictor::load(&run).unwrap().predict(&imgs).unwrap();
-    let at_32 = Predictor::load(&run).unwrap().at_input_size(32).unwrap().predict(&imgs).unwrap();
+    let at_32 = Predictor::load(&run).unwrap().at_input_sizes(&[32]).unwrap().predict(&imgs).unwrap();
     // Two sizes: the mean of their answers, image by image, in the file and from --input-size;
     // a resume keeps the list.
     let mean: Vec<f64> = at_32.iter().zip(&at_64).map(|(a, b)| (a + b) / 2.0).collect();
@@ -197,7 +197,7 @@ fn predict_input_size_is_what_a_loaded_run_answers_at() {
     // The small CNN: only its own size.
     let small_run = dir.path().join("small");
     train(&data, &small_run, &small(1), &quiet()).unwrap();
-    let Err(err) = Predictor::load(&small_run).unwrap().at_input_size(64).map(|_| ()) else { panic!("accepted") };
+    let Err(err) = Predictor::load(&small_run).unwrap().at_input_sizes(&[64]).map(|_| ()) else { panic!("accepted") };
     let err = err.to_string();
     assert!(err.contains("--input-size") && err.contains("training size 32"), "{err}");
     set(&small_run, 64.into());
