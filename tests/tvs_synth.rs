@@ -273,6 +273,30 @@ fn uncalibrated_tvs_answers_a_vp_three_lines_meet_on_one_side() {
     assert_eq!(unreliable_answered, 0, "{summary}");
 }
 
+/// Uncalibrated, where no pass finds a VP over the 0.45 support floor, the weak floor's answer
+/// (0.25 of the diagonal, four distinct lines over 20° around the VP: `weak_support_frac`,
+/// `weak_min_lines`, `weak_min_spread_deg`). Against the same renders without it: more answers,
+/// none lost, each new one within 1.5° of the true VP, and no unreliable image answered that was
+/// NIL.
+#[test]
+fn uncalibrated_tvs_answers_four_short_lines_under_the_support_floor() {
+    let per_image = degrees_now_and_before(
+        &realistic(120, 77),
+        |_| TvsConfig::default(),
+        |_| TvsConfig { weak_support_frac: TvsConfig::default().min_support_frac, ..TvsConfig::default() },
+    );
+    let Compared { reliable, unreliable, now, before, gained, lost } = compare(&per_image);
+    let unreliable_gained = per_image.iter().filter(|o| !o.0 && o.1.is_some() && o.2.is_none()).count();
+    let summary = format!(
+        "answered {now} (without the weak floor {before}) of {reliable}; new answers' errors {gained:.2?}°; \
+         lost {lost}; unreliable newly answered {unreliable_gained} of {unreliable}",
+    );
+    eprintln!("uncalibrated TVS, weak support floor, realistic renders (seed 77, 640x480): {summary}");
+    assert!(now > before && lost == 0, "{summary}");
+    assert!(gained.iter().all(|e| *e <= 1.5), "{summary}");
+    assert_eq!(unreliable_gained, 0, "{summary}");
+}
+
 /// Calibrated, where the Manhattan frame puts the VP inside the image but has no answer for it
 /// (no floor–wall pair, its own partial gates unmet), the pixel-domain answer whose VP agrees
 /// with the frame's is taken (`calibrated_pixel_fallback`). Against the same renders without

@@ -67,6 +67,21 @@ pub struct TvsConfig {
     pub min_lines: usize,
     /// … and this much supporting length, as a fraction of the image diagonal.
     pub min_support_frac: f64,
+    /// Where no pass finds a VP with `min_support_frac` (NIL, no consistent VP), the search is
+    /// run again with this lower floor, and its answer kept only where the VP has
+    /// `weak_min_lines` distinct lines spread over `weak_min_spread_deg` around it
+    /// ([`analyse`]). The 0.45 floor was set on clean drawn corridors; a dim, defocused
+    /// photograph may show four short edges that all meet at its VP and still sum to less.
+    pub weak_support_frac: f64,
+    /// … this many distinct lines (one more than `min_lines`: three short lines meet by chance
+    /// in a room corner or on a plant pot's rim; at three, a 640×480 wall-hall render got a VP
+    /// 34° off and an unreliable eye-height render an answer 45° off) …
+    pub weak_min_lines: usize,
+    /// … around the VP over at least this angle (degrees; the smallest sector holding every
+    /// inlier's direction from the VP): a corridor's edges come from two or more of its
+    /// surfaces, while the stripes of one shirt or one locker front, parallel in 3-D and so
+    /// concurrent, fill a narrow wedge (9° on the unreliable render it answered without this).
+    pub weak_min_spread_deg: f64,
     /// Width (fraction of the image height, around its middle row) of the horizon prior.
     pub horizon_sigma_frac: f64,
     /// Half-width in degrees of the ray cluster that forms one floor–wall edge.
@@ -157,6 +172,9 @@ impl Default for TvsConfig {
             max_candidates: 4,
             min_lines: 3,
             min_support_frac: 0.45,
+            weak_support_frac: 0.25,
+            weak_min_lines: 4,
+            weak_min_spread_deg: 20.0,
             horizon_sigma_frac: 0.35,
             edge_cluster_deg: 2.0,
             profile: LabelProfile::paper(),
@@ -344,7 +362,32 @@ fn settled(r: &Result<TvsFeatures, Nil>) -> bool {
 /// rejects at fine scale but follows whole at a coarser one. A VP found outside the frame is a
 /// definite answer and is not retried (a coarser pass could only add clutter VPs inside). When
 /// no pass gives a full answer, the finest partial one is returned.
+///
+/// Where every pass found no consistent VP, the passes are run again at the weaker support floor
+/// [`TvsConfig::weak_support_frac`], and a pixel-domain answer of theirs is kept where enough
+/// lines meet at its VP from enough directions ([`TvsConfig::weak_min_lines`],
+/// [`TvsConfig::weak_min_spread_deg`]). Only NILs are retried, so no answer of the strong floor
+/// ever changes.
 pub fn analyse(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
+    let strong = analyse_levels(img, cfg);
+    if cfg.weak_support_frac < cfg.min_support_frac
+        && strong.result.as_ref().is_err_and(|nil| nil.reason == NilReason::NoConsistentVp)
+    {
+        let weak = analyse_levels(img, &TvsConfig { min_support_frac: cfg.weak_support_frac, ..cfg.clone() });
+        let convincing = weak.source == VpSource::Pixel
+            && weak.chosen.as_ref().is_some_and(|c| {
+                c.lines >= cfg.weak_min_lines
+                    && c.pixel().is_some_and(|p| vp::spread_deg(&weak.kept, &c.inliers, p) >= cfg.weak_min_spread_deg)
+            });
+        if weak.result.is_ok() && convincing {
+            return weak;
+        }
+    }
+    strong
+}
+
+/// [`analyse`] at one support floor: the working scale, then the coarser retries.
+fn analyse_levels(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
     let mut first = analyse_at(img, cfg);
     // Self-calibration at the finest pass only: a coarser one kept at its focal length moved a
     // clutter render's VP from a NIL inside the image to a partial answer at another point.
@@ -775,6 +818,44 @@ mod tests {
         // … and NIL where partial answers are turned off (the paper's TVS).
         let strict = TvsConfig { partial: false, ..TvsConfig::default() };
         assert_eq!(tvs(&s.render(), &strict).unwrap_err().reason, NilReason::NoFloorWallPair);
+    }
+
+    /// A 320×240 grey picture with dark wedges around `p` between radii 25 and 55 px, each
+    /// `[from, to]` in degrees (image convention, v down): every wedge side is a 30-px edge on a
+    /// ray through `p`, ending before it, and nothing else in the picture is straight.
+    fn wedges(p: Pixel, wedges: &[[f64; 2]]) -> RgbImage {
+        RgbImage::from_fn(320, 240, |x, y| {
+            let (du, dv) = (f64::from(x) + 0.5 - p.u, f64::from(y) + 0.5 - p.v);
+            let (r, a) = (du.hypot(dv), dv.atan2(du).to_degrees());
+            let dark = (25.0..=55.0).contains(&r) && wedges.iter().any(|w| (w[0]..=w[1]).contains(&a));
+            let g = if dark { 60 } else { 170 };
+            image::Rgb([g, g, g])
+        })
+    }
+
+    #[test]
+    fn four_short_edges_from_around_a_vp_pass_the_weak_floor_and_one_wedge_of_them_does_not() {
+        let p = Pixel::new(150.0, 110.0);
+        let cfg = TvsConfig::default();
+        // Worked by hand: four 30-px edges sum to at most 120 px (less after the inlier weights),
+        // under the 0.45 floor (0.45 × 400 px = 180) and the uncalibrated Manhattan fallback's
+        // (0.3 × 400 = 120), and over the weak one (0.25 × 400 = 100).
+        let floor = |frac: f64| frac * 400.0;
+        assert!(4.0 * 30.0 < floor(cfg.min_support_frac) && 4.0 * 30.0 > floor(cfg.weak_support_frac));
+        // Two wedges below the VP, right (20–35°) and left (145–160°): edges over 140° around it.
+        let around = wedges(p, &[[20.0, 35.0], [145.0, 160.0]]);
+        let f = tvs(&around, &cfg).expect("four lines from around the VP");
+        assert!((f.vp.u - p.u).hypot(f.vp.v - p.v) < 2.0, "{:?}", f.vp);
+        let strong = TvsConfig { weak_support_frac: cfg.min_support_frac, ..cfg.clone() };
+        assert_eq!(tvs(&around, &strong).unwrap_err().reason, NilReason::NoConsistentVp);
+        // The same four edges within 16° (145–151° and 155–161°): one object's stripes, not a
+        // corridor's surfaces — NIL.
+        let wedge = wedges(p, &[[145.0, 151.0], [155.0, 161.0]]);
+        assert_eq!(tvs(&wedge, &cfg).unwrap_err().reason, NilReason::NoConsistentVp);
+        // The spread is what refuses it: without it, the wedge's point is answered.
+        let any_spread = TvsConfig { weak_min_spread_deg: 0.0, ..cfg.clone() };
+        let f = tvs(&wedge, &any_spread).expect("the wedge's point without the spread gate");
+        assert!((f.vp.u - p.u).hypot(f.vp.v - p.v) < 3.0, "{:?}", f.vp);
     }
 
     #[test]

@@ -150,6 +150,19 @@ pub(crate) fn distinct_lines(segs: &[Seg], idx: &[usize], h: [f64; 3]) -> usize 
     n
 }
 
+/// The smallest angle (degrees, 0–360) of a sector around `p` that holds the direction from `p`
+/// to every segment's midpoint in `idx`: how widely the lines meeting at `p` come from around
+/// it (0 for none or one).
+pub(crate) fn spread_deg(segs: &[Seg], idx: &[usize], p: Pixel) -> f64 {
+    let mut ang: Vec<f64> =
+        idx.iter().map(|&i| (segs[i].mid[1] - p.v).atan2(segs[i].mid[0] - p.u).to_degrees()).collect();
+    ang.sort_by(f64::total_cmp);
+    let (Some(first), Some(last)) = (ang.first(), ang.last()) else { return 0.0 };
+    // The largest empty sector between neighbouring directions, across the ±180° wrap too.
+    let widest_gap = ang.windows(2).map(|w| w[1] - w[0]).fold(360.0 - (last - first), f64::max);
+    360.0 - widest_gap
+}
+
 /// The best pair hypothesis over `pool`, by support.
 fn best_hypothesis(segs: &[Seg], pool: &[usize], cfg: &TvsConfig, sin_max: f64) -> Option<[f64; 3]> {
     // `pool` is in the segments' order, longest first.
@@ -319,6 +332,23 @@ mod tests {
         // Two rays 30° apart on the same side: two lines.
         let segs = vec![ray(vp, 20.0, 10.0, 80.0, 0.0), ray(vp, 50.0, 10.0, 80.0, 0.0)];
         assert_eq!(distinct_lines(&segs, &[0, 1], h), 2);
+    }
+
+    #[test]
+    fn spread_is_the_smallest_sector_holding_every_direction() {
+        let vp = Pixel::new(200.0, 100.0);
+        let at = |degs: &[f64]| {
+            let segs: Vec<Seg> = degs.iter().map(|&d| ray(vp, d, 20.0, 60.0, 0.0)).collect();
+            spread_deg(&segs, &(0..segs.len()).collect::<Vec<_>>(), vp)
+        };
+        // Worked by hand: 10°, 50° and −10° fill the sector from −10° to 50°, across 0°.
+        assert!((at(&[10.0, 50.0, -10.0]) - 60.0).abs() < 1e-9);
+        // Across the ±180° wrap: 170° and −170° (= 190°) are 20° apart, not 340°.
+        assert!((at(&[170.0, -170.0]) - 20.0).abs() < 1e-9);
+        // Three directions 120° apart: the widest gap is 120°, so 240° of the circle.
+        assert!((at(&[0.0, 120.0, -120.0]) - 240.0).abs() < 1e-9);
+        assert_eq!(at(&[30.0]), 0.0);
+        assert_eq!(at(&[]), 0.0);
     }
 
     fn corridor_rays(vp: Pixel, rng: &mut ChaCha8Rng) -> Vec<Seg> {
