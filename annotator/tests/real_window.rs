@@ -6,6 +6,15 @@
 use corridor_schema::{AnnotationRecord, Status};
 use std::process::Command;
 
+/// A script of `annotator/scripts/`. The folder comes from Cargo at run time: the compile-time
+/// `env!("CARGO_MANIFEST_DIR")` is the checkout that built this test, and Cargo keeps a test
+/// binary built from an identical checkout elsewhere when both share a `CARGO_TARGET_DIR` (a
+/// clone in another folder then ran a script path that no longer existed).
+fn script(name: &str) -> std::path::PathBuf {
+    let dir = std::env::var_os("CARGO_MANIFEST_DIR").unwrap_or_else(|| env!("CARGO_MANIFEST_DIR").into());
+    std::path::Path::new(&dir).join("scripts").join(name)
+}
+
 fn have(tool: &str) -> bool {
     Command::new("sh").args(["-c", &format!("command -v {tool}")]).output().is_ok_and(|o| o.status.success())
 }
@@ -20,7 +29,7 @@ fn a_real_window_saves_the_clicks_xdotool_makes_and_a_screenshot_is_taken() {
     let dir = tempfile::tempdir().unwrap();
     let shot = dir.path().join("shot.png");
     let out = Command::new("bash")
-        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/screenshot.sh"))
+        .arg(script("screenshot.sh"))
         .arg(&shot)
         .env("ANNOTATOR_BIN", env!("CARGO_BIN_EXE_corridor-annotator"))
         .output()
@@ -65,7 +74,7 @@ fn propose_then_enter_five_times_saves_the_proposals_unchanged() {
     // An unannotated folder: only the images.
     std::fs::remove_file(dir.join("annotations.jsonl")).unwrap();
     let out = Command::new("bash")
-        .arg(concat!(env!("CARGO_MANIFEST_DIR"), "/scripts/propose_accept.sh"))
+        .arg(script("propose_accept.sh"))
         .args([dir.to_str().unwrap(), "5"])
         .env("ANNOTATOR_BIN", env!("CARGO_BIN_EXE_corridor-annotator"))
         .env("CORRIDOR_BIN", &corridor)
