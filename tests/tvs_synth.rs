@@ -297,6 +297,37 @@ fn uncalibrated_tvs_answers_four_short_lines_under_the_support_floor() {
     assert_eq!(unreliable_gained, 0, "{summary}");
 }
 
+/// Calibrated, where the frame's VP has no answer and the pixel-domain search finds none over
+/// the support floor, the weak floor's that agrees with the frame's (`pixel_beside_the_frame`),
+/// on 200 renders from eye height at a 51° field of view (the README's eye-height set). Against
+/// the same renders without the weak floor: more answers, none lost, each new one within 1.5°
+/// of the true VP, and no unreliable image newly answered.
+#[test]
+fn calibrated_tvs_takes_a_weak_floor_pixel_answer_that_agrees_with_the_frame() {
+    let mut p = realistic(200, 5150);
+    p.ranges.hfov_deg = [50.0, 52.0];
+    p.ranges.camera_height_m = [1.4, 1.7];
+    let per_image = degrees_now_and_before(
+        &p,
+        |k| TvsConfig { intrinsics: Some(k), ..TvsConfig::default() },
+        |k| TvsConfig {
+            intrinsics: Some(k),
+            weak_support_frac: TvsConfig::default().min_support_frac,
+            ..TvsConfig::default()
+        },
+    );
+    let Compared { reliable, unreliable, now, before, gained, lost } = compare(&per_image);
+    let unreliable_gained = per_image.iter().filter(|o| !o.0 && o.1.is_some() && o.2.is_none()).count();
+    let summary = format!(
+        "answered {now} (without the weak floor {before}) of {reliable}; new answers' errors {gained:.2?}°; \
+         lost {lost}; unreliable newly answered {unreliable_gained} of {unreliable}",
+    );
+    eprintln!("calibrated TVS, weak support floor, eye-height renders (seed 5150, 640x480): {summary}");
+    assert!(now > before && lost == 0, "{summary}");
+    assert!(gained.iter().all(|e| *e <= 1.5), "{summary}");
+    assert_eq!(unreliable_gained, 0, "{summary}");
+}
+
 /// Calibrated, where the Manhattan frame puts the VP inside the image but has no answer for it
 /// (no floor–wall pair, its own partial gates unmet), the pixel-domain answer whose VP agrees
 /// with the frame's is taken (`calibrated_pixel_fallback`). Against the same renders without

@@ -374,12 +374,10 @@ pub fn analyse(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
         && strong.result.as_ref().is_err_and(|nil| nil.reason == NilReason::NoConsistentVp)
     {
         let weak = analyse_levels(img, &TvsConfig { min_support_frac: cfg.weak_support_frac, ..cfg.clone() });
-        let convincing = weak.source == VpSource::Pixel
-            && weak.chosen.as_ref().is_some_and(|c| {
-                c.lines >= cfg.weak_min_lines
-                    && c.pixel().is_some_and(|p| vp::spread_deg(&weak.kept, &c.inliers, p) >= cfg.weak_min_spread_deg)
-            });
-        if weak.result.is_ok() && convincing {
+        if weak.result.is_ok()
+            && weak.source == VpSource::Pixel
+            && weak.chosen.as_ref().is_some_and(|c| convincing(c, &weak.kept, cfg))
+        {
             return weak;
         }
     }
@@ -519,18 +517,42 @@ fn pixel_search(a: &mut Analysis, w: u32, h: u32, cfg: &TvsConfig) {
 /// the VP, or four on one side) pass where the frame's (the lateral direction's support) do
 /// not. Never where the frame's VP is outside the image: that is an unreliable image, and the
 /// pixel search answered one such (a clutter point inside the frame) when it was asked there.
+/// Where the pixel search finds no VP over `min_support_frac`, its search at
+/// `weak_support_frac` is taken under the same agreement, if [`convincing`] (stop 34: calibrated
+/// AUC@10 eye height 0.908 → 0.914, streets 0.904 → 0.916; nine more answers on 20 proxy sets,
+/// all within 1.7°, no unreliable image answered).
 fn pixel_beside_the_frame(a: &Analysis, w: u32, h: u32, cfg: &TvsConfig) -> Option<Analysis> {
     if a.result.as_ref().err()?.reason == NilReason::VpOutsideFrame {
         return None;
     }
     let framed = a.chosen.as_ref()?.pixel()?;
-    let mut p = Analysis { frame: None, source: VpSource::Pixel, candidates: Vec::new(), chosen: None, ..a.clone() };
-    pixel_search(&mut p, w, h, cfg);
-    p.chosen.as_ref()?;
-    p.result = features(&p, ImageSize::new(w, h), cfg);
-    let vp = p.result.as_ref().ok()?.vp;
     let near = 0.03 * f64::from(w).hypot(f64::from(h));
-    ((vp.u - framed.u).hypot(vp.v - framed.v) <= near).then_some(p)
+    let beside = |floor_cfg: &TvsConfig| -> Option<Analysis> {
+        let mut p =
+            Analysis { frame: None, source: VpSource::Pixel, candidates: Vec::new(), chosen: None, ..a.clone() };
+        pixel_search(&mut p, w, h, floor_cfg);
+        p.chosen.as_ref()?;
+        p.result = features(&p, ImageSize::new(w, h), cfg);
+        let vp = p.result.as_ref().ok()?.vp;
+        ((vp.u - framed.u).hypot(vp.v - framed.v) <= near).then_some(p)
+    };
+    beside(cfg).or_else(|| {
+        if cfg.weak_support_frac >= cfg.min_support_frac {
+            return None;
+        }
+        // None over the support floor: the weak floor's, if convincing — the frame's VP
+        // already vouches for the place, the lines for the pixel search's own.
+        beside(&TvsConfig { min_support_frac: cfg.weak_support_frac, ..cfg.clone() })
+            .filter(|p| p.chosen.as_ref().is_some_and(|c| convincing(c, &p.kept, cfg)))
+    })
+}
+
+/// Whether a VP the weak support floor found has the lines to be believed: at least
+/// [`TvsConfig::weak_min_lines`] distinct ones, from over [`TvsConfig::weak_min_spread_deg`]
+/// around it.
+fn convincing(c: &vp::Candidate, kept: &[segments::Seg], cfg: &TvsConfig) -> bool {
+    c.lines >= cfg.weak_min_lines
+        && c.pixel().is_some_and(|p| vp::spread_deg(kept, &c.inliers, p) >= cfg.weak_min_spread_deg)
 }
 
 /// The corridor direction of `a.frame` as a pixel-domain candidate over the oblique segments
