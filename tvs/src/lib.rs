@@ -70,7 +70,8 @@ pub struct TvsConfig {
     /// Where no pass finds a VP with `min_support_frac` (NIL, no consistent VP), the search is
     /// run again with this lower floor, and its answer kept only where the VP has
     /// `weak_min_lines` distinct lines spread over `weak_min_spread_deg` around it
-    /// ([`analyse`]). The 0.45 floor was set on clean drawn corridors; a dim, defocused
+    /// ([`analyse`]; calibrated, the same for the pixel search beside the frame,
+    /// [`pixel_beside_the_frame`]). The 0.45 floor was set on clean drawn corridors; a dim, defocused
     /// photograph may show four short edges that all meet at its VP and still sum to less.
     pub weak_support_frac: f64,
     /// … this many distinct lines (one more than `min_lines`: three short lines meet by chance
@@ -519,7 +520,7 @@ fn pixel_search(a: &mut Analysis, w: u32, h: u32, cfg: &TvsConfig) {
 /// pixel search answered one such (a clutter point inside the frame) when it was asked there.
 /// Where the pixel search finds no VP over `min_support_frac`, its search at
 /// `weak_support_frac` is taken under the same agreement, if [`convincing`] (stop 34: calibrated
-/// AUC@10 eye height 0.908 → 0.914, streets 0.904 → 0.916; nine more answers on 20 proxy sets,
+/// AUC@10 eye height 0.908 → 0.914, streets 0.904 → 0.916; eight more answers on 20 proxy sets,
 /// all within 1.7°, no unreliable image answered).
 fn pixel_beside_the_frame(a: &Analysis, w: u32, h: u32, cfg: &TvsConfig) -> Option<Analysis> {
     if a.result.as_ref().err()?.reason == NilReason::VpOutsideFrame {
