@@ -297,6 +297,30 @@ fn uncalibrated_tvs_answers_four_short_lines_under_the_support_floor() {
     assert_eq!(unreliable_gained, 0, "{summary}");
 }
 
+/// Uncalibrated, where every pass found no VP (too few segments, or no consistent one even at
+/// the weak floor), the passes again with the grey levels LSD sees raised 1.5× (`dim_retry_gain`),
+/// kept where four lines meet from over 20° around the VP. Against the same renders without the
+/// retry: more answers, none lost, each new one within 2° of the true VP, and no unreliable image
+/// newly answered.
+#[test]
+fn uncalibrated_tvs_looks_again_brighter_where_it_found_no_vp() {
+    let per_image = degrees_now_and_before(
+        &realistic(200, SEED),
+        |_| TvsConfig::default(),
+        |_| TvsConfig { dim_retry_gain: 1.0, ..TvsConfig::default() },
+    );
+    let Compared { reliable, unreliable, now, before, gained, lost } = compare(&per_image);
+    let unreliable_gained = per_image.iter().filter(|o| !o.0 && o.1.is_some() && o.2.is_none()).count();
+    let summary = format!(
+        "answered {now} (without the brighter look {before}) of {reliable}; new answers' errors {gained:.2?}°; \
+         lost {lost}; unreliable newly answered {unreliable_gained} of {unreliable}",
+    );
+    eprintln!("uncalibrated TVS, brighter second look, realistic renders (seed {SEED}, 640x480): {summary}");
+    assert!(now > before && lost == 0, "{summary}");
+    assert!(gained.iter().all(|e| *e <= 2.0), "{summary}");
+    assert_eq!(unreliable_gained, 0, "{summary}");
+}
+
 /// Calibrated, where the frame's VP has no answer and the pixel-domain search finds none over
 /// the support floor, the weak floor's that agrees with the frame's (`pixel_beside_the_frame`),
 /// on 200 renders from eye height at a 51° field of view (the README's eye-height set). Against

@@ -83,6 +83,19 @@ pub struct TvsConfig {
     /// surfaces, while the stripes of one shirt or one locker front, parallel in 3-D and so
     /// concurrent, fill a narrow wedge (9° on the unreliable render it answered without this).
     pub weak_min_spread_deg: f64,
+    /// The grey levels LSD sees are multiplied by this (clipped at 255; 1 on the first look).
+    /// LSD's gradient threshold is fixed (2 / sin 22.5° ≈ 5.2 levels per pixel), so a gain
+    /// lowers it in effect: a dim photograph's 10–15-level steps between wall and floor
+    /// become edges it follows through the noise.
+    pub grey_gain: f64,
+    /// Where every pass found no VP (too few segments, or no consistent VP even at the weak
+    /// floor), the passes again at this [`TvsConfig::grey_gain`] and the usual support floor,
+    /// kept only where [`convincing`] ([`analyse`]). Applied to every image, a gain of 1.5 found
+    /// more VPs but changed answered ones and answered unreliable renders (stop 33, README); as
+    /// a retry of NILs only, with the usual floor, it answered 19 more reliable renders of 16
+    /// proxy sets, all within 2°, and no unreliable one (stop 34; at the weak floor it answered
+    /// 38, three of them 5–32° off and an unreliable render 30° off).
+    pub dim_retry_gain: f64,
     /// Width (fraction of the image height, around its middle row) of the horizon prior.
     pub horizon_sigma_frac: f64,
     /// Half-width in degrees of the ray cluster that forms one floor–wall edge.
@@ -176,6 +189,8 @@ impl Default for TvsConfig {
             weak_support_frac: 0.25,
             weak_min_lines: 4,
             weak_min_spread_deg: 20.0,
+            grey_gain: 1.0,
+            dim_retry_gain: 1.5,
             horizon_sigma_frac: 0.35,
             edge_cluster_deg: 2.0,
             profile: LabelProfile::paper(),
@@ -364,25 +379,34 @@ fn settled(r: &Result<TvsFeatures, Nil>) -> bool {
 /// definite answer and is not retried (a coarser pass could only add clutter VPs inside). When
 /// no pass gives a full answer, the finest partial one is returned.
 ///
-/// Where every pass found no consistent VP, the passes are run again at the weaker support floor
-/// [`TvsConfig::weak_support_frac`], and a pixel-domain answer of theirs is kept where enough
-/// lines meet at its VP from enough directions ([`TvsConfig::weak_min_lines`],
-/// [`TvsConfig::weak_min_spread_deg`]). Only NILs are retried, so no answer of the strong floor
+/// Where every pass found no VP, two retries, each kept only for a pixel-domain answer whose VP
+/// enough lines meet from enough directions ([`convincing`]): the passes again at the weaker
+/// support floor [`TvsConfig::weak_support_frac`] (where they found no consistent VP), then at
+/// the usual floor with the grey levels LSD sees raised by [`TvsConfig::dim_retry_gain`] (no
+/// consistent VP, or too few segments). Only NILs are retried, so no answer of the first look
 /// ever changes.
 pub fn analyse(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
-    let strong = analyse_levels(img, cfg);
-    if cfg.weak_support_frac < cfg.min_support_frac
-        && strong.result.as_ref().is_err_and(|nil| nil.reason == NilReason::NoConsistentVp)
-    {
-        let weak = analyse_levels(img, &TvsConfig { min_support_frac: cfg.weak_support_frac, ..cfg.clone() });
-        if weak.result.is_ok()
-            && weak.source == VpSource::Pixel
-            && weak.chosen.as_ref().is_some_and(|c| convincing(c, &weak.kept, cfg))
-        {
-            return weak;
-        }
-    }
-    strong
+    let first = analyse_levels(img, cfg);
+    let reason = match &first.result {
+        Err(nil) if matches!(nil.reason, NilReason::NoConsistentVp | NilReason::TooFewSegments) => nil.reason,
+        _ => return first,
+    };
+    let retry = |again: TvsConfig| {
+        let a = analyse_levels(img, &again);
+        let kept = a.result.is_ok()
+            && a.source == VpSource::Pixel
+            && a.chosen.as_ref().is_some_and(|c| convincing(c, &a.kept, cfg));
+        kept.then_some(a)
+    };
+    let weak = (reason == NilReason::NoConsistentVp && cfg.weak_support_frac < cfg.min_support_frac)
+        .then(|| retry(TvsConfig { min_support_frac: cfg.weak_support_frac, ..cfg.clone() }))
+        .flatten();
+    let brighter = || {
+        (cfg.dim_retry_gain > cfg.grey_gain)
+            .then(|| retry(TvsConfig { grey_gain: cfg.dim_retry_gain, ..cfg.clone() }))
+            .flatten()
+    };
+    weak.or_else(brighter).unwrap_or(first)
 }
 
 /// [`analyse`] at one support floor: the working scale, then the coarser retries.
@@ -847,11 +871,16 @@ mod tests {
     /// `[from, to]` in degrees (image convention, v down): every wedge side is a 30-px edge on a
     /// ray through `p`, ending before it, and nothing else in the picture is straight.
     fn wedges(p: Pixel, wedges: &[[f64; 2]]) -> RgbImage {
+        wedges_of(p, wedges, 55.0, [60, 170])
+    }
+
+    /// [`wedges`] out to radius `r1`, wedge and background greys `[dark, light]`.
+    fn wedges_of(p: Pixel, wedges: &[[f64; 2]], r1: f64, greys: [u8; 2]) -> RgbImage {
         RgbImage::from_fn(320, 240, |x, y| {
             let (du, dv) = (f64::from(x) + 0.5 - p.u, f64::from(y) + 0.5 - p.v);
             let (r, a) = (du.hypot(dv), dv.atan2(du).to_degrees());
-            let dark = (25.0..=55.0).contains(&r) && wedges.iter().any(|w| (w[0]..=w[1]).contains(&a));
-            let g = if dark { 60 } else { 170 };
+            let dark = (25.0..=r1).contains(&r) && wedges.iter().any(|w| (w[0]..=w[1]).contains(&a));
+            let g = if dark { greys[0] } else { greys[1] };
             image::Rgb([g, g, g])
         })
     }
@@ -879,6 +908,23 @@ mod tests {
         let any_spread = TvsConfig { weak_min_spread_deg: 0.0, ..cfg.clone() };
         let f = tvs(&wedge, &any_spread).expect("the wedge's point without the spread gate");
         assert!((f.vp.u - p.u).hypot(f.vp.v - p.v) < 3.0, "{:?}", f.vp);
+    }
+
+    #[test]
+    fn a_dim_picture_is_looked_at_again_brighter_and_an_answered_one_is_not() {
+        let p = Pixel::new(150.0, 110.0);
+        let (cfg, once) = (TvsConfig::default(), TvsConfig { dim_retry_gain: 1.0, ..TvsConfig::default() });
+        // Four 65-px edges below the VP, from over 140° around it (support up to 260 px, over the
+        // 180-px floor), but each an 8-level step (32 against 40), under what LSD follows;
+        // at 1.5× the step is 12 levels. (Probed at steps of 1–6 and 8 levels against 40: the
+        // first look finds none of them, the retry the 8-level one only.)
+        let dim = wedges_of(p, &[[20.0, 35.0], [145.0, 160.0]], 90.0, [32, 40]);
+        assert_eq!(tvs(&dim, &once).unwrap_err().reason, NilReason::TooFewSegments);
+        let f = tvs(&dim, &cfg).expect("the brighter look finds the four edges");
+        assert!((f.vp.u - p.u).hypot(f.vp.v - p.v) < 2.0, "{:?}", f.vp);
+        // The same edges at full contrast are answered on the first look, the retry never runs.
+        let bright = wedges_of(p, &[[20.0, 35.0], [145.0, 160.0]], 90.0, [60, 170]);
+        assert_eq!(tvs(&bright, &cfg).unwrap(), tvs(&bright, &once).unwrap());
     }
 
     #[test]

@@ -208,12 +208,15 @@ pub fn detect(img: &RgbImage, cfg: &TvsConfig) -> Vec<[f64; 4]> {
     let (grey, w, h) = grey_f64(img, k);
     let kf = f64::from(k);
     let scale = detect_scale(w as u32, cfg);
-    let (small, sw, sh, back) = if scale < 1.0 && w >= 3 && h >= 3 {
+    let (mut small, sw, sh, back) = if scale < 1.0 && w >= 3 && h >= 3 {
         let (s, sw, sh) = gaussian_downscale(&grey, w, h, scale);
         (s, sw, sh, kf / scale)
     } else {
         (grey, w, h, kf)
     };
+    if cfg.grey_gain != 1.0 {
+        small.iter_mut().for_each(|v| *v = (*v * cfg.grey_gain).min(255.0));
+    }
     // The buffer length always matches w·h here, so the size error cannot happen.
     match lsdetect::detect(&small, sw, sh, 1.0) {
         Ok(segs) => segs.iter().map(|s| [s.x1 * back, s.y1 * back, s.x2 * back, s.y2 * back]).collect(),
