@@ -120,6 +120,22 @@ fn degrees_now_and_before(
     })
 }
 
+/// A NIL retry's with/without comparison (`what`, printed with the renders it ran on, and the
+/// setting without it): more reliable images answered, none lost, each new answer within
+/// `within_deg` of the true VP, and no unreliable image answered that was NIL.
+fn assert_only_gains(what: &str, without: &str, per_image: &[Outcome], within_deg: f64) {
+    let Compared { reliable, unreliable, now, before, gained, lost } = compare(per_image);
+    let unreliable_gained = per_image.iter().filter(|o| !o.0 && o.1.is_some() && o.2.is_none()).count();
+    let summary = format!(
+        "answered {now} ({without} {before}) of {reliable}; new answers' errors {gained:.2?}°; \
+         lost {lost}; unreliable newly answered {unreliable_gained} of {unreliable}",
+    );
+    eprintln!("{what}: {summary}");
+    assert!(now > before && lost == 0, "{summary}");
+    assert!(gained.iter().all(|e| *e <= within_deg), "{summary}");
+    assert_eq!(unreliable_gained, 0, "{summary}");
+}
+
 #[test]
 fn two_hundred_synth_images_clean_and_per_noise() {
     let mut p = SynthParams::new(200, SEED, ImageSize::new(320, 240));
@@ -285,16 +301,12 @@ fn uncalibrated_tvs_answers_four_short_lines_under_the_support_floor() {
         |_| TvsConfig::default(),
         |_| TvsConfig { weak_support_frac: TvsConfig::default().min_support_frac, ..TvsConfig::default() },
     );
-    let Compared { reliable, unreliable, now, before, gained, lost } = compare(&per_image);
-    let unreliable_gained = per_image.iter().filter(|o| !o.0 && o.1.is_some() && o.2.is_none()).count();
-    let summary = format!(
-        "answered {now} (without the weak floor {before}) of {reliable}; new answers' errors {gained:.2?}°; \
-         lost {lost}; unreliable newly answered {unreliable_gained} of {unreliable}",
+    assert_only_gains(
+        "uncalibrated TVS, weak support floor, realistic renders (seed 77, 640x480)",
+        "without the weak floor",
+        &per_image,
+        1.5,
     );
-    eprintln!("uncalibrated TVS, weak support floor, realistic renders (seed 77, 640x480): {summary}");
-    assert!(now > before && lost == 0, "{summary}");
-    assert!(gained.iter().all(|e| *e <= 1.5), "{summary}");
-    assert_eq!(unreliable_gained, 0, "{summary}");
 }
 
 /// Uncalibrated, where every pass found no VP (too few segments, or no consistent one even at
@@ -309,16 +321,8 @@ fn uncalibrated_tvs_looks_again_brighter_where_it_found_no_vp() {
         |_| TvsConfig::default(),
         |_| TvsConfig { dim_retry_gain: 1.0, ..TvsConfig::default() },
     );
-    let Compared { reliable, unreliable, now, before, gained, lost } = compare(&per_image);
-    let unreliable_gained = per_image.iter().filter(|o| !o.0 && o.1.is_some() && o.2.is_none()).count();
-    let summary = format!(
-        "answered {now} (without the brighter look {before}) of {reliable}; new answers' errors {gained:.2?}°; \
-         lost {lost}; unreliable newly answered {unreliable_gained} of {unreliable}",
-    );
-    eprintln!("uncalibrated TVS, brighter second look, realistic renders (seed {SEED}, 640x480): {summary}");
-    assert!(now > before && lost == 0, "{summary}");
-    assert!(gained.iter().all(|e| *e <= 2.0), "{summary}");
-    assert_eq!(unreliable_gained, 0, "{summary}");
+    let what = format!("uncalibrated TVS, brighter second look, realistic renders (seed {SEED}, 640x480)");
+    assert_only_gains(&what, "without the brighter look", &per_image, 2.0);
 }
 
 /// Calibrated, where the frame's VP has no answer and the pixel-domain search finds none over
@@ -340,16 +344,12 @@ fn calibrated_tvs_takes_a_weak_floor_pixel_answer_that_agrees_with_the_frame() {
             ..TvsConfig::default()
         },
     );
-    let Compared { reliable, unreliable, now, before, gained, lost } = compare(&per_image);
-    let unreliable_gained = per_image.iter().filter(|o| !o.0 && o.1.is_some() && o.2.is_none()).count();
-    let summary = format!(
-        "answered {now} (without the weak floor {before}) of {reliable}; new answers' errors {gained:.2?}°; \
-         lost {lost}; unreliable newly answered {unreliable_gained} of {unreliable}",
+    assert_only_gains(
+        "calibrated TVS, weak support floor, eye-height renders (seed 5150, 640x480)",
+        "without the weak floor",
+        &per_image,
+        1.5,
     );
-    eprintln!("calibrated TVS, weak support floor, eye-height renders (seed 5150, 640x480): {summary}");
-    assert!(now > before && lost == 0, "{summary}");
-    assert!(gained.iter().all(|e| *e <= 1.5), "{summary}");
-    assert_eq!(unreliable_gained, 0, "{summary}");
 }
 
 /// Calibrated, where the Manhattan frame puts the VP inside the image but has no answer for it
