@@ -120,6 +120,14 @@ fn propose_names_an_unreadable_image_and_still_proposes_the_others() {
     assert_eq!(missing.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&missing.stderr).contains("nope: not a folder"));
     assert!(corridor(&["propose", p(&src), "--intrinsics", "1,2,3"]).status.code() == Some(2));
+    // Intrinsics that cannot be these 320×240 images' (a focal length in millimetres): exit 1,
+    // an image named, and the proposals file left as it was.
+    let before = std::fs::read(src.join("proposals.jsonl")).unwrap();
+    let mm = corridor(&["propose", p(&src), "--intrinsics", "4.2,4.2,160,120"]);
+    let err = String::from_utf8_lossy(&mm.stderr);
+    assert_eq!(mm.status.code(), Some(1), "{err}");
+    assert!(err.contains(".png") && err.contains("field of view") && err.contains("nothing written"), "{err}");
+    assert_eq!(std::fs::read(src.join("proposals.jsonl")).unwrap(), before);
 }
 
 #[test]

@@ -86,6 +86,16 @@ fn intrinsics_partial_answers_and_their_json() {
         assert_eq!(o.status.code(), Some(1), "{bad}");
         assert!(String::from_utf8_lossy(&o.stderr).contains("--intrinsics"), "{bad}");
     }
+    // Well-formed but not this 320×240 image's: a focal length in millimetres (2·atan(160 / 4.2)
+    // = 177.0°), and 1920×1080 intrinsics. Exit 1, the image named, nothing printed for it.
+    for (bad, why) in [("4.2,4.2,160,120", "177.0° horizontal field of view"), ("1500,1500,960,540", "principal point")]
+    {
+        let o = corridor(&["tvs", good.to_str().unwrap(), "--json", "--intrinsics", bad]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{bad}: {err}");
+        assert!(err.contains("good.png") && err.contains(why) && err.contains("--intrinsics"), "{bad}: {err}");
+        assert!(stdout(&o).trim().is_empty(), "{bad}");
+    }
 
     // VP near the right side; the right wall and the ceiling painted like the floor: the right
     // wall has no edge at all, so no floor–wall pair is seen or can be inferred.

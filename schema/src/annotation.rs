@@ -87,7 +87,50 @@ impl Intrinsics {
         }
         Ok(())
     }
+
+    /// [`check`](Self::check), then whether they can be a `width` × `height` image's: the
+    /// horizontal field of view (fx over the width) in [`PLAUSIBLE_FOV_DEG`], fy within a factor
+    /// of two of fx (pixels are square to a few per cent on any camera), and the principal point
+    /// inside the image. The mistakes a person makes typing them: a focal length in millimetres
+    /// (a phone's 4.2 mm read as 4.2 px is a 178° view), and intrinsics calibrated at another
+    /// resolution (1920 × 1080's principal point on a 640 × 480 frame); the calibrated search
+    /// answers nonsense with either.
+    pub fn check_for(&self, width: u32, height: u32) -> Result<(), String> {
+        self.check()?;
+        let Intrinsics { fx, fy, cx, cy } = *self;
+        let (w, h) = (f64::from(width), f64::from(height));
+        let fov = 2.0 * (w / 2.0 / fx).atan().to_degrees();
+        if !PLAUSIBLE_FOV_DEG.contains(&fov) {
+            return Err(format!(
+                "intrinsics {fx},{fy},{cx},{cy}: fx = {fx} px is a {fov:.1}° horizontal field of view on this \
+                 {width}×{height} image (believable: 2–170°); focal lengths are in pixels: f_px = f_mm × \
+                 image width in px ÷ sensor width in mm"
+            ));
+        }
+        if !(0.5..=2.0).contains(&(fy / fx)) {
+            return Err(format!(
+                "intrinsics {fx},{fy},{cx},{cy}: fy is {:.2} × fx, where a camera's pixels are square to a few \
+                 per cent; both are the focal length in pixels",
+                fy / fx
+            ));
+        }
+        if !(0.0..=w).contains(&cx) || !(0.0..=h).contains(&cy) {
+            return Err(format!(
+                "intrinsics {fx},{fy},{cx},{cy}: the principal point ({cx}, {cy}) lies outside this \
+                 {width}×{height} image; intrinsics calibrated at another resolution scale with it \
+                 (all four by the ratio of the widths)"
+            ));
+        }
+        Ok(())
+    }
 }
+
+/// Fields of view (degrees) a camera's intrinsics may imply and still be believed: a 1000 mm
+/// (35 mm-equivalent) telephoto sees about 2°, a fisheye's pinhole model breaks down well
+/// before 170°. Outside it the numbers are garbage (an EXIF FocalPlaneXResolution of 1e-30, a
+/// 35 mm value of 65535, a focal length typed in millimetres), and a calibrated search at such
+/// a focal length answers nonsense.
+pub const PLAUSIBLE_FOV_DEG: std::ops::RangeInclusive<f64> = 2.0..=170.0;
 
 /// Floor–wall edges, each `[u1, v1, u2, v2]` in raw pixels. The VP is their least-squares
 /// intersection; the median line is the locus of midpoints between the left and right edge at
@@ -339,6 +382,26 @@ pub fn parse_journal(path: &Path, bytes: &[u8]) -> Journal {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn intrinsics_that_cannot_be_this_images_say_why() {
+        let k = |fx, fy, cx, cy| Intrinsics { fx, fy, cx, cy };
+        // The York Urban camera on its 640 × 480 frames: 2·atan(320 / 674.9) = 50.7°.
+        assert_eq!(k(674.9, 674.9, 307.6, 251.5).check_for(640, 480), Ok(()));
+        // A phone's 4.2 mm typed as pixels: 2·atan(320 / 4.2) = 178.5°.
+        let e = k(4.2, 4.2, 320.0, 240.0).check_for(640, 480).unwrap_err();
+        assert!(e.contains("178.5° horizontal field of view") && e.contains("in pixels"), "{e}");
+        // The 2° telephoto end: 2·atan(320 / 9166) = 4.0° passes, 2·atan(320 / 20000) = 1.8° does not.
+        assert_eq!(k(9166.0, 9166.0, 320.0, 240.0).check_for(640, 480), Ok(()));
+        assert!(k(20000.0, 20000.0, 320.0, 240.0).check_for(640, 480).unwrap_err().contains("1.8°"));
+        // 1920 × 1080 intrinsics on a 640 × 480 frame: the principal point is off the image.
+        let e = k(1500.0, 1500.0, 960.0, 540.0).check_for(640, 480).unwrap_err();
+        assert!(e.contains("principal point (960, 540) lies outside this 640×480 image"), "{e}");
+        // fy in other units than fx.
+        assert!(k(500.0, 1200.0, 320.0, 240.0).check_for(640, 480).unwrap_err().contains("2.40 × fx"));
+        // And what `check` refuses, first.
+        assert!(k(-500.0, 500.0, 320.0, 240.0).check_for(640, 480).unwrap_err().contains("positive"));
+    }
 
     #[test]
     fn a_byte_order_mark_is_not_part_of_the_first_record() {

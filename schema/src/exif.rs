@@ -24,18 +24,8 @@ pub fn intrinsics_from_exif(bytes: &[u8], width: u32, height: u32) -> Option<Int
     let (w, h) = (f64::from(width), f64::from(height));
     let f = focal_35mm_px(&exif, w, h).or_else(|| focal_plane_px(&exif, w, h))?;
     let k = Intrinsics { fx: f, fy: f, cx: w / 2.0, cy: h / 2.0 };
-    (k.check().is_ok() && PLAUSIBLE_HFOV_DEG.contains(&hfov_deg(f, w))).then_some(k)
-}
-
-/// Horizontal fields of view a photo's EXIF may imply and still be believed: a 1000 mm
-/// (35 mm-equivalent) telephoto sees about 2°, a fisheye's pinhole model breaks down well before 170°.
-/// Outside it the fields are garbage (a FocalPlaneXResolution of 1e-30, a 35 mm value of 65535),
-/// and a calibrated search at such a focal length answers nonsense, so EXIF is ignored.
-pub const PLAUSIBLE_HFOV_DEG: std::ops::RangeInclusive<f64> = 2.0..=170.0;
-
-/// The horizontal field of view, degrees, of focal length `f` px over an image `w` px wide.
-fn hfov_deg(f: f64, w: f64) -> f64 {
-    2.0 * (w / 2.0 / f).atan().to_degrees()
+    // Garbage fields give a field of view outside the believable range: EXIF is then ignored.
+    k.check_for(width, height).is_ok().then_some(k)
 }
 
 fn number(exif: &exif::Exif, tag: Tag) -> Option<f64> {
@@ -178,7 +168,10 @@ mod tests {
         // 0.03°, 1 mm → 173° (both dropped).
         let f35 = |mm: u32| intrinsics_from_exif(&jpeg_with(&tiff(&[(0xA405, 3, (mm, 0))])), 640, 480);
         let k = f35(900).expect("a long telephoto is still a lens");
-        assert!((k.fx - 16_641.0).abs() < 1.0 && (hfov_deg(k.fx, 640.0) - 2.203).abs() < 1e-3, "{k:?}");
+        assert!(
+            (k.fx - 16_641.0).abs() < 1.0 && (2.0 * (320.0 / k.fx).atan().to_degrees() - 2.203).abs() < 1e-3,
+            "{k:?}"
+        );
         assert!(f35(2).is_some(), "167°: an ultra-wide lens");
         assert_eq!(f35(65535), None);
         assert_eq!(f35(1), None);

@@ -67,6 +67,8 @@ enum Outcome {
     Proposed(Box<AnnotationRecord>),
     Nil(NilReason),
     Unreadable(String),
+    /// `--intrinsics` that cannot be this image's (`Intrinsics::check_for`).
+    Misfit(String),
 }
 
 fn propose_one(img: &FolderImage, intrinsics: Option<Intrinsics>, time: &str) -> Outcome {
@@ -75,6 +77,9 @@ fn propose_one(img: &FolderImage, intrinsics: Option<Intrinsics>, time: &str) ->
         Err(e) => return Outcome::Unreadable(e.to_string()),
     };
     let sha256 = sha256_hex(&bytes);
+    if let Some(e) = intrinsics.and_then(|k| k.check_for(rgb.width(), rgb.height()).err()) {
+        return Outcome::Misfit(format!("{}: {e} (from --intrinsics)", img.path.display()));
+    }
     // Without --intrinsics, a photo's EXIF focal length (principal point at the centre).
     let intrinsics = intrinsics.or_else(|| intrinsics_from_exif(&bytes, rgb.width(), rgb.height()));
     let mut r = AnnotationRecord {
@@ -143,6 +148,16 @@ pub fn run(a: Args) -> Result<ExitCode> {
             .collect()
     });
     bar.finish_and_clear();
+    // Intrinsics that do not fit an image are a mistake in the command, not in the folder:
+    // say so and leave the last proposals file as it was.
+    let misfits: Vec<&String> =
+        outcomes.iter().filter_map(|o| if let Outcome::Misfit(m) = o { Some(m) } else { None }).collect();
+    if let Some(first) = misfits.first() {
+        bail!(
+            "{first}{}; nothing written",
+            if misfits.len() > 1 { format!(" (and {} more images)", misfits.len() - 1) } else { String::new() }
+        );
+    }
     let (mut lines, mut unreliable, mut failed) = (String::new(), 0usize, 0usize);
     let mut nil: BTreeMap<String, usize> = BTreeMap::new();
     let (mut proposed, mut partial) = (0usize, 0usize);
@@ -160,7 +175,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
                 lines.push('\n');
             }
             Outcome::Nil(reason) => *nil.entry(reason.to_string()).or_default() += 1,
-            Outcome::Unreadable(msg) => {
+            Outcome::Unreadable(msg) | Outcome::Misfit(msg) => {
                 failed += 1;
                 eprintln!("error: {msg}");
             }

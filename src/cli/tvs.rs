@@ -17,7 +17,10 @@ median line between the two floor–wall edges → ω by the control law (paper 
 positive). Prints VP (u, v) in pixels, θ_v, ω and the supporting segments; PARTIAL when the VP is \
 found but the median line is not (ω from x_v alone, θ_v = 0, and why); or NIL and why (too few \
 segments, no consistent VP, VP outside the frame). NIL is an answer, not an error: the exit code \
-is 1 only when an image cannot be read or an option is malformed.\n\n\
+is 1 only when an image cannot be read, an option is malformed, or the intrinsics given cannot \
+be the image's (a horizontal field of view outside 2–170°, as a focal length typed in millimetres \
+gives; fy not within 2× of fx; the principal point outside the image, as intrinsics of another \
+resolution give): each such image is named with why.\n\n\
 With intrinsics (--intrinsics, or an image's record in --journal) the VP comes from a calibrated \
 Manhattan-world search: three orthogonal directions, the corridor's axis the horizontal one nearest \
 the optical axis. A photo whose EXIF gives its focal length (FocalLengthIn35mmFilm, or FocalLength with the \
@@ -42,6 +45,7 @@ pub struct Args {
     #[arg(long)]
     pub overlay: Option<PathBuf>,
     /// Camera intrinsics in pixels, FX,FY,CX,CY: turns on the calibrated (Manhattan) search
+    /// (checked against each image's size)
     #[arg(long, value_name = "FX,FY,CX,CY", allow_hyphen_values = true)]
     pub intrinsics: Option<String>,
     /// An annotations.jsonl whose records' `intrinsics` apply to their images (they win over
@@ -215,6 +219,15 @@ pub fn run(a: Args) -> Result<ExitCode> {
                     .map(|k| (k, "exif"))
             });
         let (intrinsics, from) = (chosen.map(|c| c.0), chosen.map(|c| c.1));
+        // Typed intrinsics must fit the image (EXIF's are checked where they are read).
+        if let (Some(k), Some(src @ ("flag" | "journal"))) = (intrinsics, from) {
+            let whose = if src == "flag" {
+                "--intrinsics".to_string()
+            } else {
+                format!("its record in {}", a.journal.as_deref().unwrap_or(Path::new("--journal")).display())
+            };
+            k.check_for(img.width(), img.height()).map_err(|e| format!("{}: {e} (from {whose})", path.display()))?;
+        }
         let an = analyse(&img, &TvsConfig { intrinsics, ..cfg.clone() });
         let png = match &a.overlay {
             Some(_) => Some(png_bytes(path, &draw_overlay(&img, &an)).map_err(|e| format!("{e:#}"))?),
@@ -258,7 +271,10 @@ pub fn run(a: Args) -> Result<ExitCode> {
     }
     bar.finish_and_clear();
     if failed > 0 {
-        eprintln!("error: {failed} of {} images could not be read", a.images.len());
+        eprintln!(
+            "error: {failed} of {} images could not be read or analysed (each named above with why)",
+            a.images.len()
+        );
         return Ok(ExitCode::from(1));
     }
     Ok(ExitCode::SUCCESS)
