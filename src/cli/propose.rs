@@ -148,17 +148,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
             .collect()
     });
     bar.finish_and_clear();
-    // Intrinsics that do not fit an image are a mistake in the command, not in the folder:
-    // say so and leave the last proposals file as it was.
-    let misfits: Vec<&String> =
-        outcomes.iter().filter_map(|o| if let Outcome::Misfit(m) = o { Some(m) } else { None }).collect();
-    if let Some(first) = misfits.first() {
-        bail!(
-            "{first}{}; nothing written",
-            if misfits.len() > 1 { format!(" (and {} more images)", misfits.len() - 1) } else { String::new() }
-        );
-    }
     let (mut lines, mut unreliable, mut failed) = (String::new(), 0usize, 0usize);
+    let mut misfits: Vec<String> = Vec::new();
     let mut nil: BTreeMap<String, usize> = BTreeMap::new();
     let (mut proposed, mut partial) = (0usize, 0usize);
     for o in outcomes {
@@ -175,11 +166,20 @@ pub fn run(a: Args) -> Result<ExitCode> {
                 lines.push('\n');
             }
             Outcome::Nil(reason) => *nil.entry(reason.to_string()).or_default() += 1,
-            Outcome::Unreadable(msg) | Outcome::Misfit(msg) => {
+            Outcome::Unreadable(msg) => {
                 failed += 1;
                 eprintln!("error: {msg}");
             }
+            Outcome::Misfit(msg) => misfits.push(msg),
         }
+    }
+    // Intrinsics that do not fit an image are a mistake in the command, not in the folder:
+    // say so and leave the last proposals file as it was.
+    if let Some(first) = misfits.first() {
+        bail!(
+            "{first}{}; nothing written",
+            if misfits.len() > 1 { format!(" (and {} more images)", misfits.len() - 1) } else { String::new() }
+        );
     }
     let out = dir.join(PROPOSALS_FILE);
     corridor_schema::io::write_atomic(&out, lines.as_bytes())?;
