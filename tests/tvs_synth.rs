@@ -120,20 +120,36 @@ fn degrees_now_and_before(
     })
 }
 
-/// A NIL retry's with/without comparison (`what`, printed with the renders it ran on, and the
+/// What a with/without comparison demands of the unreliable images.
+#[derive(Clone, Copy)]
+enum Unreliable {
+    /// Every one NIL with the setting and without it.
+    AllNil,
+    /// None answered with the setting that was NIL without it.
+    NoneNewlyAnswered,
+}
+
+/// A setting's with/without comparison (`what`, printed with the renders it ran on, and the
 /// setting without it): more reliable images answered, none lost, each new answer within
-/// `within_deg` of the true VP, and no unreliable image answered that was NIL.
-fn assert_only_gains(what: &str, without: &str, per_image: &[Outcome], within_deg: f64) {
+/// `within_deg` of the true VP, and the unreliable images as `rule` asks.
+fn assert_only_gains(what: &str, without: &str, per_image: &[Outcome], within_deg: f64, rule: Unreliable) {
     let Compared { reliable, unreliable, now, before, gained, lost } = compare(per_image);
-    let unreliable_gained = per_image.iter().filter(|o| !o.0 && o.1.is_some() && o.2.is_none()).count();
+    let (label, answered) = match rule {
+        Unreliable::AllNil => {
+            ("answered", per_image.iter().filter(|o| !o.0 && (o.1.is_some() || o.2.is_some())).count())
+        }
+        Unreliable::NoneNewlyAnswered => {
+            ("newly answered", per_image.iter().filter(|o| !o.0 && o.1.is_some() && o.2.is_none()).count())
+        }
+    };
     let summary = format!(
         "answered {now} ({without} {before}) of {reliable}; new answers' errors {gained:.2?}°; \
-         lost {lost}; unreliable newly answered {unreliable_gained} of {unreliable}",
+         lost {lost}; unreliable {label} {answered} of {unreliable}",
     );
     eprintln!("{what}: {summary}");
     assert!(now > before && lost == 0, "{summary}");
     assert!(gained.iter().all(|e| *e <= within_deg), "{summary}");
-    assert_eq!(unreliable_gained, 0, "{summary}");
+    assert_eq!(answered, 0, "{summary}");
 }
 
 #[test]
@@ -277,16 +293,13 @@ fn uncalibrated_tvs_answers_a_vp_three_lines_meet_on_one_side() {
         |_| TvsConfig::default(),
         |_| TvsConfig { partial_one_sided_lines: 4, ..TvsConfig::default() },
     );
-    let Compared { reliable, unreliable, now, before, gained, lost } = compare(&per_image);
-    let unreliable_answered = per_image.iter().filter(|o| !o.0 && (o.1.is_some() || o.2.is_some())).count();
-    let summary = format!(
-        "answered {now} (at 4 lines {before}) of {reliable}; new answers' errors {gained:.2?}°; lost {lost}; \
-         unreliable answered {unreliable_answered} of {unreliable}",
+    assert_only_gains(
+        "uncalibrated TVS, one-sided VPs, realistic renders (seed 77, 640x480)",
+        "at 4 lines",
+        &per_image,
+        1.0,
+        Unreliable::AllNil,
     );
-    eprintln!("uncalibrated TVS, one-sided VPs, realistic renders (seed 77, 640x480): {summary}");
-    assert!(now > before && lost == 0, "{summary}");
-    assert!(gained.iter().all(|e| *e <= 1.0), "{summary}");
-    assert_eq!(unreliable_answered, 0, "{summary}");
 }
 
 /// Uncalibrated, where no pass finds a VP over the 0.45 support floor, the weak floor's answer
@@ -306,6 +319,7 @@ fn uncalibrated_tvs_answers_four_short_lines_under_the_support_floor() {
         "without the weak floor",
         &per_image,
         1.5,
+        Unreliable::NoneNewlyAnswered,
     );
 }
 
@@ -322,7 +336,7 @@ fn uncalibrated_tvs_looks_again_brighter_where_it_found_no_vp() {
         |_| TvsConfig { dim_retry_gain: 1.0, ..TvsConfig::default() },
     );
     let what = format!("uncalibrated TVS, brighter second look, realistic renders (seed {SEED}, 640x480)");
-    assert_only_gains(&what, "without the brighter look", &per_image, 2.0);
+    assert_only_gains(&what, "without the brighter look", &per_image, 2.0, Unreliable::NoneNewlyAnswered);
 }
 
 /// Calibrated, where the frame's VP has no answer and the pixel-domain search finds none over
@@ -349,6 +363,7 @@ fn calibrated_tvs_takes_a_weak_floor_pixel_answer_that_agrees_with_the_frame() {
         "without the weak floor",
         &per_image,
         1.5,
+        Unreliable::NoneNewlyAnswered,
     );
 }
 
@@ -365,15 +380,13 @@ fn calibrated_tvs_takes_the_pixel_answer_where_the_frame_has_none() {
         |k| TvsConfig { intrinsics: Some(k), ..TvsConfig::default() },
         |k| TvsConfig { intrinsics: Some(k), calibrated_pixel_fallback: false, ..TvsConfig::default() },
     );
-    let Compared { reliable, unreliable, now: n_with, before: n_without, gained, lost } = compare(&per_image);
-    let unreliable_answered = per_image.iter().filter(|o| !o.0 && (o.1.is_some() || o.2.is_some())).count();
-    let summary = format!(
-        "answered {n_with} (without the fallback {n_without}) of {reliable}; new answers' errors {gained:.2?}°; lost {lost}; unreliable answered {unreliable_answered} of {unreliable}",
+    assert_only_gains(
+        "calibrated TVS, pixel fallback, realistic renders (seed 77, 640x480)",
+        "without the fallback",
+        &per_image,
+        1.5,
+        Unreliable::AllNil,
     );
-    eprintln!("calibrated TVS, pixel fallback, realistic renders (seed 77, 640x480): {summary}");
-    assert!(n_with > n_without && lost == 0, "{summary}");
-    assert!(gained.iter().all(|e| *e <= 1.5), "{summary}");
-    assert_eq!(unreliable_answered, 0, "{summary}");
 }
 
 /// Uncalibrated, where the pixel-domain search has no full answer, the Manhattan frame whose
