@@ -386,32 +386,53 @@ fn settled(r: &Result<TvsFeatures, Nil>) -> bool {
 /// consistent VP, or too few segments). Only NILs are retried, so no answer of the first look
 /// ever changes.
 pub fn analyse(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
-    let first = analyse_levels(img, cfg);
+    // The first look's segments, which the weak floor's retry looks at again.
+    let mut seen = Detections::new();
+    let first = analyse_levels(img, cfg, &mut seen);
     let reason = match &first.result {
         Err(nil) if matches!(nil.reason, NilReason::NoConsistentVp | NilReason::TooFewSegments) => nil.reason,
         _ => return first,
     };
-    let retry = |again: TvsConfig| {
-        let a = analyse_levels(img, &again);
+    let retry = |again: TvsConfig, seen: &mut Detections| {
+        let a = analyse_levels(img, &again, seen);
         let kept = a.result.is_ok()
             && a.source == VpSource::Pixel
             && a.chosen.as_ref().is_some_and(|c| convincing(c, &a.kept, cfg));
         kept.then_some(a)
     };
     let weak = (reason == NilReason::NoConsistentVp && cfg.weak_support_frac < cfg.min_support_frac)
-        .then(|| retry(TvsConfig { min_support_frac: cfg.weak_support_frac, ..cfg.clone() }))
+        .then(|| retry(TvsConfig { min_support_frac: cfg.weak_support_frac, ..cfg.clone() }, &mut seen))
         .flatten();
+    // Other grey levels, other segments.
     let brighter = || {
         (cfg.dim_retry_gain > cfg.grey_gain)
-            .then(|| retry(TvsConfig { grey_gain: cfg.dim_retry_gain, ..cfg.clone() }))
+            .then(|| retry(TvsConfig { grey_gain: cfg.dim_retry_gain, ..cfg.clone() }, &mut Detections::new()))
             .flatten()
     };
     weak.or_else(brighter).unwrap_or(first)
 }
 
-/// [`analyse`] at one support floor: the working scale, then the coarser retries.
-fn analyse_levels(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
-    let mut first = analyse_at(img, cfg);
+/// LSD's segments of one image at one grey gain, per working width (`detect_width`): a retry
+/// that changes only what is done with the segments detects them once (LSD is nine tenths of
+/// TVS's time).
+type Detections = Vec<(u32, Vec<[f64; 4]>)>;
+
+/// [`analyse`] at one support floor: the working scale, then the coarser retries. `seen` holds
+/// the segments already detected at `cfg.grey_gain` and gains those detected here.
+fn analyse_levels(img: &RgbImage, cfg: &TvsConfig, seen: &mut Detections) -> Analysis {
+    let mut pass = |level_cfg: &TvsConfig| {
+        let width = level_cfg.detect_width;
+        let detected = match seen.iter().find(|(w, _)| *w == width) {
+            Some((_, d)) => d.clone(),
+            None => {
+                let d = segments::detect(img, level_cfg);
+                seen.push((width, d.clone()));
+                d
+            }
+        };
+        analyse_at(img, detected, level_cfg)
+    };
+    let mut first = pass(cfg);
     // Self-calibration at the finest pass only: a coarser one kept at its focal length moved a
     // clutter render's VP from a NIL inside the image to a partial answer at another point.
     let mut level_cfg = TvsConfig { self_calibrate: false, ..cfg.clone() };
@@ -423,7 +444,7 @@ fn analyse_levels(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
         if level_cfg.detect_width < 64 {
             break;
         }
-        let next = analyse_at(img, &level_cfg);
+        let next = pass(&level_cfg);
         match &next.result {
             Ok(f) if f.status == Status::Ok => return next,
             // A partial answer beats a NIL of a finer pass.
@@ -436,10 +457,9 @@ fn analyse_levels(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
     first
 }
 
-/// One pass of TVS at `cfg.detect_width`.
-fn analyse_at(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
+/// One pass of TVS on the segments LSD `detected` at `cfg.detect_width`.
+fn analyse_at(img: &RgbImage, detected: Vec<[f64; 4]>, cfg: &TvsConfig) -> Analysis {
     let (w, h) = img.dimensions();
-    let detected = segments::detect(img, cfg);
     let kept = segments::filter(&detected, w, h, cfg);
     let mut a = Analysis {
         detected,
