@@ -127,10 +127,7 @@ pub fn refine(segs: &[Seg], pool: &[usize], mut h: [f64; 3], sin_max: f64) -> ([
 pub(crate) fn distinct_lines(segs: &[Seg], idx: &[usize], h: [f64; 3]) -> usize {
     let finite = to_pixel(h);
     let mut keys: Vec<f64> = match finite {
-        Some(p) => idx
-            .iter()
-            .map(|&i| (segs[i].mid[1] - p.v).atan2(segs[i].mid[0] - p.u).to_degrees().rem_euclid(180.0))
-            .collect(),
+        Some(p) => idx.iter().map(|&i| bearing_deg(&segs[i], p).rem_euclid(180.0)).collect(),
         None => {
             let n = [-h[1], h[0]];
             let nn = n[0].hypot(n[1]).max(f64::MIN_POSITIVE);
@@ -150,12 +147,16 @@ pub(crate) fn distinct_lines(segs: &[Seg], idx: &[usize], h: [f64; 3]) -> usize 
     n
 }
 
+/// The direction (degrees, −180 to 180, v down) from `p` to segment `s`'s midpoint.
+fn bearing_deg(s: &Seg, p: Pixel) -> f64 {
+    (s.mid[1] - p.v).atan2(s.mid[0] - p.u).to_degrees()
+}
+
 /// The smallest angle (degrees, 0–360) of a sector around `p` that holds the direction from `p`
 /// to every segment's midpoint in `idx`: how widely the lines meeting at `p` come from around
 /// it (0 for none or one).
 pub(crate) fn spread_deg(segs: &[Seg], idx: &[usize], p: Pixel) -> f64 {
-    let mut ang: Vec<f64> =
-        idx.iter().map(|&i| (segs[i].mid[1] - p.v).atan2(segs[i].mid[0] - p.u).to_degrees()).collect();
+    let mut ang: Vec<f64> = idx.iter().map(|&i| bearing_deg(&segs[i], p)).collect();
     ang.sort_by(f64::total_cmp);
     let (Some(first), Some(last)) = (ang.first(), ang.last()) else { return 0.0 };
     // The largest empty sector between neighbouring directions, across the ±180° wrap too.
