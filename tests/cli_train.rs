@@ -271,7 +271,7 @@ fn the_bundled_model_steers_mirrors_and_fine_tunes() {
     let out = train(&data, &run)
         .args(["--init"])
         .arg(&model)
-        .args(["--model", "heatmap", "--input-size", "128", "--epochs", "1", "--quiet"])
+        .args(["--model", "heatmap-context", "--input-size", "128", "--epochs", "1", "--quiet"])
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));

@@ -1,7 +1,7 @@
 #!/bin/sh
 # Rebuild models/synth/ from nothing but this repository: synth → build → train, fixed seeds.
 #
-#   sh models/synth/make.sh [WORK_DIR]        (default runs/models-synth; ~80 min on 2 cores)
+#   sh models/synth/make.sh [WORK_DIR]        (default runs/models-synth; ~95 min on 2 cores)
 #
 # Set CORRIDOR to use another binary (default: target/release/corridor, built if missing).
 set -eu
@@ -13,12 +13,12 @@ mkdir -p "$WORK"
 # 12000 realistic corridors at 160×120 (JPEG q90), a fifth of them with the VP out of view.
 "$B" synth --out "$WORK/src" --count 12000 --seed 14 --size 160x120 --look realistic \
   --format jpg --jpeg-quality 90 --unreliable-share 0.2 --overwrite
-# Every training step: the heatmap CNN, batch 16, mirrored copies (ω → −ω) and colour
+# Every training step: the heatmap CNN (steps 10–11: $MODEL), batch 16, mirrored copies (ω → −ω) and colour
 # augmentation; each step adds its dataset, run folder, size, epochs, rate and seed.
 train() {
   data=$1; out=$2; shift 2
   rm -rf "$WORK/$out"
-  "$B" train "$WORK/$data" --out "$WORK/$out" --model heatmap --batch 16 --hflip --jitter 0.3 \
+  "$B" train "$WORK/$data" --out "$WORK/$out" --model "${MODEL:-heatmap}" --batch 16 --hflip --jitter 0.3 \
     --saturation 0.2 --hue 0.03 --gamma 0.2 --grayscale 0.05 --noise 0.01 --quiet "$@"
 }
 # Label + split + one noise per image; the unreliable frames get their exact ω, saturated at
@@ -46,11 +46,19 @@ train dataset ft160b --init "$WORK/ft160" --input-size 160 --epochs 2 --lr 0.000
 "$B" build "$WORK/src8" --out "$WORK/dataset8" --seed 34 --synthetic-unreliable-labels --force
 train dataset8 ft8a --init "$WORK/ft160b" --input-size 160 --epochs 4 --lr 0.0005 --seed 46
 train dataset8 ft8b --init "$WORK/ft8a" --input-size 160 --epochs 2 --lr 0.0001 --seed 47
+# v9: v8's weights plus a whole-image context score (`--model heatmap-context`: a 5×5 and a 3×3
+# convolution on stage 5, the last one zero at the start, so step 10 starts from v8's answers),
+# on 12,000 fresh renders of step 7's mix; 4 epochs at step 8's rate, then 2 at step 9's.
+"$B" synth --out "$WORK/src10" --count 12000 --seed 84 --size 160x120 --look realistic \
+  --format jpg --jpeg-quality 90 --unreliable-share 0.2 --set wide_hall=0.25 --overwrite
+"$B" build "$WORK/src10" --out "$WORK/dataset10" --seed 84 --synthetic-unreliable-labels --force
+MODEL=heatmap-context train dataset10 v9a --init "$WORK/ft8b" --input-size 160 --epochs 4 --lr 0.0005 --seed 106
+MODEL=heatmap-context train dataset10 v9b --init "$WORK/v9a" --input-size 160 --epochs 2 --lr 0.0001 --seed 107
 # What `corridor predict` and `corridor train --init` read, plus the training record.
-for f in config.json best.bpk best.json log.csv loss.png; do cp "$WORK/ft8b/$f" models/synth/; done
+for f in config.json best.bpk best.json log.csv loss.png; do cp "$WORK/v9b/$f" models/synth/; done
 # It answers the mean of its answers at 160, 192 and 224 px (config.json's predict_input_size;
-# the heatmap CNN is size-free): on 1,840 held-out 640×480 renders R² 0.856 at 192 alone →
-# 0.866, turn direction 1,477 → 1,481 of 1,515 (README).
+# the heatmap CNNs are size-free): v8 on 1,840 held-out 640×480 renders R² 0.856 at 192 alone →
+# 0.866, turn direction 1,477 → 1,481 of 1,515; v9 0.889, 1,489 (README).
 python3 - <<'PY'
 import json
 p = "models/synth/config.json"

@@ -15,6 +15,8 @@ pub enum ModelArg {
     Medium,
     /// The medium CNN's stages with a soft-argmax head that places the vanishing point: the bundled models/synth (S a multiple of 32)
     Heatmap,
+    /// The heatmap CNN plus a score from the whole image (a 5×5 and a 3×3 convolution on stage 5): for wide halls; `--init` takes a heatmap run
+    HeatmapContext,
 }
 
 impl From<ModelArg> for ModelKind {
@@ -24,6 +26,7 @@ impl From<ModelArg> for ModelKind {
             ModelArg::Small => ModelKind::Small,
             ModelArg::Medium => ModelKind::Medium,
             ModelArg::Heatmap => ModelKind::Heatmap,
+            ModelArg::HeatmapContext => ModelKind::HeatmapContext,
         }
     }
 }
@@ -141,7 +144,7 @@ RUN/config.json, RUN/log.csv, RUN/loss.png, a checkpoint per epoch and RUN/best.
 Examples:\n  corridor train dataset --out runs/small --model small --epochs 5 --input-size 64\n  \
 corridor train dataset --out runs/paper --weights resnet18_imagenet.safetensors\n  \
 corridor train dataset --out runs/paper --resume          # continue after an interruption\n  \
-corridor train my_photos_dataset --out runs/mine --init models/synth --model heatmap --input-size 160 --epochs 5\n  \
+corridor train my_photos_dataset --out runs/mine --init models/synth --model heatmap-context --input-size 160 --epochs 5\n  \
 corridor train dataset --out runs/aug --hflip --jitter 0.3 --saturation 0.3 --hue 0.05 --gamma 0.3 \
 --grayscale 0.1 --noise 0.03 --blur 1.5 --jpeg 0.2\n  \
 cargo run --release --features cuda -- train dataset --out runs/gpu --device cuda")]

@@ -237,9 +237,18 @@ enum CpuNet {
     Heatmap {
         stages: Vec<engine::Conv>,
         score: Vec<engine::Conv>,
+        /// [`crate::model::HeatmapContext`]'s two convolutions (the first with ReLU).
+        context: Option<[engine::Conv; 2]>,
         fc_w: Vec<f32>,
         fc_b: Vec<f32>,
     },
+}
+
+/// A convolution with bias and no batch norm, on the engine (stride 1, "same" padding).
+fn bias_conv(c: &Conv2d) -> engine::Conv {
+    let [o, i, k, _] = c.weight.dims();
+    let b = c.bias.as_ref().map(|b| host(&b.val())).unwrap_or_else(|| vec![0.0; o]);
+    engine::Conv::new(&host(&c.weight.val()), b, o, i, k, 1, k / 2)
 }
 
 fn head_host(l: &burn::nn::Linear) -> (Vec<f32>, Vec<f32>) {
@@ -279,18 +288,10 @@ impl CpuNet {
             }
             Regressor::Heatmap(m) => {
                 let (fc_w, fc_b) = head_host(&m.fc);
-                let score = m
-                    .score
-                    .iter()
-                    .map(|c| {
-                        let [o, i, k, _] = c.weight.dims();
-                        let b = c.bias.as_ref().map(|b| host(&b.val())).unwrap_or_else(|| vec![0.0; o]);
-                        engine::Conv::new(&host(&c.weight.val()), b, o, i, k, 1, 0)
-                    })
-                    .collect();
                 CpuNet::Heatmap {
                     stages: m.stages.iter().map(|s| fold(&s.conv, &s.bn).engine()).collect(),
-                    score,
+                    score: m.score.iter().map(bias_conv).collect(),
+                    context: m.context.as_ref().map(|c| [bias_conv(&c.conv), bias_conv(&c.score)]),
                     fc_w,
                     fc_b,
                 }
@@ -317,7 +318,7 @@ impl CpuNet {
                 }
                 engine::linear(&engine::adaptive_avg_pool_flat(&x, *grid), n, fc_w, fc_b)
             }
-            CpuNet::Heatmap { stages, score, fc_w, fc_b } => {
+            CpuNet::Heatmap { stages, score, context, fc_w, fc_b } => {
                 let first = stages.len() - HEATMAP_SCORED;
                 let mut x = x;
                 // Logits on stage `first`'s grid; coarser stages' scores repeated k×k (nearest).
@@ -328,15 +329,15 @@ impl CpuNet {
                         continue;
                     }
                     let sc = score[i - first].forward(&x, None, false, col);
-                    let k = 1 << (i - first);
                     if logits.is_empty() {
                         (gh, gw) = (sc.h, sc.w);
                         logits = vec![0f32; n * gh * gw];
                     }
-                    for (j, l) in logits.iter_mut().enumerate() {
-                        let (b, r, q) = (j / (gh * gw), (j / gw) % gh, j % gw);
-                        *l += sc.data[(b * sc.h + r / k) * sc.w + q / k];
-                    }
+                    add_repeated(&mut logits, gh, gw, &sc, 1 << (i - first));
+                }
+                if let Some([conv, sc]) = context {
+                    let c = sc.forward(&conv.forward(&x, None, true, col), None, false, col);
+                    add_repeated(&mut logits, gh, gw, &c, 1 << (HEATMAP_SCORED - 1));
                 }
                 let centres = cell_centres(gh, gw);
                 let pooled = engine::adaptive_avg_pool_flat(&x, 1);
@@ -356,6 +357,14 @@ impl CpuNet {
                 engine::linear(&feats, n, fc_w, fc_b)
             }
         }
+    }
+}
+
+/// `logits` (n × gh × gw) += one-channel `sc`, each of its cells repeated k×k (nearest).
+fn add_repeated(logits: &mut [f32], gh: usize, gw: usize, sc: &Act, k: usize) {
+    for (j, l) in logits.iter_mut().enumerate() {
+        let (b, r, q) = (j / (gh * gw), (j / gw) % gh, j % gw);
+        *l += sc.data[(b * sc.h + r / k) * sc.w + q / k];
     }
 }
 
@@ -568,9 +577,13 @@ mod tests {
 
     #[test]
     fn engine_matches_the_unfolded_burn_model() {
-        for (kind, size) in
-            [(ModelKind::Small, 40), (ModelKind::Medium, 64), (ModelKind::Heatmap, 64), (ModelKind::Resnet18, 64)]
-        {
+        for (kind, size) in [
+            (ModelKind::Small, 40),
+            (ModelKind::Medium, 64),
+            (ModelKind::Heatmap, 64),
+            (ModelKind::HeatmapContext, 96),
+            (ModelKind::Resnet18, 64),
+        ] {
             let m = trained_like(kind, size);
             let d = Device::flex();
             let x = Tensor::<4>::random([2, 3, size, size], burn::tensor::Distribution::Normal(0.0, 1.0), &d);
@@ -582,6 +595,30 @@ mod tests {
                 assert!((a - b).abs() < 1e-3 * (1.0 + a.abs()), "{kind:?}: {reference:?} vs {ours:?}");
             }
         }
+    }
+
+    /// The context branch live (its last layer random, not the zero it starts at): the engine
+    /// adds its score onto the grid as burn does, and it changes the answer.
+    #[test]
+    fn engine_matches_burn_with_the_context_branch_live() {
+        let Regressor::Heatmap(mut m) = trained_like(ModelKind::HeatmapContext, 128) else { unreachable!() };
+        let d = Device::flex();
+        let silent = Predictor::from_model(&Regressor::Heatmap(m.clone()), 128);
+        let c = m.context.as_mut().unwrap();
+        c.score.weight = burn::module::Param::from_tensor(Tensor::random(
+            [1, crate::model::CONTEXT_WIDTH, 3, 3],
+            burn::tensor::Distribution::Normal(0.0, 1.0),
+            &d,
+        ));
+        let x = Tensor::<4>::random([2, 3, 128, 128], burn::tensor::Distribution::Normal(0.0, 1.0), &d);
+        let reference = host(&m.forward(x.clone()));
+        let nhwc = || Act { data: host(&x.clone().permute([0, 2, 3, 1])), n: 2, h: 128, w: 128, c: 3 };
+        let ours = Predictor::from_model(&Regressor::Heatmap(m), 128).forward_nhwc(nhwc());
+        for (a, b) in reference.iter().zip(&ours) {
+            assert!((a - b).abs() < 1e-3 * (1.0 + a.abs()), "{reference:?} vs {ours:?}");
+        }
+        let before = silent.forward_nhwc(nhwc());
+        assert!(before.iter().zip(&ours).all(|(a, b)| (a - b).abs() > 1e-4), "{before:?} vs {ours:?}");
     }
 
     #[test]

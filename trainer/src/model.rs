@@ -30,6 +30,10 @@ pub enum ModelKind {
     /// The medium trunk with a soft-argmax head ([`HeatmapCnn`]): it *places* the vanishing point
     /// on an S/8 grid and regresses ω from that place, instead of reading ω off a 4×4 grid.
     Heatmap,
+    /// The heatmap CNN plus a whole-image context score ([`HeatmapContext`]): the cells that
+    /// place a wide hall's VP see the converging edges at the image's sides.
+    #[serde(rename = "heatmap-context")]
+    HeatmapContext,
 }
 
 impl ModelKind {
@@ -39,7 +43,14 @@ impl ModelKind {
             ModelKind::Small => "small",
             ModelKind::Medium => "medium",
             ModelKind::Heatmap => "heatmap",
+            ModelKind::HeatmapContext => "heatmap-context",
         }
+    }
+
+    /// The soft-argmax networks: fully convolutional, so one set of weights answers at any
+    /// multiple of 32 (`--init` across sizes, `predict_input_size`).
+    pub fn is_heatmap(self) -> bool {
+        matches!(self, ModelKind::Heatmap | ModelKind::HeatmapContext)
     }
 }
 
@@ -332,7 +343,47 @@ pub struct HeatmapCnn {
     pub stages: Vec<ConvBn>,
     /// Cell scores from stages 3, 4 and 5 (1×1, one output, with bias).
     pub score: Vec<Conv2d>,
+    /// `--model heatmap-context` only: a score from the whole image.
+    pub context: Option<HeatmapContext>,
     pub fc: Linear,
+}
+
+/// Channels of [`HeatmapContext`]'s 5×5 convolution.
+pub const CONTEXT_WIDTH: usize = 32;
+
+/// A cell score that sees the whole image: a 5×5 convolution (with ReLU) and a 3×3 one to one
+/// score on stage 5's S/32 grid, repeated onto the S/8 grid like stage 5's own score.
+///
+/// Why: stage 5's receptive field is about half the image, so the cells that could hold a wide
+/// hall's VP (its far wall, a wide flat band) see neither floor–wall edge, which run near the
+/// image's sides from eye height; the local scores then cannot tell where along that band the
+/// edges meet (v8: R² 0.63 on broad halls and streets from eye height, 0.90 on corridors of the
+/// same set). Two convolutions on the 5×5 grid of a 160-px input span 7×7 cells: every cell
+/// sees the whole frame. The last one starts at zero, so a heatmap run's weights (`--init`)
+/// answer exactly as before until training moves it.
+#[derive(Module, Debug)]
+pub struct HeatmapContext {
+    pub conv: Conv2d,
+    pub score: Conv2d,
+}
+
+impl HeatmapContext {
+    fn new(seed: u64, c_in: usize, device: &Device) -> Self {
+        let mut conv = conv(seed, "context.conv", c_in, CONTEXT_WIDTH, 5, 1, 2, device);
+        conv.bias = Some(Param::from_tensor(Tensor::zeros([CONTEXT_WIDTH], device)));
+        let mut score = Conv2dConfig::new([CONTEXT_WIDTH, 1], [3, 3])
+            .with_padding(PaddingConfig2d::Explicit(1, 1, 1, 1))
+            .with_bias(true)
+            .init(device);
+        score.weight = Param::from_tensor(Tensor::zeros([1, CONTEXT_WIDTH, 3, 3], device));
+        score.bias = Some(Param::from_tensor(Tensor::zeros([1], device)));
+        HeatmapContext { conv, score }
+    }
+
+    /// Stage 5's output → the context's logits on the same grid.
+    pub fn forward(&self, x: Tensor<4>) -> Tensor<4> {
+        self.score.forward(relu(self.conv.forward(x)))
+    }
 }
 
 /// Stages whose 1×1 scores make the heatmap, counted from the last (5, 4, 3 of five).
@@ -348,7 +399,14 @@ impl HeatmapCnn {
             .map(|(i, &c)| score_conv(seed, &format!("score.{i}"), c, device))
             .collect();
         let c_last = MEDIUM_WIDTHS[MEDIUM_WIDTHS.len() - 1];
-        HeatmapCnn { stages: trunk.stages, score, fc: linear(seed, "fc", c_last + 3, 1, device) }
+        HeatmapCnn { stages: trunk.stages, score, context: None, fc: linear(seed, "fc", c_last + 3, 1, device) }
+    }
+
+    /// `self` with a fresh [`HeatmapContext`] (seeded; its last layer zero, so the answers do
+    /// not change): `--model heatmap-context`, new or from a heatmap run's weights.
+    pub fn with_context(self, seed: u64, device: &Device) -> Self {
+        let c_last = MEDIUM_WIDTHS[MEDIUM_WIDTHS.len() - 1];
+        HeatmapCnn { context: Some(HeatmapContext::new(seed, c_last, device)), ..self }
     }
 
     /// `[B, 3, S, S]` → the heatmap's logits `[B, 1, S/8, S/8]` and stage 5's output.
@@ -366,7 +424,12 @@ impl HeatmapCnn {
                 });
             }
         }
-        (logits.unwrap_or_else(|| x.clone()), x)
+        let logits = logits.unwrap_or_else(|| x.clone());
+        let logits = match &self.context {
+            Some(c) => logits + upsample_nearest(c.forward(x.clone()), 1 << (HEATMAP_SCORED - 1)),
+            None => logits,
+        };
+        (logits, x)
     }
 
     pub fn forward(&self, x: Tensor<4>) -> Tensor<2> {
@@ -437,6 +500,7 @@ impl Regressor {
             ModelKind::Small => Regressor::Small(SmallCnn::new(seed, device)),
             ModelKind::Medium => Regressor::Medium(SmallCnn::with_widths(seed, &MEDIUM_WIDTHS, device)),
             ModelKind::Heatmap => Regressor::Heatmap(HeatmapCnn::new(seed, device)),
+            ModelKind::HeatmapContext => Regressor::Heatmap(HeatmapCnn::new(seed, device).with_context(seed, device)),
         };
         model.with_stable_ids()
     }
@@ -452,6 +516,7 @@ impl Regressor {
             Regressor::Resnet18(_) => ModelKind::Resnet18,
             Regressor::Small(_) => ModelKind::Small,
             Regressor::Medium(_) => ModelKind::Medium,
+            Regressor::Heatmap(m) if m.context.is_some() => ModelKind::HeatmapContext,
             Regressor::Heatmap(_) => ModelKind::Heatmap,
         }
     }
@@ -595,6 +660,26 @@ mod tests {
         let d = Device::flex();
         let m = HeatmapCnn::new(3, &d);
         assert_eq!(m.forward(Tensor::zeros([2, 3, 96, 96], &d)).dims(), [2, 1]);
+    }
+
+    #[test]
+    fn the_context_branch_starts_silent_and_then_moves_the_vp() {
+        let d = Device::flex();
+        let x = Tensor::<4>::random([2, 3, 128, 128], burn::tensor::Distribution::Normal(0.0, 1.0), &d);
+        let plain = HeatmapCnn::new(3, &d);
+        let before = host(&plain.forward(x.clone()));
+        let mut m = plain.with_context(7, &d);
+        // Its last layer is zero: the same answers, bit for bit, as the weights it was added to.
+        assert_eq!(host(&m.forward(x.clone())), before);
+        let c = m.context.as_mut().unwrap();
+        c.score.weight = Param::from_tensor(Tensor::random(
+            [1, CONTEXT_WIDTH, 3, 3],
+            burn::tensor::Distribution::Normal(0.0, 1.0),
+            &d,
+        ));
+        let after = host(&m.forward(x));
+        assert!(before.iter().zip(&after).all(|(a, b)| (a - b).abs() > 1e-6), "{before:?} {after:?}");
+        assert_eq!(Regressor::Heatmap(m).kind(), ModelKind::HeatmapContext);
     }
 
     #[test]

@@ -241,13 +241,16 @@ fn input_size_fits(model: ModelKind, size: u32) -> Result<(), String> {
         // Five stride-2 stages: 32 px leaves one pixel for the head.
         ModelKind::Medium => 32,
         // The heatmap's grid is S/8 and stage 5 is S/32: a multiple of 32.
-        ModelKind::Heatmap => 32,
+        ModelKind::Heatmap | ModelKind::HeatmapContext => 32,
     };
     if size < min || size > 1024 {
         return Err(format!("must be in {min}..=1024 for {}, got {size}", model.as_str()));
     }
-    if model == ModelKind::Heatmap && !size.is_multiple_of(32) {
-        return Err(format!("must be a multiple of 32 for heatmap (its stages 3–5 are S/8, S/16, S/32), got {size}"));
+    if model.is_heatmap() && !size.is_multiple_of(32) {
+        return Err(format!(
+            "must be a multiple of 32 for {} (its stages 3–5 are S/8, S/16, S/32), got {size}",
+            model.as_str()
+        ));
     }
     Ok(())
 }
@@ -346,7 +349,7 @@ impl PredictSizes {
 /// runs at for the size-free heatmap CNN, only its own size for the others (their pooled heads
 /// read a fixed grid of cells, [`init_source`]).
 pub(crate) fn predict_size_fits(model: ModelKind, trained: u32, size: u32) -> Result<(), String> {
-    if size != trained && model != ModelKind::Heatmap {
+    if size != trained && !model.is_heatmap() {
         return Err(format!(
             "must be the training size {trained} for {} (only the heatmap CNN answers at other sizes), got {size}",
             model.as_str()
@@ -856,8 +859,9 @@ fn weights_sha256(path: &Path) -> Result<String, TrainerError> {
 fn init_source(init_run: &Path, cfg: &TrainConfig) -> Result<(PathBuf, String), TrainerError> {
     let src = RunConfig::read(&init_run.join(CONFIG_FILE))?;
     let (kind, size) = (src.train.hyper.model, src.train.hyper.input_size);
-    let size_free = kind == ModelKind::Heatmap;
-    if kind != cfg.model || (size != cfg.input_size && !size_free) {
+    // A heatmap run's weights also start a heatmap-context run (its context branch fresh).
+    let same = kind == cfg.model || (kind == ModelKind::Heatmap && cfg.model == ModelKind::HeatmapContext);
+    if !same || (size != cfg.input_size && !kind.is_heatmap()) {
         return Err(TrainerError::file(
             init_run.join(CONFIG_FILE),
             format!(
@@ -881,7 +885,13 @@ fn init_source(init_run: &Path, cfg: &TrainConfig) -> Result<(PathBuf, String), 
 pub fn initial_model(cfg: &TrainConfig, device: &Device) -> Result<Regressor, TrainerError> {
     if let Some(init_run) = &cfg.init {
         let (best, _) = init_source(init_run, cfg)?;
-        return load_model(&best, cfg.model, device);
+        let from = RunConfig::read(&init_run.join(CONFIG_FILE))?.train.hyper.model;
+        return match (load_model(&best, from, device)?, cfg.model) {
+            (Regressor::Heatmap(m), ModelKind::HeatmapContext) if m.context.is_none() => {
+                Ok(Regressor::Heatmap(m.with_context(cfg.seed, device)).with_stable_ids())
+            }
+            (model, _) => Ok(model),
+        };
     }
     let mut model = Regressor::new(cfg.model, cfg.seed, device);
     if let (Some(path), Regressor::Resnet18(net)) = (&cfg.weights, &mut model) {

@@ -136,6 +136,40 @@ fn the_heatmap_cnn_fine_tunes_at_another_input_size_from_the_same_weights() {
     assert_eq!(Predictor::load(&run).unwrap().input_sizes(), &[64]);
 }
 
+/// `--model heatmap-context --init HEATMAP_RUN`: the heatmap run's weights with the context
+/// branch added silent, so the new run starts from exactly the heatmap run's answers; it trains,
+/// is recorded as heatmap-context, and loads back as one. Other kinds cannot start it.
+#[test]
+fn a_heatmap_run_starts_a_heatmap_context_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let data = dir.path().join("data");
+    common::make_dataset(&data, 24, 8, 5);
+    let rows = corridor_schema::dataset::read_metadata(&data.join("metadata.csv")).unwrap();
+    let imgs: Vec<_> =
+        rows.iter().map(|r| corridor_schema::image_io::load_rgb(&data.join(&r.file_name)).unwrap()).collect();
+    let source = dir.path().join("heat");
+    train(&data, &source, &TrainConfig { model: ModelKind::Heatmap, ..small(1) }, &quiet()).unwrap();
+    let ctx = TrainConfig { model: ModelKind::HeatmapContext, init: Some(source.clone()), ..small(1) };
+    let start = initial_model(&ctx, &Device::flex()).unwrap();
+    assert_eq!(start.kind(), ModelKind::HeatmapContext);
+    let heat = Predictor::load(&source).unwrap().predict(&imgs).unwrap();
+    assert_eq!(Predictor::from_model(&start, 32).predict(&imgs).unwrap(), heat);
+
+    let run = dir.path().join("ctx");
+    train(&data, &run, &ctx, &quiet()).unwrap();
+    let c: serde_json::Value = serde_json::from_slice(&std::fs::read(run.join("config.json")).unwrap()).unwrap();
+    assert_eq!(c["train"]["model"], "heatmap-context");
+    let tuned = Predictor::load(&run).unwrap().predict(&imgs).unwrap();
+    assert_ne!(tuned, heat, "a trained epoch moves the answers");
+    // A heatmap-context run starts another (its branch kept); a small run starts none.
+    let again = initial_model(&TrainConfig { init: Some(run.clone()), ..ctx.clone() }, &Device::flex()).unwrap();
+    assert_eq!(Predictor::from_model(&again, 32).predict(&imgs).unwrap(), tuned);
+    let small_run = dir.path().join("small");
+    train(&data, &small_run, &small(1), &quiet()).unwrap();
+    let err = initial_model(&TrainConfig { init: Some(small_run), ..ctx }, &Device::flex()).unwrap_err().to_string();
+    assert!(err.contains("small at 32 px") && err.contains("heatmap-context"), "{err}");
+}
+
 /// config.json's `predict_input_size` (models/synth answers at 160, 192 and 224 px with weights
 /// trained at 160): `Predictor::load` resizes to it, exactly as the same weights wrapped at that
 /// size do, and a resume keeps it; a list of sizes answers the mean of those sizes' answers; a
