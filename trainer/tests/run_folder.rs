@@ -23,6 +23,15 @@ fn quiet() -> RunControl {
     RunControl { progress: false, ..RunControl::default() }
 }
 
+/// A small dataset under `dir`/data (24 train, 8 val, seed 5) and its images, in metadata order.
+fn dataset_and_images(dir: &std::path::Path) -> (std::path::PathBuf, Vec<image::RgbImage>) {
+    let data = dir.join("data");
+    common::make_dataset(&data, 24, 8, 5);
+    let rows = corridor_schema::dataset::read_metadata(&data.join("metadata.csv")).unwrap();
+    let imgs = rows.iter().map(|r| corridor_schema::image_io::load_rgb(&data.join(&r.file_name)).unwrap()).collect();
+    (data, imgs)
+}
+
 #[test]
 fn a_batch_larger_than_the_training_set_is_refused_before_anything_is_written() {
     let dir = tempfile::tempdir().unwrap();
@@ -142,11 +151,7 @@ fn the_heatmap_cnn_fine_tunes_at_another_input_size_from_the_same_weights() {
 #[test]
 fn a_heatmap_run_starts_a_heatmap_context_run() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("data");
-    common::make_dataset(&data, 24, 8, 5);
-    let rows = corridor_schema::dataset::read_metadata(&data.join("metadata.csv")).unwrap();
-    let imgs: Vec<_> =
-        rows.iter().map(|r| corridor_schema::image_io::load_rgb(&data.join(&r.file_name)).unwrap()).collect();
+    let (data, imgs) = dataset_and_images(dir.path());
     let source = dir.path().join("heat");
     train(&data, &source, &TrainConfig { model: ModelKind::Heatmap, ..small(1) }, &quiet()).unwrap();
     let ctx = TrainConfig { model: ModelKind::HeatmapContext, init: Some(source.clone()), ..small(1) };
@@ -178,11 +183,7 @@ fn a_heatmap_run_starts_a_heatmap_context_run() {
 #[test]
 fn predict_input_size_is_what_a_loaded_run_answers_at() {
     let dir = tempfile::tempdir().unwrap();
-    let data = dir.path().join("data");
-    common::make_dataset(&data, 24, 8, 5);
-    let rows = corridor_schema::dataset::read_metadata(&data.join("metadata.csv")).unwrap();
-    let imgs: Vec<_> =
-        rows.iter().map(|r| corridor_schema::image_io::load_rgb(&data.join(&r.file_name)).unwrap()).collect();
+    let (data, imgs) = dataset_and_images(dir.path());
     let heatmap = TrainConfig { model: ModelKind::Heatmap, ..small(1) };
     let run = dir.path().join("heat");
     train(&data, &run, &heatmap, &quiet()).unwrap();
