@@ -5,8 +5,9 @@
 use crate::error::SchemaError;
 use std::path::{Path, PathBuf};
 
-/// Image file extensions a folder listing keeps (case-insensitive).
-pub const IMAGE_EXTENSIONS: &[&str] = &["jpg", "jpeg", "png"];
+/// Image file extensions a folder listing keeps (case-insensitive): what cameras, phones' exports
+/// and the web give, and what [`crate::image_io`] decodes.
+pub const IMAGE_EXTENSIONS: &[&str] = &["jpg", "jpeg", "png", "webp", "bmp", "tif", "tiff"];
 
 /// Folders deeper than this below the root are not searched (a symlink loop cannot hang us).
 pub const MAX_DEPTH: usize = 8;
@@ -60,13 +61,34 @@ mod tests {
         let d = dir.path();
         std::fs::create_dir_all(d.join("images/sub")).unwrap();
         std::fs::create_dir_all(d.join(".locks")).unwrap();
-        for f in
-            ["images/b.PNG", "images/a.jpg", "images/sub/c.jpeg", "images/.hidden.png", ".locks/x.png", "notes.txt"]
-        {
+        for f in [
+            "images/b.PNG",
+            "images/a.jpg",
+            "images/sub/c.jpeg",
+            "images/d.webp",
+            "images/e.BMP",
+            "images/f.tif",
+            "images/g.tiff",
+            "images/h.gif",
+            "images/.hidden.png",
+            ".locks/x.png",
+            "notes.txt",
+        ] {
             std::fs::write(d.join(f), b"x").unwrap();
         }
         let got: Vec<String> = list_images(d).unwrap().into_iter().map(|i| i.rel).collect();
-        assert_eq!(got, ["images/a.jpg", "images/b.PNG", "images/sub/c.jpeg"]);
+        assert_eq!(
+            got,
+            [
+                "images/a.jpg",
+                "images/b.PNG",
+                "images/d.webp",
+                "images/e.BMP",
+                "images/f.tif",
+                "images/g.tiff",
+                "images/sub/c.jpeg"
+            ]
+        );
         let err = list_images(&d.join("missing")).unwrap_err().to_string();
         assert!(err.contains("missing"), "{err}");
     }

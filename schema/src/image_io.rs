@@ -151,6 +151,28 @@ mod tests {
         assert!(e.contains("cut.jpg") && e.contains("ends prematurely"), "{e}");
     }
 
+    /// WebP (lossless), BMP and TIFF, written by the image crate's encoders, read back pixel for
+    /// pixel, as PNG is; a GIF (a format not decoded) is a named error.
+    #[test]
+    fn webp_bmp_and_tiff_decode_to_the_same_pixels() {
+        let dir = tempfile::tempdir().unwrap();
+        let img =
+            image::RgbImage::from_fn(37, 23, |x, y| image::Rgb([(x * 7) as u8, (y * 11) as u8, ((x * y) % 256) as u8]));
+        for (name, format) in [
+            ("a.webp", image::ImageFormat::WebP),
+            ("a.bmp", image::ImageFormat::Bmp),
+            ("a.tiff", image::ImageFormat::Tiff),
+        ] {
+            let p = dir.path().join(name);
+            img.save_with_format(&p, format).unwrap();
+            assert_eq!(load_rgb(&p).unwrap(), img, "{name}");
+        }
+        let gif = dir.path().join("a.gif");
+        std::fs::write(&gif, b"GIF89a\x01\x00\x01\x00\x00\x00\x00;").unwrap();
+        let e = load_rgb(&gif).unwrap_err().to_string();
+        assert!(e.contains("a.gif: cannot decode image"), "{e}");
+    }
+
     #[test]
     fn grey_png_becomes_rgb8() {
         let dir = tempfile::tempdir().unwrap();
