@@ -557,7 +557,11 @@ pub fn train_with(
         train_images: data.n_train,
         val_images: data.n_val,
         weights_sha256: cfg.weights.as_deref().map(weights_sha256).transpose()?,
-        init_sha256: cfg.init.as_deref().map(|r| init_source(r, cfg)).transpose()?.map(|(_, sha)| sha),
+        init_sha256: cfg
+            .init
+            .as_deref()
+            .map(|r| init_source(r, cfg).and_then(|(best, _)| Ok(corridor_schema::image_io::sha256_file(&best)?)))
+            .transpose()?,
         // A resumed run keeps the answer size it was given (check_run has read this file).
         predict_input_size: if ctl.resume {
             RunConfig::read(&run.config()).ok().and_then(|c| c.predict_input_size)
@@ -850,13 +854,13 @@ fn weights_sha256(path: &Path) -> Result<String, TrainerError> {
     Ok(corridor_schema::image_io::sha256_file(path)?)
 }
 
-/// The `--init` run's best weights and their sha256, after checking that they fit this run:
+/// The `--init` run's best weights and its model kind, after checking that they fit this run:
 /// same model kind, and the same input size unless the network is fully convolutional. The
 /// heatmap CNN's parameters are convolutions, a soft-argmax over whatever S/8 grid the input
 /// gives and a head over (x̂, ŷ, x̂³, a global mean), all in image-relative units, so weights
 /// from 128 px mean the same at 160 px (fine-tuning at a larger size: more of each pixel).
 /// The other models' pooled heads read a fixed grid of cells whose content changes with S.
-fn init_source(init_run: &Path, cfg: &TrainConfig) -> Result<(PathBuf, String), TrainerError> {
+fn init_source(init_run: &Path, cfg: &TrainConfig) -> Result<(PathBuf, ModelKind), TrainerError> {
     let src = RunConfig::read(&init_run.join(CONFIG_FILE))?;
     let (kind, size) = (src.train.hyper.model, src.train.hyper.input_size);
     // A heatmap run's weights also start a heatmap-context run (its context branch fresh).
@@ -876,16 +880,14 @@ fn init_source(init_run: &Path, cfg: &TrainConfig) -> Result<(PathBuf, String), 
     if !best.is_file() {
         return Err(TrainerError::file(&best, "missing: the --init run has not finished an epoch"));
     }
-    let sha = corridor_schema::image_io::sha256_file(&best)?;
-    Ok((best, sha))
+    Ok((best, kind))
 }
 
 /// The weights a fresh run starts from: `--init`'s run, `--weights`' ImageNet file, or the
 /// seeded initialisation (model.rs).
 pub fn initial_model(cfg: &TrainConfig, device: &Device) -> Result<Regressor, TrainerError> {
     if let Some(init_run) = &cfg.init {
-        let (best, _) = init_source(init_run, cfg)?;
-        let from = RunConfig::read(&init_run.join(CONFIG_FILE))?.train.hyper.model;
+        let (best, from) = init_source(init_run, cfg)?;
         return match (load_model(&best, from, device)?, cfg.model) {
             (Regressor::Heatmap(m), ModelKind::HeatmapContext) if m.context.is_none() => {
                 Ok(Regressor::Heatmap(m.with_context(cfg.seed, device)).with_stable_ids())
