@@ -116,6 +116,19 @@ fn propose_names_an_unreadable_image_and_still_proposes_the_others() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("zz_broken.png"), "{err}");
     assert!(proposals(&src).iter().all(|r| r.image != "images/zz_broken.png"));
+    // An iPhone's HEIC photos beside the readable ones: proposed without them, and said.
+    fs::write(src.join("images").join("IMG_0001.HEIC"), b"\0\0\0\x18ftypheic").unwrap();
+    let o = corridor(&["propose", p(&src)]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("1 photo left out (images/IMG_0001.HEIC): HEIC/HEIF"), "{err}");
+    // A folder of nothing but HEIC photos is an error that says why, not "no images".
+    let heic = tmp.path().join("iphone");
+    fs::create_dir_all(&heic).unwrap();
+    fs::write(heic.join("IMG_0002.heic"), b"\0\0\0\x18ftypheic").unwrap();
+    let o = corridor(&["propose", p(&heic)]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("no images in this folder (read: jpg,") && err.contains("IMG_0002.heic): HEIC"), "{err}");
     let missing = corridor(&["propose", p(&tmp.path().join("nope"))]);
     assert_eq!(missing.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&missing.stderr).contains("nope: not a folder"));

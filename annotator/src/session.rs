@@ -149,6 +149,8 @@ pub struct Session {
     open_report: OpenReport,
     /// Journal records of images that are not in the folder (kept, not touched).
     foreign_records: usize,
+    /// Photos of the folder in a format we do not decode (HEIC …), said on screen.
+    undecoded_note: Option<String>,
     /// The last failure to save, shown until the next successful save.
     save_error: Option<String>,
     /// A hint for the last key that could do nothing (e.g. Enter with nothing to accept).
@@ -170,7 +172,9 @@ impl Session {
             bail!("{}: not a folder", dir.display());
         }
         let lock = lock_folder(dir, annotator)?;
-        let mut entries: Vec<Entry> = list_images(dir)?.into_iter().map(Entry::new).collect();
+        let listing = list_images(dir)?;
+        let undecoded_note = listing.undecoded_note();
+        let mut entries: Vec<Entry> = listing.images.into_iter().map(Entry::new).collect();
         let (journal, records, open_report) = JournalWriter::open(dir)?;
         let by_rel: HashMap<String, usize> =
             entries.iter().enumerate().map(|(i, e)| (e.image.rel.clone(), i)).collect();
@@ -209,6 +213,7 @@ impl Session {
             journal,
             open_report,
             foreign_records,
+            undecoded_note,
             save_error: None,
             notice: None,
             saved_count: 0,
@@ -270,6 +275,10 @@ impl Session {
     }
     pub fn foreign_records(&self) -> usize {
         self.foreign_records
+    }
+    /// "3 photos left out (IMG_0001.HEIC and 2 more): …" when the folder holds HEIC, AVIF or raw files.
+    pub fn undecoded_note(&self) -> Option<&str> {
+        self.undecoded_note.as_deref()
     }
     pub fn save_error(&self) -> Option<&str> {
         self.save_error.as_deref()

@@ -8,7 +8,7 @@ use crate::help::{self, Action};
 use crate::history::ImageState;
 use crate::journal::JOURNAL_FILE;
 use crate::loader::{Loader, TextureCache, prefetch_order};
-use crate::session::{Session, features_of, marks_points};
+use crate::session::{IMAGE_EXTENSIONS, Session, features_of, marks_points};
 use crate::view_grid::GridView;
 use corridor_schema::{Marks, Origin};
 use egui::{Color32, RichText};
@@ -248,7 +248,11 @@ impl AnnotateView {
                 "cannot show this image: {e}\n\nIts size cannot be read either, so it cannot be marked: \
                  Right arrow: next image; remove or replace the file and reopen the folder."
             ),
-            None if self.session.is_empty() => "no .jpg/.png images in this folder".to_string(),
+            None if self.session.is_empty() => format!(
+                "no images in this folder (read: {}){}",
+                IMAGE_EXTENSIONS.join(", "),
+                self.session.undecoded_note().map(|n| format!("\n\n{n}")).unwrap_or_default()
+            ),
             None => "loading…".to_string(),
         };
         let texture = if meta.is_some() { self.textures.get(index).cloned() } else { None };
@@ -318,6 +322,9 @@ impl AnnotateView {
         let s = &self.session;
         if s.is_empty() {
             ui.label("No images.");
+            if let Some(n) = s.undecoded_note() {
+                ui.colored_label(Color32::YELLOW, n);
+            }
             return;
         }
         let e = s.current_entry();
@@ -427,7 +434,14 @@ impl AnnotateView {
         if r.torn_tail {
             ui.colored_label(Color32::YELLOW, "The journal's last line was torn by a crash; it was ignored.");
         }
-        for p in r.problems.iter().chain(s.proposal_problems()).take(5) {
+        for p in r
+            .problems
+            .iter()
+            .map(String::as_str)
+            .chain(s.undecoded_note())
+            .chain(s.proposal_problems().iter().map(String::as_str))
+            .take(5)
+        {
             ui.colored_label(Color32::YELLOW, p);
         }
         if let Some(h) = s.took_over_lock() {

@@ -837,3 +837,20 @@ fn judge_mode_takes_no_answer_under_the_help_and_esc_closes_it() {
     let rows = corridor_schema::judgment::read_judgments(&dir.path().join(JUDGMENTS_FILE)).unwrap();
     assert_eq!(rows.len(), 1);
 }
+
+#[test]
+fn a_folder_of_iphone_heic_photos_says_they_were_left_out_and_how_to_convert_them() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("IMG_0001.HEIC"), b"\0\0\0\x18ftypheic").unwrap();
+    let mut h = open(dir.path(), Mode::Annotate);
+    h.step();
+    h.get_by_label("No images.");
+    h.get_by_label_contains("1 photo left out (IMG_0001.HEIC): HEIC/HEIF");
+    drop(h);
+    // Beside a readable image, the note stays on screen while that image is annotated.
+    make_image(dir.path(), "a.png", 64, 48);
+    let mut h = open(dir.path(), Mode::Annotate);
+    wait_image(&mut h);
+    assert_eq!(h.state().annotate().unwrap().session.len(), 1);
+    h.get_by_label_contains("1 photo left out (IMG_0001.HEIC)");
+}

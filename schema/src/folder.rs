@@ -9,6 +9,12 @@ use std::path::{Path, PathBuf};
 /// and the web give, and what [`crate::image_io`] decodes.
 pub const IMAGE_EXTENSIONS: &[&str] = &["jpg", "jpeg", "png", "webp", "bmp", "tif", "tiff"];
 
+/// Photo formats cameras and phones write that we do not decode: HEIC/HEIF (an iPhone's
+/// default), AVIF and raw files. A listing counts them (case-insensitive) so that a folder of
+/// iPhone photos is not silently "empty" and a mixed one does not quietly lose some.
+pub const UNDECODED_PHOTO_EXTENSIONS: &[&str] =
+    &["heic", "heif", "hif", "avif", "dng", "cr2", "cr3", "nef", "arw", "raf", "orf", "rw2"];
+
 /// Folders deeper than this below the root are not searched (a symlink loop cannot hang us).
 pub const MAX_DEPTH: usize = 8;
 
@@ -20,9 +26,34 @@ pub struct FolderImage {
     pub path: PathBuf,
 }
 
-/// List the images under `dir` (recursively, hidden entries skipped), sorted by relative path.
-pub fn list_images(dir: &Path) -> Result<Vec<FolderImage>, SchemaError> {
-    fn walk(root: &Path, dir: &Path, depth: usize, out: &mut Vec<FolderImage>) -> Result<(), SchemaError> {
+/// What a folder holds: the images we read, and the photos we cannot.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Listing {
+    /// Sorted by relative path.
+    pub images: Vec<FolderImage>,
+    /// Relative paths of photos in an [`UNDECODED_PHOTO_EXTENSIONS`] format, sorted.
+    pub undecoded: Vec<String>,
+}
+
+impl Listing {
+    /// A line for the user when photos were left out: how many, which (the first few), and how to
+    /// convert them.
+    pub fn undecoded_note(&self) -> Option<String> {
+        let n = self.undecoded.len();
+        let first = self.undecoded.first()?;
+        let more = if n > 1 { format!(" and {} more", n - 1) } else { String::new() };
+        Some(format!(
+            "{n} photo{} left out ({first}{more}): HEIC/HEIF, AVIF and raw files are not decoded; \
+             convert them to JPEG first, e.g. `magick mogrify -format jpg *.HEIC`",
+            if n == 1 { "" } else { "s" }
+        ))
+    }
+}
+
+/// List the images under `dir` (recursively, hidden entries skipped), sorted by relative path,
+/// and the photos in formats we do not decode.
+pub fn list_images(dir: &Path) -> Result<Listing, SchemaError> {
+    fn walk(root: &Path, dir: &Path, depth: usize, out: &mut Listing) -> Result<(), SchemaError> {
         let entries = std::fs::read_dir(dir).map_err(|e| SchemaError::io(dir, e))?;
         for entry in entries {
             let entry = entry.map_err(|e| SchemaError::io(dir, e))?;
@@ -36,18 +67,23 @@ pub fn list_images(dir: &Path) -> Result<Vec<FolderImage>, SchemaError> {
                 walk(root, &path, depth + 1, out)?;
             } else if ft.is_file() {
                 let ext = path.extension().map(|e| e.to_string_lossy().to_lowercase()).unwrap_or_default();
-                if IMAGE_EXTENSIONS.contains(&ext.as_str()) {
+                let rel = || {
                     let rel = path.strip_prefix(root).unwrap_or(&path);
-                    let rel = rel.components().map(|c| c.as_os_str().to_string_lossy()).collect::<Vec<_>>().join("/");
-                    out.push(FolderImage { rel, path });
+                    rel.components().map(|c| c.as_os_str().to_string_lossy()).collect::<Vec<_>>().join("/")
+                };
+                if IMAGE_EXTENSIONS.contains(&ext.as_str()) {
+                    out.images.push(FolderImage { rel: rel(), path });
+                } else if UNDECODED_PHOTO_EXTENSIONS.contains(&ext.as_str()) {
+                    out.undecoded.push(rel());
                 }
             }
         }
         Ok(())
     }
-    let mut out = Vec::new();
+    let mut out = Listing::default();
     walk(dir, dir, 0, &mut out)?;
-    out.sort_by(|a, b| a.rel.cmp(&b.rel));
+    out.images.sort_by(|a, b| a.rel.cmp(&b.rel));
+    out.undecoded.sort();
     Ok(out)
 }
 
@@ -70,13 +106,17 @@ mod tests {
             "images/f.tif",
             "images/g.tiff",
             "images/h.gif",
+            "images/IMG_0002.HEIC",
+            "images/sub/IMG_0001.heic",
+            "images/i.avif",
             "images/.hidden.png",
             ".locks/x.png",
             "notes.txt",
         ] {
             std::fs::write(d.join(f), b"x").unwrap();
         }
-        let got: Vec<String> = list_images(d).unwrap().into_iter().map(|i| i.rel).collect();
+        let listing = list_images(d).unwrap();
+        let got: Vec<String> = listing.images.iter().map(|i| i.rel.clone()).collect();
         assert_eq!(
             got,
             [
@@ -89,6 +129,10 @@ mod tests {
                 "images/sub/c.jpeg"
             ]
         );
+        assert_eq!(listing.undecoded, ["images/IMG_0002.HEIC", "images/i.avif", "images/sub/IMG_0001.heic"]);
+        let note = listing.undecoded_note().unwrap();
+        assert!(note.starts_with("3 photos left out (images/IMG_0002.HEIC and 2 more): HEIC/HEIF"), "{note}");
+        assert_eq!(Listing::default().undecoded_note(), None);
         let err = list_images(&d.join("missing")).unwrap_err().to_string();
         assert!(err.contains("missing"), "{err}");
     }

@@ -55,11 +55,36 @@ fn jpeg_is_complete(bytes: &[u8]) -> bool {
     }
 }
 
+/// The ISO base-media (HEIF) container's brand when `bytes` start with an `ftyp` box: HEIC
+/// photos (an iPhone's default) and AVIF share it, and `image` decodes neither without a C
+/// library, so the user is told what the file is and how to convert it instead of "format could
+/// not be determined".
+fn heif_brand(bytes: &[u8]) -> Option<&'static str> {
+    if bytes.get(4..8)? != b"ftyp" {
+        return None;
+    }
+    match bytes.get(8..12)? {
+        b"avif" | b"avis" => Some("AVIF"),
+        b"heic" | b"heix" | b"hevc" | b"hevx" | b"heim" | b"heis" | b"mif1" | b"msf1" => Some("HEIC/HEIF"),
+        _ => None,
+    }
+}
+
 /// Decode `bytes` (the contents of `path`, named in errors) as RGB8, upright, within the caps.
 pub fn decode_rgb(path: &Path, bytes: &[u8]) -> Result<RgbImage, SchemaError> {
     let bad = |e: image::ImageError| SchemaError::at(path, None, format!("cannot decode image: {e}"));
     let reader =
         ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format().map_err(|e| SchemaError::io(path, e))?;
+    if let Some(kind) = heif_brand(bytes) {
+        return Err(SchemaError::at(
+            path,
+            None,
+            format!(
+                "cannot decode image: it is {kind}, which corridor does not read; convert it to JPEG first \
+                 (e.g. `magick IMG.heic IMG.jpg`, or `heif-convert`)"
+            ),
+        ));
+    }
     if reader.format() == Some(image::ImageFormat::Jpeg) && !jpeg_is_complete(bytes) {
         return Err(SchemaError::at(
             path,
@@ -171,6 +196,26 @@ mod tests {
         std::fs::write(&gif, b"GIF89a\x01\x00\x01\x00\x00\x00\x00;").unwrap();
         let e = load_rgb(&gif).unwrap_err().to_string();
         assert!(e.contains("a.gif: cannot decode image"), "{e}");
+    }
+
+    /// The first bytes of an iPhone photo (an ISO-BMFF `ftyp` box, brand `heic`) and of an AVIF
+    /// are named as what they are, with a way to convert them.
+    #[test]
+    fn heic_and_avif_are_named_with_how_to_convert_them() {
+        let dir = tempfile::tempdir().unwrap();
+        for (name, brand, kind) in [("IMG_0001.HEIC", b"heic", "HEIC/HEIF"), ("a.avif", b"avif", "AVIF")] {
+            let p = dir.path().join(name);
+            let mut bytes = [0, 0, 0, 24].to_vec();
+            bytes.extend(b"ftyp");
+            bytes.extend(brand);
+            bytes.extend([0, 0, 0, 0]);
+            bytes.extend(b"mif1");
+            bytes.extend(brand);
+            bytes.extend([0u8; 64]);
+            std::fs::write(&p, &bytes).unwrap();
+            let e = load_rgb(&p).unwrap_err().to_string();
+            assert!(e.contains(&format!("{name}: cannot decode image: it is {kind}")) && e.contains("JPEG"), "{e}");
+        }
     }
 
     #[test]
