@@ -185,6 +185,30 @@ fn predict_answers_the_readable_images_and_names_each_bad_one_once() {
     assert_eq!(err.matches("missing.png").count(), 1, "{err}");
     assert!(err.contains("2 of 5 images could not be read"), "{err}");
 
+    // A folder stands for its images, sorted by path (here read back with read_dir and sorted):
+    // the same answers as listing them; tvs takes folders the same way.
+    let mut listed: Vec<std::path::PathBuf> =
+        std::fs::read_dir(data.join("images")).unwrap().map(|e| e.unwrap().path()).collect();
+    listed.sort();
+    let by_folder = corridor().arg("predict").arg(&run).arg(data.join("images")).arg("--json").output().unwrap();
+    assert!(by_folder.status.success(), "{}", String::from_utf8_lossy(&by_folder.stderr));
+    let by_files = corridor().arg("predict").arg(&run).args(&listed).arg("--json").output().unwrap();
+    assert_eq!(String::from_utf8_lossy(&by_folder.stdout), String::from_utf8_lossy(&by_files.stdout));
+    let tvs = corridor().arg("tvs").arg(data.join("images")).arg("--json").output().unwrap();
+    let tvs_images: Vec<String> = String::from_utf8_lossy(&tvs.stdout)
+        .lines()
+        .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap()["image"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(tvs_images, listed.iter().map(|p| p.display().to_string()).collect::<Vec<_>>());
+    // A folder of nothing but iPhone photos: exit 1, the folder named, and why.
+    let heic = dir.path().join("iphone");
+    std::fs::create_dir_all(&heic).unwrap();
+    std::fs::write(heic.join("IMG_0001.HEIC"), b"\0\0\0\x18ftypheic").unwrap();
+    let out = corridor().arg("predict").arg(&run).arg(&heic).output().unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("iphone: no images in this folder") && err.contains("IMG_0001.HEIC): HEIC/HEIF"), "{err}");
+
     // --batch larger than the training set (18 images) names both numbers, exit 1.
     let out = train(&data, dir.path().join("big"))
         .args(["--model", "small", "--input-size", "32", "--batch", "64", "--quiet"])

@@ -8,11 +8,11 @@ use std::process::ExitCode;
 #[derive(Debug, clap::Args)]
 #[command(after_help = "ω is clockwise-positive (turn right > 0), rad/s. Uses RUN/best.bpk with BatchNorm \
 folded into the convolutions.\n\nExamples:\n  corridor predict runs/paper img1.jpg img2.png\n  \
-corridor predict runs/paper images/*.png --batch 16 --json")]
+corridor predict runs/paper images/*.png --batch 16 --json\n  corridor predict models/synth photos/   # every image under a folder")]
 pub struct Args {
     /// The run folder `corridor train` wrote
     pub run: PathBuf,
-    /// Images to predict
+    /// Images to predict, or folders of them (searched recursively, in sorted order)
     #[arg(required = true)]
     pub images: Vec<PathBuf>,
     /// Images per forward pass
@@ -43,7 +43,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
     pool.install(|| predict(a))
 }
 
-fn predict(a: Args) -> Result<ExitCode> {
+fn predict(mut a: Args) -> Result<ExitCode> {
+    a.images = super::args::expand_image_args(&a.images)?;
     let mut p = Predictor::load(&a.run).with_context(|| format!("loading the run {}", a.run.display()))?;
     if !a.input_size.is_empty() {
         p = p.at_input_sizes(&a.input_size).with_context(|| format!("the run {}", a.run.display()))?;

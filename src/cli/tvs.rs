@@ -32,10 +32,10 @@ estimated focal length.\n\n\
 \"segments\": {\"left\", \"right\", \"other\"}, \"vp_source\": \"pixel\"|\"calibrated\"|\"estimated_focal\", \
 \"focal_px\", \"intrinsics_source\": \"journal\"|\"flag\"|\"exif\"|null}.\n\n\
 Examples:\n  corridor tvs sample_data/images/*.png\n  corridor tvs a.jpg b.jpg --json --overlay overlays/\n  \
-corridor tvs photo.jpg --intrinsics 674.9,674.9,307.6,251.5\n  \
+corridor tvs photo.jpg --intrinsics 674.9,674.9,307.6,251.5\n  corridor tvs photos/ --json   # every image under a folder\n  \
 corridor tvs sample_data/images/*.png --journal sample_data/annotations.jsonl")]
 pub struct Args {
-    /// Images to analyse
+    /// Images to analyse, or folders of them (searched recursively, in sorted order)
     #[arg(required = true)]
     pub images: Vec<PathBuf>,
     /// Print one JSON object per image and line
@@ -196,7 +196,8 @@ struct Done {
     png: Option<Vec<u8>>,
 }
 
-pub fn run(a: Args) -> Result<ExitCode> {
+pub fn run(mut a: Args) -> Result<ExitCode> {
+    a.images = super::args::expand_image_args(&a.images)?;
     let mut cfg = TvsConfig { partial: !a.no_partial, ..TvsConfig::default() };
     cfg.intrinsics = a.intrinsics.as_deref().map(parse_intrinsics).transpose()?;
     let per_image = a.journal.as_deref().map(journal_intrinsics).transpose()?.unwrap_or_default();
