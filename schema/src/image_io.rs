@@ -73,8 +73,6 @@ fn heif_brand(bytes: &[u8]) -> Option<&'static str> {
 /// Decode `bytes` (the contents of `path`, named in errors) as RGB8, upright, within the caps.
 pub fn decode_rgb(path: &Path, bytes: &[u8]) -> Result<RgbImage, SchemaError> {
     let bad = |e: image::ImageError| SchemaError::at(path, None, format!("cannot decode image: {e}"));
-    let reader =
-        ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format().map_err(|e| SchemaError::io(path, e))?;
     if let Some(kind) = heif_brand(bytes) {
         return Err(SchemaError::at(
             path,
@@ -85,6 +83,8 @@ pub fn decode_rgb(path: &Path, bytes: &[u8]) -> Result<RgbImage, SchemaError> {
             ),
         ));
     }
+    let reader =
+        ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format().map_err(|e| SchemaError::io(path, e))?;
     if reader.format() == Some(image::ImageFormat::Jpeg) && !jpeg_is_complete(bytes) {
         return Err(SchemaError::at(
             path,

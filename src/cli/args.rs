@@ -29,38 +29,44 @@ impl ThreadsArg {
     }
 }
 
-/// The progress bar of a command that works through a list of images (stderr; drawn only on a
-/// terminal, so piped output and tests see nothing of it).
-/// Image arguments with each folder replaced by its images (recursively, sorted, as the
-/// annotator lists them), so `corridor predict models/synth photos/` works as `photos/*.jpg`
-/// would. A folder without any image is an error naming it; photos in formats not decoded (HEIC …)
-/// are warned about, once per folder.
-pub fn expand_image_args(paths: &[std::path::PathBuf]) -> anyhow::Result<Vec<std::path::PathBuf>> {
+/// A folder's images as [`corridor_schema::folder::list_images`] finds them, for the commands
+/// that take a folder: a folder without any image is an error naming it (and the photos it
+/// holds that are not decoded, HEIC …); such photos beside readable images are warned about.
+pub fn folder_images(dir: &std::path::Path) -> anyhow::Result<Vec<corridor_schema::folder::FolderImage>> {
     use corridor_schema::folder::{IMAGE_EXTENSIONS, list_images};
+    let listing = list_images(dir)?;
+    let note = listing.undecoded_note();
+    if listing.images.is_empty() {
+        anyhow::bail!(
+            "{}: no images in this folder (read: {}){}",
+            dir.display(),
+            IMAGE_EXTENSIONS.join(", "),
+            note.map(|n| format!("; {n}")).unwrap_or_default()
+        );
+    }
+    if let Some(n) = note {
+        eprintln!("warning: {}: {n}", dir.display());
+    }
+    Ok(listing.images)
+}
+
+/// Image arguments with each folder replaced by its images ([`folder_images`]: recursively,
+/// sorted, as the annotator lists them), so `corridor predict models/synth photos/` works as
+/// `photos/*.jpg` would.
+pub fn expand_image_args(paths: &[std::path::PathBuf]) -> anyhow::Result<Vec<std::path::PathBuf>> {
     let mut out = Vec::with_capacity(paths.len());
     for p in paths {
-        if !p.is_dir() {
+        if p.is_dir() {
+            out.extend(folder_images(p)?.into_iter().map(|i| i.path));
+        } else {
             out.push(p.clone());
-            continue;
         }
-        let listing = list_images(p)?;
-        let note = listing.undecoded_note();
-        if listing.images.is_empty() {
-            anyhow::bail!(
-                "{}: no images in this folder (read: {}){}",
-                p.display(),
-                IMAGE_EXTENSIONS.join(", "),
-                note.map(|n| format!("; {n}")).unwrap_or_default()
-            );
-        }
-        if let Some(n) = note {
-            eprintln!("warning: {}: {n}", p.display());
-        }
-        out.extend(listing.images.into_iter().map(|i| i.path));
     }
     Ok(out)
 }
 
+/// The progress bar of a command that works through a list of images (stderr; drawn only on a
+/// terminal, so piped output and tests see nothing of it).
 pub fn image_bar(len: usize) -> anyhow::Result<indicatif::ProgressBar> {
     let bar = indicatif::ProgressBar::new(len as u64);
     bar.set_style(

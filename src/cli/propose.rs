@@ -5,7 +5,7 @@
 use super::args::ThreadsArg;
 use anyhow::{Context, Result, bail};
 use corridor_schema::exif::intrinsics_from_exif;
-use corridor_schema::folder::{FolderImage, IMAGE_EXTENSIONS, list_images};
+use corridor_schema::folder::FolderImage;
 use corridor_schema::image_io::{load_rgb_with_bytes, sha256_hex};
 use corridor_schema::{AnnotationRecord, Intrinsics, Op, PROPOSALS_FILE, SCHEMA_VERSION, Segments, Status};
 use corridor_tvs::{NilReason, Status as TvsStatus, TvsConfig, tvs};
@@ -126,20 +126,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
     if !dir.is_dir() {
         bail!("{}: not a folder", dir.display());
     }
-    let listing = list_images(dir)?;
-    let note = listing.undecoded_note();
-    let images = listing.images;
-    if images.is_empty() {
-        bail!(
-            "{}: no images in this folder (read: {}){}",
-            dir.display(),
-            IMAGE_EXTENSIONS.join(", "),
-            note.map(|n| format!("; {n}")).unwrap_or_default()
-        );
-    }
-    if let Some(n) = note {
-        eprintln!("warning: {}: {n}", dir.display());
-    }
+    let images = super::args::folder_images(dir)?;
     let time = time::OffsetDateTime::now_utc()
         .format(&time::format_description::well_known::Rfc3339)
         .context("formatting the time")?;

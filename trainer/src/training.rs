@@ -560,7 +560,7 @@ pub fn train_with(
         init_sha256: cfg
             .init
             .as_deref()
-            .map(|r| init_source(r, cfg).and_then(|(best, _)| Ok(corridor_schema::image_io::sha256_file(&best)?)))
+            .map(|r| init_source(r, cfg).and_then(|(best, _)| weights_sha256(&best)))
             .transpose()?,
         // A resumed run keeps the answer size it was given (check_run has read this file).
         predict_input_size: if ctl.resume {
