@@ -44,7 +44,8 @@ impl Listing {
         let more = if n > 1 { format!(" and {} more", n - 1) } else { String::new() };
         Some(format!(
             "{n} photo{} left out ({first}{more}): HEIC/HEIF, AVIF and raw files are not decoded; \
-             convert them to JPEG first, e.g. `magick mogrify -format jpg *.HEIC`",
+             convert them to JPEG first, e.g. `mogrify -format jpg *.HEIC` (ImageMagick) or \
+             `heif-convert IMG.heic IMG.jpg`",
             if n == 1 { "" } else { "s" }
         ))
     }

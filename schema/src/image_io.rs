@@ -70,6 +70,37 @@ fn heif_brand(bytes: &[u8]) -> Option<&'static str> {
     }
 }
 
+/// What a user can act on, said after an unreadable format.
+const READ_FORMATS: &str = "corridor reads JPEG, PNG, WebP, BMP and TIFF (convert it first, e.g. `convert IN OUT.png`)";
+
+/// Why the file is not in a format this build decodes, or `None` when it is. The `image` crate
+/// only says "The image format could not be determined" (or "… Gif is not supported"), which
+/// leaves the user guessing; a file that is text (a web page or an error message that a download
+/// saved under an image's name) is shown by what it begins with.
+fn unread_format(format: Option<image::ImageFormat>, bytes: &[u8]) -> Option<String> {
+    use image::ImageFormat as F;
+    match format {
+        Some(F::Jpeg | F::Png | F::WebP | F::Bmp | F::Tiff) => None,
+        Some(f) => Some(format!("it is {}, which corridor does not read", format!("{f:?}").to_uppercase())),
+        None => {
+            let head = &bytes[..bytes.len().min(48)];
+            // The cut may split a character: keep the whole ones before it.
+            let text = match std::str::from_utf8(head) {
+                Ok(t) => Some(t),
+                Err(e) if e.error_len().is_none() => std::str::from_utf8(&head[..e.valid_up_to()]).ok(),
+                Err(_) => None,
+            };
+            let text = text.filter(|t| !t.trim().is_empty() && t.chars().all(|c| !c.is_control() || c.is_whitespace()));
+            Some(match text {
+                Some(t) => format!("not an image: the file is text, beginning {:?}", t.trim_start()),
+                None => {
+                    format!("not an image in a known format (first bytes {})", hex::encode(&head[..head.len().min(8)]))
+                }
+            })
+        }
+    }
+}
+
 /// Decode `bytes` (the contents of `path`, named in errors) as RGB8, upright, within the caps.
 pub fn decode_rgb(path: &Path, bytes: &[u8]) -> Result<RgbImage, SchemaError> {
     let bad = |e: image::ImageError| SchemaError::at(path, None, format!("cannot decode image: {e}"));
@@ -79,12 +110,15 @@ pub fn decode_rgb(path: &Path, bytes: &[u8]) -> Result<RgbImage, SchemaError> {
             None,
             format!(
                 "cannot decode image: it is {kind}, which corridor does not read; convert it to JPEG first \
-                 (e.g. `magick IMG.heic IMG.jpg`, or `heif-convert`)"
+                 (e.g. `heif-convert IMG.heic IMG.jpg`, or ImageMagick's `convert IMG.heic IMG.jpg`)"
             ),
         ));
     }
     let reader =
         ImageReader::new(std::io::Cursor::new(bytes)).with_guessed_format().map_err(|e| SchemaError::io(path, e))?;
+    if let Some(what) = unread_format(reader.format(), bytes) {
+        return Err(SchemaError::at(path, None, format!("cannot decode image: {what}; {READ_FORMATS}")));
+    }
     if reader.format() == Some(image::ImageFormat::Jpeg) && !jpeg_is_complete(bytes) {
         return Err(SchemaError::at(
             path,
@@ -156,6 +190,59 @@ mod tests {
         assert!(e.contains("30000x30000, over the 120000000-pixel limit"), "{e}");
     }
 
+    /// A file in a format this build does not decode, or no image at all, is named as what it
+    /// is, with the formats that are read: a GIF by its magic bytes, a web page saved under an
+    /// image's name by its first characters, binary junk by its first bytes.
+    #[test]
+    fn unread_formats_and_non_images_say_what_the_file_is() {
+        let dir = tempfile::tempdir().unwrap();
+        let cases: [(&str, &[u8], &str); 4] = [
+            (
+                "a.gif",
+                b"GIF89a\x01\x00\x01\x00\x00\x00\x00;",
+                "a.gif: cannot decode image: it is GIF, which corridor does not read",
+            ),
+            (
+                "page.jpg",
+                b"\n  <!DOCTYPE html><html><body>404</body></html>",
+                "page.jpg: cannot decode image: not an image: the file is text, beginning \"<!DOCTYPE html><html><body>404</body></html>\"",
+            ),
+            (
+                "junk.png",
+                &[0x00, 0x9c, 0x13, 0xff, 0x10, 0x20, 0x30, 0x40, 0x50, 0x60],
+                "junk.png: cannot decode image: not an image in a known format (first bytes 009c13ff10203040)",
+            ),
+            // 47 ASCII bytes and a 2-byte character cut at byte 48: still read as text.
+            (
+                "cut.jpg",
+                "Access denied: you do not have permission to a é".as_bytes(),
+                "not an image: the file is text, beginning \"Access denied: you do not have permission to a \"",
+            ),
+        ];
+        for (name, bytes, want) in cases {
+            let p = dir.path().join(name);
+            std::fs::write(&p, bytes).unwrap();
+            let e = load_rgb(&p).unwrap_err().to_string();
+            assert!(e.contains(want), "{name}: {e}");
+            assert!(
+                e.ends_with(
+                    "corridor reads JPEG, PNG, WebP, BMP and TIFF (convert it first, e.g. `convert IN OUT.png`)"
+                ),
+                "{e}"
+            );
+        }
+        // The formats that are read pass this check (and decode as before).
+        for f in [
+            image::ImageFormat::Jpeg,
+            image::ImageFormat::Png,
+            image::ImageFormat::WebP,
+            image::ImageFormat::Bmp,
+            image::ImageFormat::Tiff,
+        ] {
+            assert_eq!(unread_format(Some(f), b""), None);
+        }
+    }
+
     /// A JPEG cut short decodes "successfully" as mostly grey in the decoder; we refuse it.
     #[test]
     fn a_truncated_jpeg_is_an_error_naming_the_file() {
@@ -177,7 +264,7 @@ mod tests {
     }
 
     /// WebP (lossless), BMP and TIFF, written by the image crate's encoders, read back pixel for
-    /// pixel, as PNG is; a GIF (a format not decoded) is a named error.
+    /// pixel, as PNG is (a GIF, a format not decoded: `unread_formats_and_non_images_…`).
     #[test]
     fn webp_bmp_and_tiff_decode_to_the_same_pixels() {
         let dir = tempfile::tempdir().unwrap();
@@ -192,10 +279,6 @@ mod tests {
             img.save_with_format(&p, format).unwrap();
             assert_eq!(load_rgb(&p).unwrap(), img, "{name}");
         }
-        let gif = dir.path().join("a.gif");
-        std::fs::write(&gif, b"GIF89a\x01\x00\x01\x00\x00\x00\x00;").unwrap();
-        let e = load_rgb(&gif).unwrap_err().to_string();
-        assert!(e.contains("a.gif: cannot decode image"), "{e}");
     }
 
     /// The first bytes of an iPhone photo (an ISO-BMFF `ftyp` box, brand `heic`) and of an AVIF
