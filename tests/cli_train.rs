@@ -253,21 +253,22 @@ fn the_bundled_model_steers_mirrors_and_fine_tunes() {
         let again = corridor().arg("predict").arg(&model).args(&args).arg("--json").args(extra).output().unwrap();
         assert_eq!(String::from_utf8_lossy(&again.stdout), String::from_utf8_lossy(&out.stdout), "{extra:?}");
     }
-    // It answers at its config.json's predict_input_size (the mean at 160, 192 and 224 px), not
-    // at its training 160 px alone: `--input-size 160,192,224` is the same answer, the mean of
-    // the three single sizes' answers to rounding, `--input-size 160` another, 100 px a refusal.
+    // It answers at its config.json's predict_input_size (the mean at 160, 192, 224 and 256 px),
+    // not at its training 160 px alone: `--input-size 160,192,224,256` is the same answer, the
+    // mean of the four single sizes' answers to rounding, `--input-size 160` another, 100 px a
+    // refusal.
     let at = |size: &str| {
         corridor().arg("predict").arg(&model).args(&args).args(["--json", "--input-size", size]).output().unwrap()
     };
-    assert_eq!(at("160,192,224").stdout, out.stdout);
+    assert_eq!(at("160,192,224,256").stdout, out.stdout);
     assert_ne!(at("160").stdout, out.stdout);
     let omegas = |o: &std::process::Output| -> Vec<f64> {
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
         v.as_array().unwrap().iter().map(|r| r["omega"].as_f64().unwrap()).collect()
     };
-    let (ours, each) = (omegas(&out), ["160", "192", "224"].map(|s| omegas(&at(s))));
+    let (ours, each) = (omegas(&out), ["160", "192", "224", "256"].map(|s| omegas(&at(s))));
     for (i, w) in ours.iter().enumerate() {
-        let mean = (each[0][i] + each[1][i] + each[2][i]) / 3.0;
+        let mean = each.iter().map(|e| e[i]).sum::<f64>() / 4.0;
         // (The JSON prints each ω to 17 digits, so the mean of the printed ones is within 1e-15.)
         assert!((w - mean).abs() < 1e-12, "image {i}: {w} vs the mean {mean}");
     }

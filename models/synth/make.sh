@@ -1,7 +1,7 @@
 #!/bin/sh
 # Rebuild models/synth/ from nothing but this repository: synth → build → train, fixed seeds.
 #
-#   sh models/synth/make.sh [WORK_DIR]        (default runs/models-synth; ~95 min on 2 cores)
+#   sh models/synth/make.sh [WORK_DIR]        (default runs/models-synth; ~115 min on 2 cores)
 #
 # Set CORRIDOR to use another binary (default: target/release/corridor, built if missing).
 set -eu
@@ -54,17 +54,49 @@ train dataset8 ft8b --init "$WORK/ft8a" --input-size 160 --epochs 2 --lr 0.0001 
 "$B" build "$WORK/src10" --out "$WORK/dataset10" --seed 84 --synthetic-unreliable-labels --force
 MODEL=heatmap-context train dataset10 v9a --init "$WORK/ft8b" --input-size 160 --epochs 4 --lr 0.0005 --seed 106
 MODEL=heatmap-context train dataset10 v9b --init "$WORK/v9a" --input-size 160 --epochs 2 --lr 0.0001 --seed 107
+# v10: 12,000 fresh renders of step 7's mix, and 3,000 from the wheelchair's own camera (the mount
+# of `corridor drive`: 0.5 m up, level, 60° FOV, in corridors 1.8–3 m wide that end 2–23 m ahead;
+# no render had shown it), merged into one source folder (the chair's files renamed d_*); then
+# v9's weights through steps 10–11's schedule again (stop 37, models/synth/README.md).
+"$B" synth --out "$WORK/src12" --count 12000 --seed 125 --size 160x120 --look realistic \
+  --format jpg --jpeg-quality 90 --unreliable-share 0.2 --set wide_hall=0.25 --overwrite
+"$B" synth --out "$WORK/src12chair" --count 3000 --seed 127 --size 160x120 --look realistic \
+  --format jpg --jpeg-quality 90 --unreliable-share 0.2 --camera-height 0.5,0.5 --pitch 0,0 --roll 0,0 \
+  --hfov 60,60 --corridor-width 1.8,3.0 --corridor-height 2.4,3.0 --set end_near=1 --set end_ahead_m=2,23 \
+  --overwrite
+WORK="$WORK" python3 - <<'PY'
+import os, shutil
+w = os.environ["WORK"]
+a, b, out = f"{w}/src12", f"{w}/src12chair", f"{w}/src12m"
+shutil.rmtree(out, ignore_errors=True)
+os.makedirs(f"{out}/images")
+for src, prefix in [(a, ""), (b, "d_")]:
+    for f in sorted(os.listdir(f"{src}/images")):
+        shutil.copyfile(f"{src}/images/{f}", f"{out}/images/{prefix}{f}")
+shutil.copyfile(f"{a}/synth.json", f"{out}/synth.json")
+for name, header in [("truth.csv", True), ("judgments.csv", True), ("annotations.jsonl", False)]:
+    first = open(f"{a}/{name}").read().splitlines()
+    second = open(f"{b}/{name}").read().splitlines()
+    if header:
+        assert first[0] == second[0], name
+        second = second[1:]
+    second = [line.replace("images/synth_", "images/d_synth_") for line in second]
+    open(f"{out}/{name}", "w").write("\n".join(first + second) + "\n")
+PY
+"$B" build "$WORK/src12m" --out "$WORK/dataset12" --seed 125 --synthetic-unreliable-labels --force
+MODEL=heatmap-context train dataset12 v10a --init "$WORK/v9b" --input-size 160 --epochs 4 --lr 0.0005 --seed 132
+MODEL=heatmap-context train dataset12 v10b --init "$WORK/v10a" --input-size 160 --epochs 2 --lr 0.0001 --seed 133
 # What `corridor predict` and `corridor train --init` read, plus the training record.
-for f in config.json best.bpk best.json log.csv loss.png; do cp "$WORK/v9b/$f" models/synth/; done
-# It answers the mean of its answers at 160, 192 and 224 px (config.json's predict_input_size;
-# the heatmap CNNs are size-free): v8 on 1,840 held-out 640×480 renders R² 0.856 at 192 alone →
-# 0.866, turn direction 1,477 → 1,481 of 1,515; v9 0.889, 1,489 (README).
+for f in config.json best.bpk best.json log.csv loss.png; do cp "$WORK/v10b/$f" models/synth/; done
+# It answers the mean of its answers at 160, 192, 224 and 256 px (config.json's predict_input_size;
+# the heatmap CNNs are size-free, multiples of 32): v8 on 1,840 held-out 640×480 renders R² 0.856
+# at 192 alone → 0.866 at 160–224; v10 at 160–224 drove 240 of 280 runs, at 160–256 247 (README).
 python3 - <<'PY'
 import json
 p = "models/synth/config.json"
 c = json.load(open(p))
 # Where `corridor train` would write it (RunConfig's field order): just before "train".
-c = {**{k: v for k, v in c.items() if k != "train"}, "predict_input_size": [160, 192, 224], "train": c["train"]}
+c = {**{k: v for k, v in c.items() if k != "train"}, "predict_input_size": [160, 192, 224, 256], "train": c["train"]}
 json.dump(c, open(p, "w"), indent=2)
 open(p, "a").write("\n")
 PY

@@ -302,8 +302,9 @@ pub struct RunConfig {
     /// The size `predict`, `eval` and `drive` resize images to, where it is not the training
     /// `input_size` (the heatmap CNN only: its weights are size-free, see [`init_source`]), or
     /// a list of sizes whose answers they average. Absent = the training size. models/synth
-    /// sets [160, 192, 224] for its 160-px weights: on 1,840 held-out 640×480 renders R² 0.823
-    /// → 0.847 at 192 alone (v7), 0.856 → 0.866 averaged over the three (v8; its README).
+    /// sets [160, 192, 224, 256] for its 160-px weights: on 1,840 held-out 640×480 renders R²
+    /// 0.823 → 0.847 at 192 alone (v7), 0.856 → 0.866 averaged over 160–224 (v8), and v10 drove
+    /// 247 of 280 runs at 160–256 against 240 at 160–224 (its README).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub predict_input_size: Option<PredictSizes>,
     pub train: RunSettings,

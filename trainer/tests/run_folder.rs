@@ -175,7 +175,7 @@ fn a_heatmap_run_starts_a_heatmap_context_run() {
     assert!(err.contains("small at 32 px") && err.contains("heatmap-context"), "{err}");
 }
 
-/// config.json's `predict_input_size` (models/synth answers at 160, 192 and 224 px with weights
+/// config.json's `predict_input_size` (models/synth answers at 160, 192, 224 and 256 px with weights
 /// trained at 160): `Predictor::load` resizes to it, exactly as the same weights wrapped at that
 /// size do, and a resume keeps it; a list of sizes answers the mean of those sizes' answers; a
 /// model whose head reads a fixed grid is refused another size, naming
