@@ -93,6 +93,19 @@ fn label_writes_good_rows_and_reports_bad_lines_with_exit_1() {
     let labels = corridor_schema::labels::read_labels(Path::new(&out)).unwrap();
     let images: Vec<&str> = labels.iter().map(|r| r.image.as_str()).collect();
     assert_eq!(images, ["a.png", "e.png"]);
+
+    // A journal that lived through a crash: a record torn mid-write, sealed by the annotator's
+    // next start and followed by more work. The fragment is a warning, not a bad record, so a
+    // script's `corridor label … && corridor build …` goes on; the rows are the same.
+    let (a, e) = (&lines[0], &lines[6]);
+    std::fs::write(&journal, format!("{a}\n{}\n{e}\n{}", &e[..e.len() / 2], &a[..25])).unwrap();
+    let o = corridor(&["label", journal.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert!(err.contains(&format!("warning: {j}:2: record cut short")), "{err}");
+    assert!(err.contains(&format!("warning: {j}:4: record cut short")), "{err}");
+    assert!(err.contains("0 bad records"), "{err}");
+    assert_eq!(corridor_schema::labels::read_labels(Path::new(&out)).unwrap(), labels);
     assert!((labels[0].omega - 0.823595).abs() < 1e-6);
     assert!((labels[1].omega - 2.084474).abs() < 1e-6);
     assert_eq!(labels[0].profile, "paper");

@@ -261,7 +261,7 @@ fn eval_names_every_bad_annotations_line_and_refuses_a_file_without_a_vp() {
         let o = eval(&notes, &out);
         assert!(o.status.success(), "{name}: {}", stderr(&o));
         assert!(
-            stderr(&o).contains(&format!("warning: --annotations: {}:{line}: malformed JSON", p(&notes))),
+            stderr(&o).contains(&format!("warning: --annotations: {}:{line}: record cut short", p(&notes))),
             "{}",
             stderr(&o)
         );

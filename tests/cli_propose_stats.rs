@@ -299,4 +299,16 @@ fn stats_of_two_annotators_match_the_figures_worked_out_by_hand() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("annotations.jsonl:11: malformed JSON"));
     let v2: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v2["pairs"], v["pairs"]);
+    // A record a crash cut short instead (sealed: the annotator went on) is a warning; exit 0.
+    let journal =
+        fs::read_to_string(d.join("annotations.jsonl")).unwrap().replace("{oops\n", "{\"schema_version\":1,\n");
+    fs::write(d.join("annotations.jsonl"), journal).unwrap();
+    let o = corridor(&["stats", p(d), "--json"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("warning: ")
+            && String::from_utf8_lossy(&o.stderr).contains("annotations.jsonl:11: record cut short")
+    );
+    let v3: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v3["pairs"], v["pairs"]);
 }

@@ -200,8 +200,8 @@ fn a_focal_length_in_exif_turns_on_the_calibrated_search() {
     assert_ne!(plain["vp_source"], "calibrated", "{plain}");
 }
 
-/// A journal record's intrinsics turn on the calibrated search for its image; a torn last line
-/// (a crash during an append) is warned about and skipped, and impossible intrinsics in a
+/// A journal record's intrinsics turn on the calibrated search for its image; a torn line (a
+/// crash during an append), last or sealed mid-file, is warned about and skipped, and impossible intrinsics in a
 /// record are an error naming the file and line, as `--intrinsics` with the same numbers is.
 #[test]
 fn journal_intrinsics_a_torn_tail_and_a_negative_focal_length() {
@@ -226,7 +226,13 @@ fn journal_intrinsics_a_torn_tail_and_a_negative_focal_length() {
     assert_eq!(r["intrinsics_source"], "journal", "{r}");
     assert_eq!(r["status"], "ok", "{r}");
 
-    // A bad line that is not the last one is still an error.
+    // The same fragment after the annotator's next start, which seals it with a newline and
+    // appends on: mid-file now, and still only a warning (it was an error, for good, before).
+    let o = run(&format!("{torn}\n{}\n", record(250.0)));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("annotations.jsonl:2: record cut short"));
+
+    // A bad line that is no crash fragment is still an error.
     let o = run(&format!("not json\n{}\n", record(250.0)));
     assert_eq!(o.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&o.stderr).contains("annotations.jsonl:1"));

@@ -430,10 +430,8 @@ impl AnnotateView {
         if let Some(ms) = self.switch.last_ms() {
             ui.label(format!("last switch {ms:.0} ms"));
         }
+        // A torn last line is among the problems, named "record cut short" with its line.
         let r = s.open_report();
-        if r.torn_tail {
-            ui.colored_label(Color32::YELLOW, "The journal's last line was torn by a crash; it was ignored.");
-        }
         for p in r
             .problems
             .iter()

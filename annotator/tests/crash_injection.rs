@@ -194,9 +194,13 @@ fn sigkill_at_100_random_points_never_loses_a_confirmed_change() {
             assert!(s.took_over_lock().is_some(), "kill {kill}: the dead child's lock was taken over");
         }
         drop(s);
-        // The only unreadable lines are the torn fragments, each cut off on reopen.
+        // The only unreadable lines are the torn fragments, each cut off on reopen, and every
+        // one reads as a crash fragment (what `label`, `stats` and `tvs` skip with a warning),
+        // none as a bad line (what they refuse).
         let j = read_journal(&journal).unwrap();
         assert_eq!(j.errors.len(), torn, "kill {kill}: {:?}", j.errors);
+        assert_eq!(j.cut_short.len(), torn, "kill {kill}: {:?}", j.errors);
+        assert_eq!(j.bad_lines().count(), 0, "kill {kill}: {:?}", j.errors);
         assert!(!j.torn_tail, "reopening closed the torn line");
     }
     eprintln!(

@@ -336,7 +336,7 @@ fn a_torn_last_line_is_reported_ignored_and_not_glued_to_the_next_record() {
         assert_eq!(s.index(), 1, "opens at the first image without a decision");
     }
     wait_image(&mut h);
-    h.get_by_label_contains("torn by a crash");
+    h.get_by_label_contains("annotations.jsonl:2: record cut short");
     key(&mut h, Key::U);
     let j = read_journal(&dir.path().join("annotations.jsonl")).unwrap();
     assert_eq!(j.records.len(), 2, "{:?}", j.errors);

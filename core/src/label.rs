@@ -11,7 +11,11 @@ use std::path::Path;
 #[derive(Debug, Default)]
 pub struct LabelOutcome {
     pub rows: Vec<LabelRow>,
+    /// Bad input: unreadable lines (but crash fragments) and records that cannot be labeled.
     pub errors: Vec<Located>,
+    /// Lines a crash cut short ([`corridor_schema::annotation::Journal::cut_short`]): skipped,
+    /// not errors, since every journal that lived through a crash keeps one for good.
+    pub fragments: Vec<Located>,
     /// Current records per status (after "last record wins").
     pub by_status: BTreeMap<&'static str, usize>,
     /// Images whose row averages several annotators.
@@ -72,7 +76,11 @@ pub fn label_journal(
     intrinsics: Option<Intrinsics>,
 ) -> Result<LabelOutcome, corridor_schema::SchemaError> {
     let journal = corridor_schema::read_journal(path)?;
-    let mut out = LabelOutcome { errors: journal.errors.clone(), ..Default::default() };
+    let mut out = LabelOutcome {
+        errors: journal.bad_lines().cloned().collect(),
+        fragments: journal.fragments().cloned().collect(),
+        ..Default::default()
+    };
     let mut per_image: BTreeMap<String, Vec<LabelRow>> = BTreeMap::new();
     for (line, r) in journal.latest().into_values() {
         *out.by_status.entry(status_name(r.status)).or_default() += 1;

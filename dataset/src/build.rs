@@ -348,7 +348,9 @@ fn label_sources(source: &Path, opts: &BuildOptions, summary: &mut BuildSummary)
     let outcome = label_journal(&journal_path, &opts.profile, opts.intrinsics)?;
     let journal = corridor_schema::read_journal(&journal_path)?;
     label_bar.finish_and_clear();
-    summary.journal_errors = outcome.errors.iter().map(|e| e.to_string()).collect();
+    let mut unread: Vec<_> = outcome.errors.iter().chain(&outcome.fragments).collect();
+    unread.sort_by_key(|e| e.line);
+    summary.journal_errors = unread.iter().map(|e| e.to_string()).collect();
     let mut sizes: BTreeMap<&str, (u32, u32)> = BTreeMap::new();
     let mut hashes: BTreeMap<&str, String> = BTreeMap::new();
     let mut unreliable: BTreeSet<&str> = BTreeSet::new();

@@ -254,6 +254,12 @@ pub struct Journal {
     pub errors: Vec<Located>,
     /// True when the last line had no newline and did not parse: a write torn by a crash.
     pub torn_tail: bool,
+    /// Lines (numbers) that are the beginning of a record cut off: the JSON, or a UTF-8
+    /// character, ends early. Only a write interrupted by a crash leaves one, and the annotator
+    /// seals such a tail with a newline on its next start, so it stays mid-file for good. The
+    /// change on it was never confirmed (the append had not returned), so readers skip it with a
+    /// warning, where any other bad line ([`Journal::bad_lines`]) is a mistake to name.
+    pub cut_short: Vec<u64>,
     /// Lines (numbers, with the version they carry) of a schema this build does not read: a
     /// newer tool wrote them, so nothing this build writes may go into the same journal.
     pub unsupported_versions: Vec<(u64, serde_json::Value)>,
@@ -268,7 +274,21 @@ impl Journal {
         }
         out
     }
+
+    /// The unreadable lines that are not [`Journal::cut_short`]: hand edits, another tool's
+    /// output, a wrong file. These are the caller's bad input; crash fragments are not.
+    pub fn bad_lines(&self) -> impl Iterator<Item = &Located> {
+        self.errors.iter().filter(|e| !e.line.is_some_and(|l| self.cut_short.contains(&l)))
+    }
+
+    /// The unreadable lines that are crash fragments ([`Journal::cut_short`]).
+    pub fn fragments(&self) -> impl Iterator<Item = &Located> {
+        self.errors.iter().filter(|e| e.line.is_some_and(|l| self.cut_short.contains(&l)))
+    }
 }
+
+/// What a [`Journal::cut_short`] line is, after the parser's own words in its message.
+pub const CUT_SHORT: &str = "a write torn by a crash; that change was never saved, the line is skipped";
 
 /// Parse one journal line (already known to be non-empty).
 pub fn parse_record(text: &str) -> Result<AnnotationRecord, String> {
@@ -280,16 +300,23 @@ pub fn parse_record(text: &str) -> Result<AnnotationRecord, String> {
 struct LineError {
     message: String,
     other_version: Option<serde_json::Value>,
+    /// The JSON ended early (serde's `Category::Eof`): the text is a prefix of a value.
+    cut_short: bool,
 }
 
 impl From<String> for LineError {
     fn from(message: String) -> Self {
-        LineError { message, other_version: None }
+        LineError { message, other_version: None, cut_short: false }
     }
 }
 
 fn parse_line(text: &str) -> Result<AnnotationRecord, LineError> {
-    let value: serde_json::Value = serde_json::from_str(text).map_err(|e| format!("malformed JSON: {e}"))?;
+    let value: serde_json::Value = serde_json::from_str(text).map_err(|e| {
+        let cut_short = e.classify() == serde_json::error::Category::Eof;
+        let message =
+            if cut_short { format!("record cut short ({e}): {CUT_SHORT}") } else { format!("malformed JSON: {e}") };
+        LineError { message, other_version: None, cut_short }
+    })?;
     let version = value.get("schema_version").ok_or_else(|| "missing `schema_version`".to_string())?;
     match version.as_u64() {
         Some(v) if v == u64::from(SCHEMA_VERSION) => {}
@@ -297,6 +324,7 @@ fn parse_line(text: &str) -> Result<AnnotationRecord, LineError> {
             return Err(LineError {
                 message: format!("unsupported schema_version {version} (this build reads {SCHEMA_VERSION})"),
                 other_version: Some(version.clone()),
+                cut_short: false,
             });
         }
     }
@@ -353,7 +381,13 @@ pub fn parse_journal(path: &Path, bytes: &[u8]) -> Journal {
                 if last {
                     journal.torn_tail = true;
                 }
-                let msg = format!("invalid UTF-8 at byte {} of the line; line ignored", e.valid_up_to() + 1);
+                // No error length: the line ends inside a character, as a torn write can.
+                let msg = if e.error_len().is_none() {
+                    journal.cut_short.push(line_no);
+                    format!("record cut short (inside a character at byte {}): {CUT_SHORT}", e.valid_up_to() + 1)
+                } else {
+                    format!("invalid UTF-8 at byte {} of the line; line ignored", e.valid_up_to() + 1)
+                };
                 journal.errors.push(Located::new(path, Some(line_no), msg));
                 continue;
             }
@@ -364,14 +398,17 @@ pub fn parse_journal(path: &Path, bytes: &[u8]) -> Journal {
         }
         match parse_line(trimmed) {
             Ok(r) => journal.records.push((line_no, r)),
-            Err(LineError { message: msg, other_version }) => {
+            Err(LineError { message: msg, other_version, cut_short }) => {
                 if last {
                     journal.torn_tail = true;
+                }
+                if cut_short {
+                    journal.cut_short.push(line_no);
                 }
                 if let Some(v) = other_version {
                     journal.unsupported_versions.push((line_no, v));
                 }
-                let msg = if last { format!("{msg} (torn last line, ignored)") } else { msg };
+                let msg = if last && !cut_short { format!("{msg} (torn last line, ignored)") } else { msg };
                 journal.errors.push(Located::new(path, Some(line_no), msg));
             }
         }
@@ -497,7 +534,48 @@ mod tests {
         let j = parse_journal(Path::new("j.jsonl"), text.as_bytes());
         assert_eq!(j.records.len(), 1);
         assert!(j.torn_tail);
-        assert!(j.errors[0].to_string().contains("torn last line"));
+        assert!(j.errors[0].to_string().contains("record cut short"), "{}", j.errors[0]);
+        assert_eq!(j.cut_short, [2]);
+    }
+
+    /// A write torn at any byte leaves a line that is a crash fragment, and nothing else is one:
+    /// each prefix of a real record (a two-byte character in it, so some cuts fall inside a
+    /// character) is `cut_short`, while a hand edit's typo, a wrong value, a line of prose and a
+    /// newer schema are [`Journal::bad_lines`].
+    #[test]
+    fn every_prefix_of_a_record_is_a_crash_fragment_and_a_typo_is_not() {
+        let good = line(r#","status":"annotated","vp":[120.5,80],"median":[60,224]"#)
+            .replace(r#""annotator":"ann""#, r#""annotator":"Zoë""#);
+        assert!(parse_record(&good).is_ok());
+        let bytes = good.as_bytes();
+        for cut in 1..bytes.len() {
+            // Sealed mid-file (what the annotator leaves) and torn at the very end.
+            let nl: &[u8] = b"\n";
+            for text in [[&bytes[..cut], nl, bytes, nl].concat(), [bytes, nl, &bytes[..cut]].concat()] {
+                let j = parse_journal(Path::new("j.jsonl"), &text);
+                assert_eq!(j.records.len(), 1, "cut at {cut}");
+                assert_eq!(j.cut_short.len(), 1, "cut at {cut}: {:?}", j.errors);
+                assert_eq!(j.bad_lines().count(), 0, "cut at {cut}");
+                assert!(j.fragments().all(|e| e.message.starts_with("record cut short")), "{:?}", j.errors);
+            }
+        }
+        let typos = [
+            good.replacen(',', " ", 1),                                   // a comma deleted
+            good.replace("120.5", "12O.5"),                               // a letter for a digit
+            good.replace("annotated", "annotatd"),                        // an unknown status
+            good.replace(r#""vp":[120.5,80],"#, ""),                      // a mark deleted
+            "these are my notes".to_string(),                             // prose
+            good.replace("\"schema_version\":1", "\"schema_version\":7"), // a newer tool
+            format!("{good}}}"),                                          // a brace too many
+        ];
+        for t in &typos {
+            let j = parse_journal(Path::new("j.jsonl"), format!("{t}\n{good}\n").as_bytes());
+            assert!(j.cut_short.is_empty(), "{t}: {:?}", j.errors);
+            assert_eq!(j.bad_lines().count(), 1, "{t}");
+        }
+        // A byte that is never UTF-8 is no torn character.
+        let j = parse_journal(Path::new("j.jsonl"), &[&b"{\"a\xff\":1}\n"[..], bytes].concat());
+        assert!(j.cut_short.is_empty() && j.bad_lines().count() == 1, "{:?}", j.errors);
     }
 
     #[test]

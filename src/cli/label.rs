@@ -11,7 +11,8 @@ use std::process::ExitCode;
 #[derive(Debug, clap::Args)]
 #[command(after_help = "The last record per (image, annotator) wins; unreliable, skipped and \
 cleared images get no row. Bad records are listed as FILE:LINE: problem; the good rows are still \
-written and the exit code is 1.\n\nExample:\n  corridor label sample_data/annotations.jsonl --out labels.csv")]
+written and the exit code is 1. A line a crash cut short (the annotator's change being written \
+when it died, never saved) is named as a warning and skipped: it is no error.\n\nExample:\n  corridor label sample_data/annotations.jsonl --out labels.csv")]
 pub struct Args {
     /// The annotation journal (annotations.jsonl)
     pub annotations: PathBuf,
@@ -30,6 +31,9 @@ pub fn run(a: Args) -> Result<ExitCode> {
     outcome.rows.sort_by(|x, y| x.image.cmp(&y.image));
     corridor_schema::io::write_csv_atomic(&a.out, &outcome.rows)
         .with_context(|| format!("writing {}", a.out.display()))?;
+    for e in &outcome.fragments {
+        eprintln!("warning: {e}");
+    }
     for e in &outcome.errors {
         eprintln!("{e}");
     }

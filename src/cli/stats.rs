@@ -31,12 +31,18 @@ pub struct Args {
 }
 
 /// Read a journal-format file, printing its bad lines; returns the records and the bad count.
+/// Lines a crash cut short are warnings, not bad lines: every journal that lived through a
+/// crash keeps one.
 fn read(path: &Path) -> Result<(Vec<AnnotationRecord>, usize)> {
     let j = read_journal(path)?;
-    for e in &j.errors {
+    for e in j.fragments() {
+        eprintln!("warning: {e}");
+    }
+    for e in j.bad_lines() {
         eprintln!("error: {e}");
     }
-    Ok((j.records.into_iter().map(|(_, r)| r).collect(), j.errors.len()))
+    let bad = j.bad_lines().count();
+    Ok((j.records.into_iter().map(|(_, r)| r).collect(), bad))
 }
 
 fn fmt(x: Option<f64>, digits: usize) -> String {

@@ -79,13 +79,13 @@ pub fn parse_intrinsics(text: &str) -> Result<Intrinsics> {
 /// Image path (canonical) → intrinsics, from the latest record of each image that carries them.
 fn journal_intrinsics(path: &Path) -> Result<HashMap<PathBuf, Intrinsics>> {
     let j = corridor_schema::read_journal(path)?;
-    // A torn last line is what a crash during an append leaves (the annotator seals it on its
-    // next start): said, and skipped. Any other bad line is an error.
-    let torn = j.torn_tail.then(|| j.errors.last()).flatten();
-    if let Some(e) = j.errors.iter().find(|e| !torn.is_some_and(|t| std::ptr::eq(*e, t))) {
+    // A line cut short is what a crash during an append leaves (the annotator seals it with a
+    // newline on its next start, so it stays mid-file): said, and skipped. Any other bad line
+    // is an error.
+    if let Some(e) = j.bad_lines().next() {
         bail!("{e}");
     }
-    if let Some(e) = torn {
+    for e in j.fragments() {
         eprintln!("warning: {e}");
     }
     let dir = path.parent().unwrap_or(Path::new("."));
