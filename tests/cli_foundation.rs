@@ -133,3 +133,38 @@ fn label_of_a_clean_journal_exits_0_and_segments_work() {
     let labels = corridor_schema::labels::read_labels(&out).unwrap();
     assert!((labels[0].omega - 0.823674).abs() < 1e-6, "{:?}", labels[0]);
 }
+
+/// `corridor … | head` ends as `cat … | head` does: killed by SIGPIPE, with nothing on stderr.
+/// Before, `predict` panicked with a backtrace ("failed printing to stdout") and `tvs` said
+/// "error: Broken pipe" with exit 1. The reader here closes its end at once, before the command
+/// has read a single image, so its first write meets a closed pipe.
+#[cfg(unix)]
+#[test]
+fn a_closed_stdout_ends_a_command_quietly_as_cat_does() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::{Command, Stdio};
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let model = root.join("models/synth");
+    let images: Vec<String> =
+        (0..3).map(|i| root.join(format!("sample_data/images/synth_{i:06}.jpg")).display().to_string()).collect();
+    let predict =
+        [&["predict", model.to_str().unwrap(), "--json"][..], &images.iter().map(String::as_str).collect::<Vec<_>>()]
+            .concat();
+    let tvs = [&["tvs"][..], &images.iter().map(String::as_str).collect::<Vec<_>>()].concat();
+    for args in [predict, tvs] {
+        let mut child = Command::new(env!("CARGO_BIN_EXE_corridor"))
+            .args(&args)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        drop(child.stdout.take());
+        let o = child.wait_with_output().unwrap();
+        assert_eq!(o.status.signal(), Some(libc::SIGPIPE), "{}: {:?} {}", args[0], o.status, stderr(&o));
+        assert!(stderr(&o).is_empty(), "{}: {}", args[0], stderr(&o));
+    }
+    // Its output is whole where the reader reads on.
+    let o = corridor(&[&["tvs"][..], &images.iter().map(String::as_str).collect::<Vec<_>>()].concat());
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(stdout(&o).lines().filter(|l| l.contains(": vp (")).count(), 3, "{}", stdout(&o));
+}

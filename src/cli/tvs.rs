@@ -31,9 +31,9 @@ estimated focal length.\n\n\
 \"vp\": [u, v] (also on a NIL for a VP outside the frame), \"median\": [u, v], \"theta_v\", \"omega\", \
 \"segments\": {\"left\", \"right\", \"other\"}, \"vp_source\": \"pixel\"|\"calibrated\"|\"estimated_focal\", \
 \"focal_px\", \"intrinsics_source\": \"journal\"|\"flag\"|\"exif\"|null}.\n\n\
-Examples:\n  corridor tvs sample_data/images/*.png\n  corridor tvs a.jpg b.jpg --json --overlay overlays/\n  \
+Examples:\n  corridor tvs sample_data/images/*.jpg\n  corridor tvs a.jpg b.jpg --json --overlay overlays/\n  \
 corridor tvs photo.jpg --intrinsics 674.9,674.9,307.6,251.5\n  corridor tvs photos/ --json   # every image under a folder\n  \
-corridor tvs sample_data/images/*.png --journal sample_data/annotations.jsonl")]
+corridor tvs sample_data/images/ --journal sample_data/annotations.jsonl")]
 pub struct Args {
     /// Images to analyse, or folders of them (searched recursively, in sorted order)
     #[arg(required = true)]
