@@ -184,3 +184,53 @@ fn resume_never_rewrites_a_run_to_fewer_epochs_than_it_holds() {
     assert!(out.contains("already has its 2 epochs") && !out.contains("NaN"), "{out}");
     assert_eq!(std::fs::read(run.join("config.json")).unwrap(), config, "config.json was rewritten");
 }
+
+/// The run is `predict`'s and `eval`'s first argument, and the one a new user gets wrong. Each
+/// usual mistake is named for what it is (exit 1, nothing written), where before an image said
+/// "photo.jpg/config.json: Not a directory" and swapped `eval` arguments were named by the
+/// dataset reader ("models/synth/metadata.csv: No such file").
+#[test]
+fn a_run_argument_that_is_no_run_folder_says_what_it_is() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let (src, model) = (root.join("sample_data"), root.join("models/synth"));
+    let image = src.join("images/synth_000000.jpg");
+    let dir = tempfile::tempdir().unwrap();
+    let fake_dataset = dir.path().join("ds");
+    std::fs::create_dir(&fake_dataset).unwrap();
+    std::fs::write(fake_dataset.join("dataset.json"), "{}").unwrap();
+    let empty = dir.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    let text = dir.path().join("notes.txt");
+    std::fs::write(&text, "x").unwrap();
+    let cases: [(&Path, &str); 6] = [
+        (&image, "an image, not a run folder: the run comes first, then the images (`corridor predict models/synth "),
+        (&src, "a source folder (images and annotations.jsonl), not a run folder"),
+        (&fake_dataset, "a dataset (`corridor build`'s output), not a run folder"),
+        (&empty, "no config.json in it: not a run folder"),
+        (&text, "a file, not a run folder"),
+        (&dir.path().join("nope"), "no such run folder"),
+    ];
+    for (run, want) in cases {
+        // With images after it, and alone (the run forgotten: the image taken for it).
+        for o in [
+            corridor().arg("predict").arg(run).arg(&image).output().unwrap(),
+            corridor().arg("predict").arg(run).output().unwrap(),
+        ] {
+            assert_eq!(o.status.code(), Some(1), "{}: {}", run.display(), stderr(&o));
+            assert!(stderr(&o).contains(&format!("{}: {want}", run.display())), "{}", stderr(&o));
+            assert!(o.stdout.is_empty());
+        }
+    }
+    // A run with no image after it.
+    let o = corridor().arg("predict").arg(&model).output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("no images given"), "{}", stderr(&o));
+    // `eval DATASET RUN`, swapped: the run named, no report written.
+    let out = dir.path().join("report");
+    let o = corridor().arg("eval").arg(&src).arg(&model).arg("--out").arg(&out).output().unwrap();
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("not a run folder"), "{}", stderr(&o));
+    assert!(!out.exists());
+    // The bundled run itself passes.
+    assert_ok(&corridor().arg("predict").arg(&model).arg(&image).output().unwrap());
+}

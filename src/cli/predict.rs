@@ -13,7 +13,6 @@ pub struct Args {
     /// The run folder `corridor train` wrote
     pub run: PathBuf,
     /// Images to predict, or folders of them (searched recursively, in sorted order)
-    #[arg(required = true)]
     pub images: Vec<PathBuf>,
     /// Images per forward pass
     #[arg(long, default_value_t = 8)]
@@ -44,6 +43,11 @@ pub fn run(a: Args) -> Result<ExitCode> {
 }
 
 fn predict(mut a: Args) -> Result<ExitCode> {
+    // First, so `corridor predict photo.jpg` (the run forgotten) says so, not "IMAGES missing".
+    corridor_trainer::training::check_run_folder(&a.run)?;
+    if a.images.is_empty() {
+        anyhow::bail!("no images given: `corridor predict {} IMAGE…` (images, or folders of them)", a.run.display());
+    }
     a.images = super::args::expand_image_args(&a.images)?;
     let mut p = Predictor::load(&a.run).with_context(|| format!("loading the run {}", a.run.display()))?;
     if !a.input_size.is_empty() {

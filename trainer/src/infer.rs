@@ -416,6 +416,7 @@ impl Clone for Predictor {
 impl Predictor {
     /// Load `RUN/best.bpk` with the settings of `RUN/config.json`, on the CPU.
     pub fn load(run_dir: &Path) -> Result<Predictor, TrainerError> {
+        crate::training::check_run_folder(run_dir)?;
         let cfg = RunConfig::read(&run_dir.join(CONFIG_FILE))?;
         let best = run_dir.join(BEST_FILE);
         if !best.is_file() {

@@ -855,6 +855,44 @@ fn weights_sha256(path: &Path) -> Result<String, TrainerError> {
     Ok(corridor_schema::image_io::sha256_file(path)?)
 }
 
+/// `dir` must be a run folder (`corridor train --out`'s, with its config.json). Where it is not,
+/// say what it is instead: the first argument of `corridor predict models/synth photo.jpg` is
+/// the one a new user gets wrong (an image, the source folder, the dataset, a typo), and
+/// "photo.jpg/config.json: Not a directory" told them nothing.
+pub fn check_run_folder(dir: &Path) -> Result<(), TrainerError> {
+    if dir.join(CONFIG_FILE).is_file() {
+        return Ok(());
+    }
+    let is_image = dir
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| corridor_schema::folder::IMAGE_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()));
+    let what = if !dir.exists() {
+        "no such run folder (a run folder is what `corridor train --out` writes; models/synth is the \
+         bundled one)"
+            .to_string()
+    } else if dir.is_file() && is_image {
+        format!(
+            "an image, not a run folder: the run comes first, then the images (`corridor predict models/synth \
+             {}` with the bundled model)",
+            dir.display()
+        )
+    } else if dir.is_file() {
+        "a file, not a run folder (the folder `corridor train --out` wrote)".to_string()
+    } else if dir.join("dataset.json").is_file() {
+        "a dataset (`corridor build`'s output), not a run folder: `corridor train DATASET --out RUN` \
+         trains one on it"
+            .to_string()
+    } else if dir.join("annotations.jsonl").is_file() {
+        "a source folder (images and annotations.jsonl), not a run folder: `corridor build` makes a \
+         dataset of it, `corridor train` a run of that"
+            .to_string()
+    } else {
+        format!("no {CONFIG_FILE} in it: not a run folder (the folder `corridor train --out` writes)")
+    };
+    Err(TrainerError::file(dir, what))
+}
+
 /// The `--init` run's best weights and its model kind, after checking that they fit this run:
 /// same model kind, and the same input size unless the network is fully convolutional. The
 /// heatmap CNN's parameters are convolutions, a soft-argmax over whatever S/8 grid the input
@@ -862,6 +900,7 @@ fn weights_sha256(path: &Path) -> Result<String, TrainerError> {
 /// from 128 px mean the same at 160 px (fine-tuning at a larger size: more of each pixel).
 /// The other models' pooled heads read a fixed grid of cells whose content changes with S.
 fn init_source(init_run: &Path, cfg: &TrainConfig) -> Result<(PathBuf, ModelKind), TrainerError> {
+    check_run_folder(init_run)?;
     let src = RunConfig::read(&init_run.join(CONFIG_FILE))?;
     let (kind, size) = (src.train.hyper.model, src.train.hyper.input_size);
     // A heatmap run's weights also start a heatmap-context run (its context branch fresh).
