@@ -233,4 +233,25 @@ fn a_run_argument_that_is_no_run_folder_says_what_it_is() {
     assert!(!out.exists());
     // The bundled run itself passes.
     assert_ok(&corridor().arg("predict").arg(&model).arg(&image).output().unwrap());
+
+    // And the dataset argument of `train`, `eval` and `check`: the source folder it was built
+    // from (the usual slip), or the run, said as such; nothing written.
+    let src_says = format!(
+        "{}: a source folder (images and annotations.jsonl), not a dataset: `corridor build {} --out DATASET`",
+        src.display(),
+        src.display()
+    );
+    let run_says = format!("{}: a run folder (`corridor train`'s output), not a dataset", model.display());
+    let new_run = dir.path().join("run");
+    for (args, want) in [
+        (vec!["train".as_ref(), src.as_os_str(), "--out".as_ref(), new_run.as_os_str()], &src_says),
+        (vec!["train".as_ref(), model.as_os_str(), "--out".as_ref(), new_run.as_os_str()], &run_says),
+        (vec!["eval".as_ref(), model.as_os_str(), src.as_os_str(), "--out".as_ref(), out.as_os_str()], &src_says),
+        (vec!["check".as_ref(), src.as_os_str()], &src_says),
+    ] {
+        let o = corridor().args(&args).output().unwrap();
+        assert_eq!(o.status.code(), Some(1), "{args:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(want.as_str()), "{args:?}: {}", stderr(&o));
+    }
+    assert!(!new_run.exists() && !out.exists());
 }

@@ -57,6 +57,31 @@ fn flat_in_images(file_name: &str) -> bool {
         .is_some_and(|name| !name.is_empty() && name != "." && name != ".." && !name.contains(['/', '\\']))
 }
 
+/// Where `dir` has no dataset.json, what it is instead, as `DIR: …`: `train` and `eval` take a
+/// dataset, and the folder a user hands them by mistake is most often the source folder it was
+/// built from (or a run folder, with `eval`'s arguments swapped). `None` where it has one.
+pub fn not_a_dataset(dir: &Path) -> Option<String> {
+    if dir.join("dataset.json").is_file() {
+        return None;
+    }
+    let what = if !dir.exists() {
+        "no such dataset folder".to_string()
+    } else if dir.is_file() {
+        "a file, not a dataset folder (the folder `corridor build --out` writes)".to_string()
+    } else if dir.join("annotations.jsonl").is_file() {
+        format!(
+            "a source folder (images and annotations.jsonl), not a dataset: `corridor build {} --out DATASET` \
+             makes one of it",
+            dir.display()
+        )
+    } else if dir.join("config.json").is_file() && dir.join("best.bpk").is_file() {
+        "a run folder (`corridor train`'s output), not a dataset".to_string()
+    } else {
+        "no dataset.json in it: not a dataset (the folder `corridor build --out` writes)".to_string()
+    };
+    Some(format!("{}: {what}", dir.display()))
+}
+
 /// Check the dataset at `dir`. Runs on the current rayon pool (hashing is parallel).
 pub fn check(dir: &Path) -> CheckReport {
     check_with(dir, true)
@@ -69,6 +94,10 @@ pub fn check_with(dir: &Path, hash_images: bool) -> CheckReport {
     use rayon::prelude::*;
     let mut report = CheckReport::default();
     let manifest_path = dir.join("dataset.json");
+    if let Some(what) = not_a_dataset(dir) {
+        report.problems.push(what);
+        return report;
+    }
     let manifest = match read_manifest(&manifest_path) {
         Ok(m) => m,
         Err(e) => {

@@ -38,7 +38,8 @@ pub fn run(a: Args) -> Result<ExitCode> {
         for p in &report.problems {
             eprintln!("{p}");
         }
-        eprintln!("error: {} problems in {}", report.problems.len(), a.dataset.display());
+        let n = report.problems.len();
+        eprintln!("error: {n} problem{} in {}", if n == 1 { "" } else { "s" }, a.dataset.display());
         Ok(ExitCode::from(1))
     }
 }

@@ -45,6 +45,9 @@ pub struct Args {
 pub fn run(a: Args) -> Result<ExitCode> {
     // First: RUN and DATASET swapped would otherwise be named by the dataset reader.
     corridor_trainer::training::check_run_folder(&a.run)?;
+    if let Some(what) = corridor_dataset::check::not_a_dataset(&a.dataset) {
+        bail!(what);
+    }
     // The report's dozen files inside the dataset would make it fail `corridor check` (files
     // dataset.json does not list); inside the run they mix with its checkpoints.
     let out = corridor_dataset::build::absolute_normalized(&a.out).ok();

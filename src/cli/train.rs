@@ -183,6 +183,9 @@ pub struct Args {
 
 pub fn run(a: Args) -> Result<ExitCode> {
     // Never train on a dataset that `corridor check` rejects (a leak, a changed file).
+    if let Some(what) = corridor_dataset::check::not_a_dataset(&a.dataset) {
+        anyhow::bail!(what);
+    }
     let report = corridor_dataset::check::check_with(&a.dataset, !a.no_verify);
     if !report.ok() {
         let n = report.problems.len();
