@@ -168,3 +168,43 @@ fn a_closed_stdout_ends_a_command_quietly_as_cat_does() {
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(stdout(&o).lines().filter(|l| l.contains(": vp (")).count(), 3, "{}", stdout(&o));
 }
+
+/// `corridor annotate ARGS…` runs corridor-annotator with ARGS as they are (hyphens, spaces,
+/// `--help` included) and exits with its exit code; a missing annotator is named with the command
+/// that builds it.
+#[cfg(unix)]
+#[test]
+fn annotate_hands_its_arguments_and_exit_code_to_the_annotator() {
+    use std::os::unix::fs::PermissionsExt;
+    use std::process::Command;
+    let dir = tempfile::tempdir().unwrap();
+    let fake = dir.path().join("fake-annotator");
+    std::fs::write(&fake, "#!/bin/sh\nprintf '%s\\n' \"$@\"\nexit 3\n").unwrap();
+    std::fs::set_permissions(&fake, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let run = |annotator: &Path, args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_corridor"))
+            .arg("annotate")
+            .args(args)
+            .env("CORRIDOR_ANNOTATOR", annotator)
+            .output()
+            .unwrap()
+    };
+    let args = ["my photos", "--annotator", "alice", "--mode", "judge", "--help", "-x"];
+    let o = run(&fake, &args);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    assert_eq!(stdout(&o).lines().collect::<Vec<_>>(), args);
+    let o = run(&dir.path().join("nope"), &["sample_data"]);
+    assert_eq!(o.status.code(), Some(1));
+    assert!(stderr(&o).contains("nope") && stderr(&o).contains("starting"), "{}", stderr(&o));
+    // Built beside corridor (as `cargo test --workspace` builds it), the real one answers.
+    let beside = Path::new(env!("CARGO_BIN_EXE_corridor")).with_file_name("corridor-annotator");
+    if beside.is_file() {
+        let o = Command::new(env!("CARGO_BIN_EXE_corridor"))
+            .args(["annotate", "--help"])
+            .env_remove("CORRIDOR_ANNOTATOR")
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", stderr(&o));
+        assert!(stdout(&o).contains("Usage: corridor-annotator"), "{}", stdout(&o));
+    }
+}

@@ -6,6 +6,7 @@
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
+mod annotate;
 mod args;
 mod augment;
 mod bench;
@@ -44,6 +45,8 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 pub enum Command {
+    /// Start the annotator (corridor-annotator) on a folder of images: mark, or judge
+    Annotate(annotate::Args),
     /// ω from a vanishing point and a median-line point (the control law, paper eq. 1–4)
     Omega(omega::Args),
     /// x_v from ω by inverting the deep-feature law ω = λ(x_v + x_v³) (paper eq. 9, Cardano)
@@ -84,6 +87,7 @@ pub enum Command {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Annotate(a) => annotate::run(a),
         Command::Omega(a) => omega::run(a),
         Command::DeepFeature(a) => deep_feature::run(a),
         Command::Label(a) => label::run(a),
