@@ -20,7 +20,8 @@ both decided: how many got the same status, and over the images both annotated t
 distance (px), |Δθ_v| (rad) and |Δω| (rad/s) — mean, median, max — and the share whose ω turn the \
 same way. θ_v and ω use the paper profile, as `corridor label` does.\n\n\
 --json prints one object: {images, proposals, annotators: [...], pairs: [...], vs_proposals: [...]}.\n\
-Exit code 1 when a journal line cannot be read (named on stderr; the others still count).\n\n\
+Exit code 1 when a journal line cannot be read (named on stderr; the others still count); a line a \
+crash cut short is only a warning.\n\n\
 Example:\n  corridor stats sample_data --json")]
 pub struct Args {
     /// Source folder holding annotations.jsonl (and proposals.jsonl)

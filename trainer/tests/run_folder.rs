@@ -110,7 +110,8 @@ fn init_starts_from_the_source_runs_weights() {
     let err = train(&data, &dir.path().join("y"), &TrainConfig { init: Some(data.clone()), ..cfg }, &quiet())
         .unwrap_err()
         .to_string();
-    assert!(err.contains("config.json"), "{err}");
+    // A dataset given as --init is named as what it is.
+    assert!(err.contains("a dataset (`corridor build`'s output), not a run folder"), "{err}");
 }
 
 #[test]
