@@ -169,9 +169,8 @@ fn a_closed_stdout_ends_a_command_quietly_as_cat_does() {
     assert_eq!(stdout(&o).lines().filter(|l| l.contains(": vp (")).count(), 3, "{}", stdout(&o));
 }
 
-/// `corridor annotate ARGS…` runs corridor-annotator with ARGS as they are (hyphens, spaces,
-/// `--help` included) and exits with its exit code; a missing annotator is named with the command
-/// that builds it.
+/// `corridor annotate ARGS…` becomes corridor-annotator run with ARGS as they are (hyphens,
+/// spaces, `--help` included): its pid, its exit code; a missing annotator is named.
 #[cfg(unix)]
 #[test]
 fn annotate_hands_its_arguments_and_exit_code_to_the_annotator() {
@@ -193,6 +192,19 @@ fn annotate_hands_its_arguments_and_exit_code_to_the_annotator() {
     let o = run(&fake, &args);
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
     assert_eq!(stdout(&o).lines().collect::<Vec<_>>(), args);
+    // It takes corridor's place (exec): the pid a user would `kill` is the annotator's.
+    let pid = dir.path().join("pid-annotator");
+    std::fs::write(&pid, "#!/bin/sh\necho $$\n").unwrap();
+    std::fs::set_permissions(&pid, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let child = Command::new(env!("CARGO_BIN_EXE_corridor"))
+        .arg("annotate")
+        .env("CORRIDOR_ANNOTATOR", &pid)
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let id = child.id();
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(stdout(&o).trim(), id.to_string());
     let o = run(&dir.path().join("nope"), &["sample_data"]);
     assert_eq!(o.status.code(), Some(1));
     assert!(stderr(&o).contains("nope") && stderr(&o).contains("starting"), "{}", stderr(&o));

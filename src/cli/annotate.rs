@@ -2,7 +2,7 @@
 //! users know. The annotator is its own program (`annotator/`, egui: no burn, no plotters, so
 //! it builds in a fraction of the CLI's time); this only finds it and hands it the arguments.
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Result, bail};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -43,10 +43,22 @@ pub fn run(a: Args) -> Result<ExitCode> {
              this corridor, or run it as `cargo run --release -p corridor-annotator -- DIR --annotator NAME`"
         );
     };
-    let status = std::process::Command::new(&bin)
-        .args(&a.args)
-        .status()
-        .with_context(|| format!("starting {} (${ANNOTATOR_ENV} or beside corridor)", bin.display()))?;
-    // Its own exit code (1 for bad input, 2 for a usage error), or 1 if a signal ended it.
-    Ok(ExitCode::from(status.code().map_or(1, |c| u8::try_from(c).unwrap_or(1))))
+    let mut cmd = std::process::Command::new(&bin);
+    cmd.args(&a.args);
+    let starting = || format!("starting {} (${ANNOTATOR_ENV} or beside corridor)", bin.display());
+    // On Unix the annotator takes this process's place: its pid, its signals (a `kill` of the pid
+    // the user sees reaches the window that holds the journal's lock) and its exit code.
+    #[cfg(unix)]
+    {
+        use std::os::unix::process::CommandExt;
+        let e = cmd.exec();
+        Err(anyhow::Error::new(e).context(starting()))
+    }
+    #[cfg(not(unix))]
+    {
+        use anyhow::Context as _;
+        let status = cmd.status().with_context(starting)?;
+        // Its own exit code (1 for bad input, 2 for a usage error), or 1 if a signal ended it.
+        Ok(ExitCode::from(status.code().map_or(1, |c| u8::try_from(c).unwrap_or(1))))
+    }
 }
