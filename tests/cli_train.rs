@@ -289,6 +289,22 @@ fn the_bundled_model_steers_mirrors_and_fine_tunes() {
         // the resize by one grey level on ~0.3 % of the pixels (image's Triangle filter).
         assert!((a + m).abs() < 5e-3, "{image}: {a} vs mirrored {m}");
     }
+    // It equalizes each photo's lightness before resizing (config.json's predict_clahe): its
+    // answer is the raw network's (`--no-clahe`) on the equalized image, saved losslessly.
+    let cfg: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(model.join("config.json")).unwrap()).unwrap();
+    let clahe: corridor_trainer::contrast::Clahe = serde_json::from_value(cfg["predict_clahe"].clone()).unwrap();
+    let equalized = dir.path().join("equalized.png");
+    clahe.apply(&image::open(&args[0]).unwrap().to_rgb8()).save(&equalized).unwrap();
+    let one = |img: &std::path::Path, extra: &[&str]| {
+        let o = corridor().arg("predict").arg(&model).arg(img).arg("--json").args(extra).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        omegas(&o)[0]
+    };
+    // (One image per call each time: the batch's size can move the last bit, see above.)
+    let by_default = one(&args[0], &[]);
+    assert_eq!(one(&equalized, &["--no-clahe"]), by_default);
+    assert_ne!(one(&args[0], &["--no-clahe"]), by_default);
 
     let data = dir.path().join("data");
     make_dataset(&data);

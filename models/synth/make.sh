@@ -91,12 +91,16 @@ for f in config.json best.bpk best.json log.csv loss.png; do cp "$WORK/v10b/$f" 
 # It answers the mean of its answers at 160, 192, 224 and 256 px (config.json's predict_input_size;
 # the heatmap CNNs are size-free, multiples of 32): v8 on 1,840 held-out 640×480 renders R² 0.856
 # at 192 alone → 0.866 at 160–224; v10 at 160–224 drove 240 of 280 runs, at 160–256 247 (README).
+# And it equalizes each image's lightness first (predict_clahe: CLAHE, clip 2, 8 × 8 tiles; the
+# network never saw it in training): v10 on 1,200 held-out 640×480 renders R² 0.827 → 0.847,
+# at 0.4× exposure 0.789 → 0.822 (README).
 python3 - <<'PY'
 import json
 p = "models/synth/config.json"
 c = json.load(open(p))
 # Where `corridor train` would write it (RunConfig's field order): just before "train".
-c = {**{k: v for k, v in c.items() if k != "train"}, "predict_input_size": [160, 192, 224, 256], "train": c["train"]}
+c = {**{k: v for k, v in c.items() if k != "train"}, "predict_input_size": [160, 192, 224, 256],
+     "predict_clahe": {"clip_limit": 2.0, "tiles": 8}, "train": c["train"]}
 json.dump(c, open(p, "w"), indent=2)
 open(p, "a").write("\n")
 PY

@@ -24,6 +24,10 @@ pub struct Args {
     /// (ω(image) − ω(mirrored image)) / 2: exactly mirror-symmetric, and more accurate
     #[arg(long)]
     pub no_mirror_average: bool,
+    /// No lightness equalization. By default a run whose config.json sets predict_clahe (as
+    /// models/synth does) equalizes each image's lightness tile by tile (CLAHE) before resizing
+    #[arg(long)]
+    pub no_clahe: bool,
     /// Resize to N×N instead of the run's own size (its config.json's predict_input_size, else
     /// its training input_size); heatmap runs only, a multiple of 32. Several sizes
     /// (`160,192,224`) average their answers
@@ -56,6 +60,9 @@ fn predict(mut a: Args) -> Result<ExitCode> {
     p.batch = a.batch;
     if a.no_mirror_average {
         p.mirror_average = false;
+    }
+    if a.no_clahe {
+        p.clahe = None;
     }
     let mut results = Vec::with_capacity(a.images.len());
     let mut failed = 0usize;

@@ -396,6 +396,9 @@ pub struct Predictor {
     /// averages two looks (on held-out renders: R² 0.758 → 0.817, turn direction 92.9 → 96.5 %,
     /// models/synth/README.md). Twice the work. On by default for such runs ([`Self::load`]).
     pub mirror_average: bool,
+    /// CLAHE of each image's lightness before it is resized (config.json's `predict_clahe`,
+    /// [`crate::contrast`]); `None` for none.
+    pub clahe: Option<crate::contrast::Clahe>,
 }
 
 impl Clone for Predictor {
@@ -409,6 +412,7 @@ impl Clone for Predictor {
             col: std::sync::Mutex::new(Vec::new()),
             batch: self.batch,
             mirror_average: self.mirror_average,
+            clahe: self.clahe,
         }
     }
 }
@@ -429,6 +433,7 @@ impl Predictor {
             p.sizes = sizes.sizes().to_vec();
         }
         p.mirror_average = cfg.train.hyper.augment.hflip;
+        p.clahe = cfg.predict_clahe;
         Ok(p)
     }
 
@@ -452,6 +457,7 @@ impl Predictor {
             col: std::sync::Mutex::new(Vec::new()),
             batch: 8,
             mirror_average: false,
+            clahe: None,
         }
     }
 
@@ -473,6 +479,9 @@ impl Predictor {
             // From −0.0, the identity of IEEE addition, and ÷ 1 is exact: one size gives its
             // answers bit for bit.
             let mut sum = vec![-0.0f64; chunk.len()];
+            let equalized: Option<Vec<image::RgbImage>> =
+                self.clahe.map(|c| chunk.par_iter().map(|img| c.apply(img)).collect());
+            let chunk = equalized.as_deref().unwrap_or(chunk);
             for &size in &self.sizes {
                 let resized: Vec<Vec<u8>> = chunk.par_iter().map(|img| resize_rgb(img, size)).collect();
                 let refs: Vec<&[u8]> = resized.iter().map(|v| v.as_slice()).collect();

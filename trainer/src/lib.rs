@@ -7,6 +7,7 @@
 //! clap, or the other stages.
 
 pub mod bench;
+pub mod contrast;
 pub mod data;
 pub mod engine;
 pub mod error;

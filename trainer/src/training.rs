@@ -307,6 +307,12 @@ pub struct RunConfig {
     /// 247 of 280 runs at 160–256 against 240 at 160–224 (its README).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub predict_input_size: Option<PredictSizes>,
+    /// CLAHE of each image's lightness before `predict`, `eval` and `drive` resize it
+    /// ([`crate::contrast`]); absent = none. The network never saw it in training: it is a
+    /// measured choice for a run's answers on photographs of any exposure (models/synth sets
+    /// clip 2, 8 × 8 tiles: its README).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub predict_clahe: Option<crate::contrast::Clahe>,
     pub train: RunSettings,
 }
 
@@ -322,6 +328,9 @@ impl RunConfig {
         if let Some(sizes) = &cfg.predict_input_size {
             predict_sizes_fit(hyper.model, hyper.input_size, sizes.sizes())
                 .map_err(|m| TrainerError::file(path, format!("predict_input_size {m}")))?;
+        }
+        if let Some(c) = &cfg.predict_clahe {
+            c.check().map_err(|m| TrainerError::file(path, format!("predict_clahe: {m}")))?;
         }
         Ok(cfg)
     }
@@ -550,6 +559,7 @@ pub fn train_with(
         let last_img_per_s = done.log.last().map_or(0.0, |l| l.img_per_s);
         return Ok(summary(done, 0, started, &data, last_img_per_s, cfg));
     }
+    let kept = if ctl.resume { RunConfig::read(&run.config()).ok() } else { None };
     let run_config = RunConfig {
         tool_version: TOOL_VERSION.into(),
         burn_version: "0.22.1".into(),
@@ -563,12 +573,9 @@ pub fn train_with(
             .as_deref()
             .map(|r| init_source(r, cfg).and_then(|(best, _)| weights_sha256(&best)))
             .transpose()?,
-        // A resumed run keeps the answer size it was given (check_run has read this file).
-        predict_input_size: if ctl.resume {
-            RunConfig::read(&run.config()).ok().and_then(|c| c.predict_input_size)
-        } else {
-            None
-        },
+        // A resumed run keeps the answer settings it was given (check_run has read this file).
+        predict_input_size: kept.as_ref().and_then(|c| c.predict_input_size.clone()),
+        predict_clahe: kept.as_ref().and_then(|c| c.predict_clahe),
         train: RunSettings { hyper: cfg.clone(), control: ctl.clone() },
     };
     // From here on the run folder is written to: a failure before an epoch is saved removes

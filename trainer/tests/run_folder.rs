@@ -241,3 +241,46 @@ fn predict_input_size_is_what_a_loaded_run_answers_at() {
     let err = err.to_string();
     assert!(err.contains("predict_input_size") && err.contains("training size 32"), "{err}");
 }
+
+/// config.json's `predict_clahe` (models/synth equalizes each photo's lightness; here on one
+/// 32-px tile, the 32×32 images' whole frame): `Predictor::load` applies it before resizing — its answers are the same run's, without the field, on the
+/// equalized images — a resume keeps it, and values it cannot use are refused naming the file
+/// and the field.
+#[test]
+fn predict_clahe_equalizes_each_image_before_it_is_resized() {
+    use corridor_trainer::contrast::Clahe;
+    let dir = tempfile::tempdir().unwrap();
+    let (data, imgs) = dataset_and_images(dir.path());
+    let run = dir.path().join("run");
+    let cfg = small(1);
+    train(&data, &run, &cfg, &quiet()).unwrap();
+    let set = |value: serde_json::Value| {
+        let path = run.join("config.json");
+        let mut c: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+        c["predict_clahe"] = value;
+        std::fs::write(&path, serde_json::to_vec_pretty(&c).unwrap()).unwrap();
+    };
+    let plain = Predictor::load(&run).unwrap();
+    assert_eq!(plain.clahe, None, "absent = none");
+    let c = Clahe { clip_limit: 3.0, tiles: 1 };
+    let equalized: Vec<image::RgbImage> = imgs.iter().map(|i| c.apply(i)).collect();
+    assert_ne!(equalized, imgs, "the test images must change");
+    let expected = plain.predict(&equalized).unwrap();
+    assert_ne!(expected, plain.predict(&imgs).unwrap());
+    set(serde_json::json!({"clip_limit": 3.0, "tiles": 1}));
+    let loaded = Predictor::load(&run).unwrap();
+    assert_eq!(loaded.clahe, Some(c));
+    assert_eq!(loaded.predict(&imgs).unwrap(), expected);
+    train(&data, &run, &TrainConfig { epochs: 2, ..cfg }, &RunControl { resume: true, ..quiet() }).unwrap();
+    assert_eq!(Predictor::load(&run).unwrap().clahe, Some(c), "a resume keeps it");
+    for (bad, names) in [
+        (serde_json::json!({"clip_limit": 0.5, "tiles": 8}), "clip_limit"),
+        (serde_json::json!({"clip_limit": 2.0, "tiles": 0}), "tiles"),
+        (serde_json::json!({"clip": 2.0, "tiles": 8}), "clip"),
+    ] {
+        set(bad.clone());
+        let Err(err) = Predictor::load(&run).map(|_| ()) else { panic!("{bad} accepted") };
+        let err = err.to_string();
+        assert!(err.contains("config.json") && err.contains(names), "{bad}: {err}");
+    }
+}
