@@ -52,10 +52,10 @@ impl Clahe {
         if w.min(h) < MIN_TILE_PX * self.tiles {
             return img.clone();
         }
-        let luma = |p: &image::Rgb<u8>| {
-            (0.299 * f32::from(p[0]) + 0.587 * f32::from(p[1]) + 0.114 * f32::from(p[2])).round() as u8
-        };
-        let y = GrayImage::from_fn(w, h, |x, v| image::Luma([luma(img.get_pixel(x, v))]));
+        let y = GrayImage::from_fn(w, h, |x, v| {
+            let p = img.get_pixel(x, v);
+            image::Luma([crate::data::luma(f32::from(p[0]), f32::from(p[1]), f32::from(p[2])).round() as u8])
+        });
         let t = self.tiles as usize;
         // Only fails for a zero grid, which check() and the size test above rule out.
         let Ok(eq) = clahe::clahe_u8_to_u8(t, t, self.clip_limit, &y) else {

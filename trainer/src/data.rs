@@ -185,8 +185,8 @@ fn normal_pair(rng: &mut ChaCha8Rng) -> (f32, f32) {
     (r * c, r * s)
 }
 
-/// ITU-R 601 luma (what ColorJitter and RandomGrayscale use).
-fn luma(r: f32, g: f32, b: f32) -> f32 {
+/// ITU-R 601 luma (what ColorJitter and RandomGrayscale use, and predict-time CLAHE).
+pub(crate) fn luma(r: f32, g: f32, b: f32) -> f32 {
     0.299 * r + 0.587 * g + 0.114 * b
 }
 
