@@ -120,6 +120,13 @@ fn degrees_now_and_before(
     })
 }
 
+/// TVS without its last retry, the equalized look (`clahe_retry_clip`), which answers some of
+/// the NILs an earlier setting's with/without comparison is about: those compare the setting
+/// alone, as it was added.
+fn before_equalizing() -> TvsConfig {
+    TvsConfig { clahe_retry_clip: 0.0, ..TvsConfig::default() }
+}
+
 /// What a with/without comparison demands of the unreliable images.
 #[derive(Clone, Copy)]
 enum Unreliable {
@@ -290,8 +297,8 @@ fn uncalibrated_tvs_answers_more_realistic_renders_than_the_old_fallback_gate() 
 fn uncalibrated_tvs_answers_a_vp_three_lines_meet_on_one_side() {
     let per_image = degrees_now_and_before(
         &realistic(200, 77),
-        |_| TvsConfig::default(),
-        |_| TvsConfig { partial_one_sided_lines: 4, ..TvsConfig::default() },
+        |_| before_equalizing(),
+        |_| TvsConfig { partial_one_sided_lines: 4, ..before_equalizing() },
     );
     assert_only_gains(
         "uncalibrated TVS, one-sided VPs, realistic renders (seed 77, 640x480)",
@@ -332,8 +339,8 @@ fn uncalibrated_tvs_answers_four_short_lines_under_the_support_floor() {
 fn uncalibrated_tvs_looks_again_brighter_where_it_found_no_vp() {
     let per_image = degrees_now_and_before(
         &realistic(200, SEED),
-        |_| TvsConfig::default(),
-        |_| TvsConfig { dim_retry_gain: 1.0, ..TvsConfig::default() },
+        |_| before_equalizing(),
+        |_| TvsConfig { dim_retry_gain: 1.0, ..before_equalizing() },
     );
     let what = format!("uncalibrated TVS, brighter second look, realistic renders (seed {SEED}, 640x480)");
     assert_only_gains(&what, "without the brighter look", &per_image, 2.0, Unreliable::NoneNewlyAnswered);
@@ -351,11 +358,11 @@ fn calibrated_tvs_takes_a_weak_floor_pixel_answer_that_agrees_with_the_frame() {
     p.ranges.camera_height_m = [1.4, 1.7];
     let per_image = degrees_now_and_before(
         &p,
-        |k| TvsConfig { intrinsics: Some(k), ..TvsConfig::default() },
+        |k| TvsConfig { intrinsics: Some(k), ..before_equalizing() },
         |k| TvsConfig {
             intrinsics: Some(k),
             weak_support_frac: TvsConfig::default().min_support_frac,
-            ..TvsConfig::default()
+            ..before_equalizing()
         },
     );
     assert_only_gains(
@@ -460,4 +467,32 @@ fn calibrated_tvs_keeps_a_corridor_its_frame_implies() {
     assert!(gained.iter().all(|e| *e <= 1.5), "{summary}");
     assert!(seen_now >= seen_before + 3, "{summary}");
     assert_eq!(unreliable_answered, 0, "{summary}");
+}
+
+/// Where the whole look (every retry) is NIL with the VP not outside the frame, TVS again on
+/// the grey levels equalized tile by tile (CLAHE, `clahe_retry_clip` 2), its answer kept when
+/// it is full (a floor–wall pair) and four lines meet from over 20° around its VP: dark halls'
+/// edges, too faint for LSD at any gain, become edges. Against the same renders without it,
+/// uncalibrated: more answers, none lost, each new one within 1° of the true VP, and no
+/// unreliable image newly answered; calibrated (whose frame answers most of these already):
+/// none lost, no unreliable image newly answered, and any new answer within 1°.
+#[test]
+fn tvs_looks_again_at_equalized_grey_levels_where_it_found_nothing() {
+    let p = realistic(200, SEED);
+    let with = |k: Option<Intrinsics>, on: bool| TvsConfig {
+        intrinsics: k,
+        clahe_retry_clip: if on { TvsConfig::default().clahe_retry_clip } else { 0.0 },
+        ..TvsConfig::default()
+    };
+    let per_image = degrees_now_and_before(&p, |_| with(None, true), |_| with(None, false));
+    let what = format!("uncalibrated TVS, equalized last look, realistic renders (seed {SEED}, 640x480)");
+    assert_only_gains(&what, "without it", &per_image, 1.0, Unreliable::NoneNewlyAnswered);
+    let per_image = degrees_now_and_before(&p, |k| with(Some(k), true), |k| with(Some(k), false));
+    let Compared { now, before, gained, lost, .. } = compare(&per_image);
+    let newly = per_image.iter().filter(|o| !o.0 && o.1.is_some() && o.2.is_none()).count();
+    let summary = format!(
+        "answered {now} (without it {before}); new answers' errors {gained:.2?}°; lost {lost}; unreliable newly answered {newly}"
+    );
+    eprintln!("calibrated TVS, equalized last look, realistic renders (seed {SEED}, 640x480): {summary}");
+    assert!(lost == 0 && newly == 0 && gained.iter().all(|e| *e <= 1.0), "{summary}");
 }

@@ -96,6 +96,18 @@ pub struct TvsConfig {
     /// proxy sets, all within 2°, and no unreliable one (stop 34; at the weak floor it answered
     /// 38, three of them 5–32° off and an unreliable render 30° off).
     pub dim_retry_gain: f64,
+    /// Where the whole look (every retry above) still answers NIL with the VP not outside the
+    /// frame, TVS again on the image's grey levels equalized tile by tile (CLAHE, OpenCV's
+    /// clipLimit, on [`CLAHE_TILES`]² tiles of at least [`CLAHE_MIN_TILE_PX`]): a dim hall's
+    /// floor–wall and ceiling edges, too faint for LSD at any gain, become edges. Equalizing
+    /// also lifts a flat wall's noise, so the answer is kept only when it is full (a floor–wall
+    /// pair, not partial) and four lines meet from over 20° around its VP ([`convincing`]):
+    /// partial answers kept too answered two unreliable renders (a blank wall's noise at
+    /// 320×240 among them). 0 turns it off. Stop 40, 18 proxy sets of 640×480 renders: 31
+    /// more reliable renders answered uncalibrated (median 0.34° off, two 11° and 16°), 18
+    /// calibrated (all within 2°), no answer changed; AUC@10 halls 0.844 / 0.870 → 0.850 /
+    /// 0.885, streets 0.893 / 0.916 → 0.905 / 0.934 (uncalibrated / calibrated).
+    pub clahe_retry_clip: f64,
     /// Width (fraction of the image height, around its middle row) of the horizon prior.
     pub horizon_sigma_frac: f64,
     /// Half-width in degrees of the ray cluster that forms one floor–wall edge.
@@ -191,6 +203,7 @@ impl Default for TvsConfig {
             weak_min_spread_deg: 20.0,
             grey_gain: 1.0,
             dim_retry_gain: 1.5,
+            clahe_retry_clip: 2.0,
             horizon_sigma_frac: 0.35,
             edge_cluster_deg: 2.0,
             profile: LabelProfile::paper(),
@@ -383,9 +396,53 @@ fn settled(r: &Result<TvsFeatures, Nil>) -> bool {
 /// enough lines meet from enough directions ([`convincing`]): the passes again at the weaker
 /// support floor [`TvsConfig::weak_support_frac`] (where they found no consistent VP), then at
 /// the usual floor with the grey levels LSD sees raised by [`TvsConfig::dim_retry_gain`] (no
-/// consistent VP, or too few segments). Only NILs are retried, so no answer of the first look
-/// ever changes.
+/// consistent VP, or too few segments). Last, a NIL whose VP is not outside the frame is
+/// retried on the equalized grey levels ([`TvsConfig::clahe_retry_clip`]), a full answer
+/// kept. Only NILs are
+/// retried, so no answer of the first look ever changes.
 pub fn analyse(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
+    let a = analyse_look(img, cfg);
+    match &a.result {
+        Err(nil) if nil.reason != NilReason::VpOutsideFrame && cfg.clahe_retry_clip > 0.0 => {
+            match equalized(img, cfg.clahe_retry_clip).map(|eq| analyse_look(&eq, cfg)) {
+                Some(b)
+                    if b.result.as_ref().is_ok_and(|f| f.status == Status::Ok)
+                        && b.chosen.as_ref().is_some_and(|c| convincing(c, &b.kept, cfg)) =>
+                {
+                    b
+                }
+                _ => a,
+            }
+        }
+        _ => a,
+    }
+}
+
+/// [`TvsConfig::clahe_retry_clip`]'s grid: OpenCV's default 8 × 8, as models/synth's input.
+pub const CLAHE_TILES: u32 = 8;
+/// Smaller tiles are not equalized (as `corridor_trainer::contrast::MIN_TILE_PX`: sparse
+/// histograms, JPEG blocks a third of a tile).
+pub const CLAHE_MIN_TILE_PX: u32 = 24;
+
+/// The image's Rec. 601 luma equalized by CLAHE, as a grey RGB image (whose luma, what LSD
+/// sees, is the equalized luma: the weights sum to 1); `None` where its tiles would be under
+/// [`CLAHE_MIN_TILE_PX`].
+fn equalized(img: &RgbImage, clip: f64) -> Option<RgbImage> {
+    let (w, h) = img.dimensions();
+    if w.min(h) < CLAHE_MIN_TILE_PX * CLAHE_TILES {
+        return None;
+    }
+    let luma = image::GrayImage::from_fn(w, h, |x, y| image::Luma([segments::luma_u8(img.get_pixel(x, y).0)]));
+    let t = CLAHE_TILES as usize;
+    let eq = clahe::clahe_u8_to_u8(t, t, clip as f32, &luma).ok()?;
+    Some(RgbImage::from_fn(w, h, |x, y| {
+        let v = eq.get_pixel(x, y)[0];
+        image::Rgb([v, v, v])
+    }))
+}
+
+/// [`analyse`] without the equalized retry: the first look and its retries.
+fn analyse_look(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
     // The first look's segments, which the weak floor's retry looks at again.
     let mut seen = Detections::new();
     let first = analyse_levels(img, cfg, &mut seen);
@@ -933,7 +990,8 @@ mod tests {
     #[test]
     fn a_dim_picture_is_looked_at_again_brighter_and_an_answered_one_is_not() {
         let p = Pixel::new(150.0, 110.0);
-        let (cfg, once) = (TvsConfig::default(), TvsConfig { dim_retry_gain: 1.0, ..TvsConfig::default() });
+        let cfg = TvsConfig { clahe_retry_clip: 0.0, ..TvsConfig::default() };
+        let once = TvsConfig { dim_retry_gain: 1.0, ..cfg.clone() };
         // Four 65-px edges below the VP, from over 140° around it (support up to 260 px, over the
         // 180-px floor), but each an 8-level step (32 against 40), under what LSD follows;
         // at 1.5× the step is 12 levels. (Probed at steps of 1–6 and 8 levels against 40: the
@@ -945,6 +1003,40 @@ mod tests {
         // The same edges at full contrast are answered on the first look, the retry never runs.
         let bright = wedges_of(p, &[[20.0, 35.0], [145.0, 160.0]], 90.0, [60, 170]);
         assert_eq!(tvs(&bright, &cfg).unwrap(), tvs(&bright, &once).unwrap());
+    }
+
+    #[test]
+    fn a_dark_low_contrast_hall_is_answered_on_its_equalized_grey_levels() {
+        let (on, off) = (TvsConfig::default(), TvsConfig { clahe_retry_clip: 0.0, ..TvsConfig::default() });
+        let vp = Pixel::new(170.0, 110.0);
+        let (mut nil_off, mut gained) = (0, 0);
+        for seed in 0..10 {
+            let mut rng = ChaCha8Rng::seed_from_u64(seed);
+            let img = Scene::random(320, 240, vp, 2, &mut rng).render();
+            // The drawn corridor's greys squeezed into 20–45 (a tenth of their range, as a dark
+            // hall's exposure leaves them) with a fixed ±2-level texture (sensor noise): every
+            // edge a step of at most 25 levels, most a few. (Probed at a 17th, 10th, 7th and 5th
+            // of the range: the brighter look answers 0, 1, 7 and 9 of these ten, with the
+            // equalized look 0, 5, 9 and 10; every answer within 2.7 px of the VP.)
+            let dark = RgbImage::from_fn(320, 240, |x, y| {
+                let noise = f64::from((x.wrapping_mul(73_856_093) ^ y.wrapping_mul(19_349_663)) % 5) - 2.0;
+                let v = (20.0 + 0.1 * f64::from(img.get_pixel(x, y)[0]) + noise).round() as u8;
+                image::Rgb([v, v, v])
+            });
+            match (tvs(&dark, &off), tvs(&dark, &on)) {
+                // An answer without the retry is never changed by it.
+                (Ok(a), b) => assert_eq!(Ok(a), b, "seed {seed}"),
+                (Err(_), Ok(f)) => {
+                    (nil_off, gained) = (nil_off + 1, gained + 1);
+                    assert_eq!(f.status, Status::Ok, "seed {seed}: only full answers are kept");
+                    assert!((f.vp.u - vp.u).hypot(f.vp.v - vp.v) < 1.5, "seed {seed}: {:?}", f.vp);
+                }
+                (Err(_), Err(_)) => nil_off += 1,
+            }
+            // The full-contrast picture is answered on the first look: the retry never runs.
+            assert_eq!(tvs(&img, &on).unwrap(), tvs(&img, &off).unwrap(), "seed {seed}");
+        }
+        assert_eq!((nil_off, gained), (9, 4));
     }
 
     #[test]

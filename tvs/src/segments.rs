@@ -52,6 +52,15 @@ impl Seg {
     }
 }
 
+/// Rec. 601 luma weights in 1/256 (they sum to 256): integer luma without a float in the loop.
+pub(crate) const REC601_256: [u32; 3] = [77, 150, 29];
+
+/// One pixel's Rec. 601 luma, rounded, from [`REC601_256`].
+pub(crate) fn luma_u8(p: [u8; 3]) -> u8 {
+    let [r, g, b] = REC601_256;
+    ((r * u32::from(p[0]) + g * u32::from(p[1]) + b * u32::from(p[2]) + 128) >> 8) as u8
+}
+
 /// Rec. 601 luma, averaged over k×k blocks (k = 1: every pixel), row-major, as the f64
 /// samples LSD works on (lsdetect takes an f64 slice without another copy). Pixels past the
 /// last whole block are dropped.
@@ -75,6 +84,7 @@ fn grey_f64(img: &RgbImage, k: u32) -> (Vec<f64>, usize, usize) {
     let mut acc = vec![0u32; w];
     let mut out = vec![0.0; w * h];
     let norm = 1.0 / (256.0 * f64::from(k * k));
+    let [wr, wg, wb] = REC601_256;
     for oy in 0..h {
         acc.fill(0);
         for y in oy * ku..(oy + 1) * ku {
@@ -82,7 +92,7 @@ fn grey_f64(img: &RgbImage, k: u32) -> (Vec<f64>, usize, usize) {
             for (ox, block) in row.chunks_exact(ku * 3).enumerate() {
                 let mut s = 0u32;
                 for p in block.chunks_exact(3) {
-                    s += 77 * u32::from(p[0]) + 150 * u32::from(p[1]) + 29 * u32::from(p[2]);
+                    s += wr * u32::from(p[0]) + wg * u32::from(p[1]) + wb * u32::from(p[2]);
                 }
                 acc[ox] += s;
             }
