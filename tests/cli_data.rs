@@ -5,7 +5,7 @@ use corridor_schema::{AnnotationRecord, Status};
 use image::{Rgb, RgbImage};
 use std::collections::{BTreeMap, BTreeSet};
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 mod common;
@@ -245,7 +245,7 @@ fn python_interop(dataset: &Path) {
         );
         return;
     }
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/interop/load_dataset.py");
+    let script = common::checkout().join("tests/interop/load_dataset.py");
     let cache = tempfile::tempdir().unwrap();
     let o = Command::new("python3")
         .arg(&script)

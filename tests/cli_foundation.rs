@@ -143,7 +143,7 @@ fn label_of_a_clean_journal_exits_0_and_segments_work() {
 fn a_closed_stdout_ends_a_command_quietly_as_cat_does() {
     use std::os::unix::process::ExitStatusExt;
     use std::process::{Command, Stdio};
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = &common::checkout();
     let model = root.join("models/synth");
     let images: Vec<String> =
         (0..3).map(|i| root.join(format!("sample_data/images/synth_{i:06}.jpg")).display().to_string()).collect();

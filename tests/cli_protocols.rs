@@ -7,7 +7,7 @@ use corridor_schema::dataset::{read_manifest, read_metadata};
 use corridor_schema::{MetadataRow, Noise, Split};
 use image::{Rgb, RgbImage};
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 mod common;
@@ -146,7 +146,7 @@ fn pandas_check(report: &Path) {
         );
         return;
     }
-    let script = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/interop/predictions_check.py");
+    let script = common::checkout().join("tests/interop/predictions_check.py");
     let o = Command::new("python3").arg(&script).arg(report).output().unwrap();
     assert!(o.status.success(), "pandas check failed on {}:\n{}", report.display(), text(&o));
     eprintln!("pandas check: {}", String::from_utf8_lossy(&o.stdout).trim());
@@ -335,7 +335,7 @@ fn paper_cv_deals_images_so_held_out_images_have_twins_in_training() {
 /// metrics.json from them.
 #[test]
 fn predictions_csv_carries_the_partial_answers_that_metrics_json_scores() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = &common::checkout();
     let tmp = tempfile::tempdir().unwrap();
     let dataset = tmp.path().join("dataset");
     let o = corridor(&["build", p(&root.join("sample_data")), "--out", p(&dataset), "--seed", "0"]);

@@ -6,6 +6,8 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
+mod common;
+
 fn corridor() -> Command {
     Command::new(env!("CARGO_BIN_EXE_corridor"))
 }
@@ -28,7 +30,7 @@ fn assert_ok(o: &Output) {
 
 /// `corridor build` of a copy of sample_data into `dir/ds` (sample_data itself stays as it is).
 fn dataset(dir: &Path) -> PathBuf {
-    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("sample_data");
+    let src = common::checkout().join("sample_data");
     let sd = dir.join("sd");
     std::fs::create_dir_all(sd.join("images")).unwrap();
     for sub in ["", "images"] {
@@ -82,7 +84,7 @@ fn a_bad_input_size_in_a_loaded_config_is_refused_with_the_trains_range() {
     }
 
     // The heatmap model's multiple of 32, on the bundled model.
-    let synth = Path::new(env!("CARGO_MANIFEST_DIR")).join("models/synth");
+    let synth = common::checkout().join("models/synth");
     let bad = with_input_size(&synth, &dir.path().join("heat40"), 40);
     let o = corridor().arg("predict").arg(&bad).arg(&image).output().unwrap();
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
@@ -191,7 +193,7 @@ fn resume_never_rewrites_a_run_to_fewer_epochs_than_it_holds() {
 /// dataset reader ("models/synth/metadata.csv: No such file").
 #[test]
 fn a_run_argument_that_is_no_run_folder_says_what_it_is() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = &common::checkout();
     let (src, model) = (root.join("sample_data"), root.join("models/synth"));
     let image = src.join("images/synth_000000.jpg");
     let dir = tempfile::tempdir().unwrap();

@@ -4,6 +4,8 @@
 use std::path::Path;
 use std::process::Command;
 
+mod common;
+
 fn corridor() -> Command {
     Command::new(env!("CARGO_BIN_EXE_corridor"))
 }
@@ -226,7 +228,7 @@ fn predict_answers_the_readable_images_and_names_each_bad_one_once() {
 /// (mirror averaging), and fine-tunes from its weights.
 #[test]
 fn the_bundled_model_steers_mirrors_and_fine_tunes() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let root = &common::checkout();
     let model = root.join("models/synth");
     let rows = corridor_schema::truth::read_truth(&root.join("sample_data/truth.csv")).unwrap();
     let turned: Vec<(String, f64)> = rows

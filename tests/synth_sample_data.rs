@@ -3,10 +3,12 @@
 
 use corridor_synth::write::{encode, item};
 use corridor_synth::{SynthParams, unreliable_indices};
-use std::path::Path;
+use std::path::PathBuf;
 
-fn sample_data() -> &'static Path {
-    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/sample_data"))
+mod common;
+
+fn sample_data() -> PathBuf {
+    common::checkout().join("sample_data")
 }
 
 #[test]

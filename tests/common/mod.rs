@@ -3,8 +3,16 @@
 //! part of it, hence the allow.)
 #![allow(dead_code)]
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
+
+/// The checkout the tests run in (its sample_data/, models/, scripts), from Cargo at run time.
+/// The compile-time `env!("CARGO_MANIFEST_DIR")` is the checkout that *built* the binary, and
+/// Cargo reuses a test binary built from an identical checkout elsewhere when both share a
+/// `CARGO_TARGET_DIR` (CI's warm cache): paths into that other folder, gone or stale.
+pub fn checkout() -> PathBuf {
+    std::env::var_os("CARGO_MANIFEST_DIR").unwrap_or_else(|| env!("CARGO_MANIFEST_DIR").into()).into()
+}
 
 /// `corridor ARGS…`, run to completion.
 pub fn corridor(args: &[&str]) -> Output {

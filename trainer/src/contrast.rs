@@ -112,7 +112,10 @@ mod tests {
     /// quantizes the chroma.
     #[test]
     fn matches_opencv_within_rounding() {
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures");
+        // The folder from Cargo at run time (a binary reused from another checkout of the same
+        // tree, as a shared CARGO_TARGET_DIR allows, still finds this one's fixtures).
+        let manifest = std::env::var_os("CARGO_MANIFEST_DIR").unwrap_or_else(|| env!("CARGO_MANIFEST_DIR").into());
+        let dir = std::path::Path::new(&manifest).join("tests/fixtures");
         let input = image::open(dir.join("clahe_in.png")).unwrap().to_rgb8();
         let opencv = image::open(dir.join("clahe_opencv.png")).unwrap().to_rgb8();
         let ours = Clahe { clip_limit: 2.0, tiles: 4 }.apply(&input);
