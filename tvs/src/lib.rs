@@ -398,8 +398,7 @@ fn settled(r: &Result<TvsFeatures, Nil>) -> bool {
 /// the usual floor with the grey levels LSD sees raised by [`TvsConfig::dim_retry_gain`] (no
 /// consistent VP, or too few segments). Last, a NIL whose VP is not outside the frame is
 /// retried on the equalized grey levels ([`TvsConfig::clahe_retry_clip`]), a full answer
-/// kept. Only NILs are
-/// retried, so no answer of the first look ever changes.
+/// kept. Only NILs are retried, so no answer of the first look ever changes.
 pub fn analyse(img: &RgbImage, cfg: &TvsConfig) -> Analysis {
     let a = analyse_look(img, cfg);
     match &a.result {
