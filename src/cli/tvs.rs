@@ -27,6 +27,11 @@ the optical axis. A photo whose EXIF gives its focal length (FocalLengthIn35mmFi
 focal-plane resolution) gets the calibrated search too, principal point at the centre (--no-exif: \
 not). Without, from pixel-domain voting, falling back to the Manhattan search with an \
 estimated focal length.\n\n\
+Where the first look answers NIL for want of segments or of a consistent VP, TVS looks again: \
+at a lower line-support floor, then with the grey levels raised 1.5×; where it still answers NIL \
+for any reason but a VP outside the frame, once more on the image's lightness equalized tile by \
+tile (CLAHE: dim or flat photos), kept only as a full answer. A retry's answer needs four lines \
+from over 20° around its VP. Only NILs are retried: an answer of the first look never changes.\n\n\
 --json prints one object per line: {\"image\", \"status\": \"ok\"|\"partial\"|\"nil\", \"reason\", \
 \"vp\": [u, v] (also on a NIL for a VP outside the frame), \"median\": [u, v], \"theta_v\", \"omega\", \
 \"segments\": {\"left\", \"right\", \"other\"}, \"vp_source\": \"pixel\"|\"calibrated\"|\"estimated_focal\", \
