@@ -479,15 +479,14 @@ fn calibrated_tvs_keeps_a_corridor_its_frame_implies() {
 #[test]
 fn tvs_looks_again_at_equalized_grey_levels_where_it_found_nothing() {
     let p = realistic(200, SEED);
-    let with = |k: Option<Intrinsics>, on: bool| TvsConfig {
-        intrinsics: k,
-        clahe_retry_clip: if on { TvsConfig::default().clahe_retry_clip } else { 0.0 },
-        ..TvsConfig::default()
-    };
-    let per_image = degrees_now_and_before(&p, |_| with(None, true), |_| with(None, false));
+    let per_image = degrees_now_and_before(&p, |_| TvsConfig::default(), |_| before_equalizing());
     let what = format!("uncalibrated TVS, equalized last look, realistic renders (seed {SEED}, 640x480)");
     assert_only_gains(&what, "without it", &per_image, 1.0, Unreliable::NoneNewlyAnswered);
-    let per_image = degrees_now_and_before(&p, |k| with(Some(k), true), |k| with(Some(k), false));
+    let per_image = degrees_now_and_before(
+        &p,
+        |k| TvsConfig { intrinsics: Some(k), ..TvsConfig::default() },
+        |k| TvsConfig { intrinsics: Some(k), ..before_equalizing() },
+    );
     let Compared { now, before, gained, lost, .. } = compare(&per_image);
     let newly = per_image.iter().filter(|o| !o.0 && o.1.is_some() && o.2.is_none()).count();
     let summary = format!(
