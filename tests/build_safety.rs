@@ -119,6 +119,50 @@ fn a_replaced_photo_and_paths_outside_the_folder_are_named_and_skipped() {
     assert!(!meta.contains("secret"), "{meta}");
 }
 
+/// A journal line that is no record and no crash fragment (a hand edit, a newer tool's record)
+/// stops the build before anything is written, so a `--force` rebuild cannot replace a good
+/// dataset with one that silently lacks that image; `--skip-bad-lines` builds without it, named.
+/// A crash fragment mid-file (what the annotator leaves after a torn write) never stops it.
+#[test]
+fn a_hand_edited_journal_line_stops_the_build_unless_it_is_skipped_on_purpose() {
+    let dir = tempfile::tempdir().unwrap();
+    let src = source(dir.path(), 8);
+    let ds = dir.path().join("ds");
+    assert!(corridor(&["build", p(&src), "--out", p(&ds)]).status.success());
+    let before = tree(&ds);
+    let journal = src.join("annotations.jsonl");
+    let text = fs::read_to_string(&journal).unwrap();
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    let k = lines.iter().position(|l| l.contains("\"status\":\"annotated\"")).unwrap();
+    let edited = lines[k].clone();
+    let image = serde_json::from_str::<serde_json::Value>(&edited).unwrap()["image"].as_str().unwrap().to_string();
+    // A quote lost in an editor: malformed JSON, not a prefix of a record.
+    lines[k] = edited.replacen("\"status\"", "status\"", 1);
+    fs::write(&journal, lines.join("\n") + "\n").unwrap();
+
+    let o = corridor(&["build", p(&src), "--out", p(&ds), "--force"]);
+    assert_eq!(o.status.code(), Some(1), "{}", err(&o));
+    let e = err(&o);
+    assert!(e.contains(&format!("annotations.jsonl:{}: malformed JSON", k + 1)), "{e}");
+    assert!(e.contains("nothing written") && e.contains("--skip-bad-lines"), "{e}");
+    assert_eq!(tree(&ds), before, "a refused build changed the dataset");
+
+    let o = corridor(&["build", p(&src), "--out", p(&ds), "--force", "--skip-bad-lines"]);
+    assert!(o.status.success(), "{}", err(&o));
+    assert!(err(&o).contains(&format!("journal: {}:{}: malformed JSON", p(&journal), k + 1)), "{}", err(&o));
+    let id = Path::new(&image).file_stem().unwrap().to_string_lossy().into_owned();
+    let meta = fs::read_to_string(ds.join("metadata.csv")).unwrap();
+    assert!(!meta.contains(&format!("images/{id}__")), "the skipped line's image was built:\n{meta}");
+
+    // The same line torn by a crash instead (a prefix of the record, sealed by a newline).
+    lines[k] = edited[..edited.len() / 2].to_string();
+    fs::write(&journal, lines.join("\n") + "\n").unwrap();
+    let o = corridor(&["build", p(&src), "--out", p(&ds), "--force"]);
+    assert!(o.status.success(), "{}", err(&o));
+    assert!(err(&o).contains("record cut short"), "{}", err(&o));
+    assert!(leftovers(dir.path()).is_empty(), "{:?}", leftovers(dir.path()));
+}
+
 #[test]
 fn a_truncated_jpeg_is_skipped_by_name_not_built_as_grey() {
     let dir = tempfile::tempdir().unwrap();
@@ -232,14 +276,14 @@ fn a_build_of_nothing_is_an_error_and_replaces_nothing() {
     assert!(err(&o).contains("none of the 8 images") && err(&o).contains("left as it was"), "{}", err(&o));
     assert_eq!(tree(&ds), before, "the old dataset changed");
 
-    for journal in ["", "garbage\n"] {
+    for (journal, want) in [("", "no record to build from"), ("garbage\n", "annotations.jsonl:1: malformed JSON")] {
         let empty = dir.path().join("empty");
         let _ = fs::remove_dir_all(&empty);
         fs::create_dir_all(&empty).unwrap();
         fs::write(empty.join("annotations.jsonl"), journal).unwrap();
         let o = corridor(&["build", p(&empty), "--out", p(&ds), "--force"]);
         assert_eq!(o.status.code(), Some(1), "{journal:?}: {}", err(&o));
-        assert!(err(&o).contains("no record to build from"), "{}", err(&o));
+        assert!(err(&o).contains(want) && err(&o).contains("nothing written"), "{}", err(&o));
         assert_eq!(tree(&ds), before, "{journal:?}: the old dataset changed");
         let fresh = dir.path().join("fresh");
         assert_eq!(corridor(&["build", p(&empty), "--out", p(&fresh)]).status.code(), Some(1));

@@ -234,8 +234,11 @@ fn eval_names_every_bad_annotations_line_and_refuses_a_file_without_a_vp() {
     let one_corrupt = format!("{}\n{{\"schema_version\":1,\"image\n{}\n", lines[0], lines[1..].join("\n"));
     let unreliable_only: String =
         lines.iter().filter(|l| l.contains("\"unreliable\"")).map(|l| format!("{l}\n")).collect();
+    // A hand edit mid-file (a record that lost its fields) is no crash fragment: refused by line.
+    let hand_edit = format!("{}\n{{\"schema_version\":1,\"image\":\"x.png\"}}\n{}\n", lines[0], lines[1..].join("\n"));
     for (name, text, want) in [
         ("not_json.jsonl", "not json\n".to_string(), "not_json.jsonl:1: malformed JSON"),
+        ("hand_edit.jsonl", hand_edit, "hand_edit.jsonl:2: bad record: missing field"),
         ("empty.jsonl", String::new(), "no annotated record"),
         ("truncated.jsonl", lines[0][..40].to_string(), "no annotated record"),
         ("unreliable.jsonl", unreliable_only, "no annotated record"),

@@ -54,6 +54,10 @@ pub struct BuildOptions {
     /// Give every reliable source all four noises, not only the test sources (`corridor cv`:
     /// each fold is held out once, so each needs a full test set per noise).
     pub all_noises: bool,
+    /// Build without the journal lines that are no record (malformed JSON, a newer schema, a
+    /// record that fails validation) instead of refusing: `--skip-bad-lines`. A crash fragment
+    /// (a torn write the annotator sealed) is always skipped, with a warning.
+    pub skip_bad_lines: bool,
 }
 
 /// What a build produced and what it left out.
@@ -344,9 +348,14 @@ fn label_sources(source: &Path, opts: &BuildOptions, summary: &mut BuildSummary)
             journal_path.display()
         );
     }
+    let journal = corridor_schema::read_journal(&journal_path)?;
+    // A hand edit or a newer tool's record is a line the user meant as data: building without
+    // it would drop that image silently into a smaller dataset (with --force, over a good one).
+    if let Some(bad) = journal.bad_lines_message().filter(|_| !opts.skip_bad_lines) {
+        bail!("{bad}\nnothing written: fix or delete those lines, or pass --skip-bad-lines to build without them");
+    }
     let label_bar = bar(opts.progress, 1, "label");
     let outcome = label_journal(&journal_path, &opts.profile, opts.intrinsics)?;
-    let journal = corridor_schema::read_journal(&journal_path)?;
     label_bar.finish_and_clear();
     let mut unread: Vec<_> = outcome.errors.iter().chain(&outcome.fragments).collect();
     unread.sort_by_key(|e| e.line);

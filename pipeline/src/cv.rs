@@ -235,6 +235,7 @@ pub fn cross_validate(source: &Path, out: &Path, cfg: &CvConfig) -> Result<CvOut
             progress: cfg.progress,
             all_noises: true,
             unreliable_labels: Default::default(),
+            skip_bad_lines: false,
         };
         let summary = build(source, &dataset, &opts)?;
         eprint!("{}", summary.render());

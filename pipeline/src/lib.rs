@@ -76,6 +76,7 @@ pub fn run(source_dir: &Path, out: &Path, cfg: &PipelineConfig) -> Result<Pipeli
         force: cfg.force,
         progress: true,
         unreliable_labels: Default::default(),
+        skip_bad_lines: false,
         all_noises: false,
     };
     let summary = build(source_dir, &dataset, &opts)?;

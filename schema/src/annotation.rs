@@ -281,6 +281,23 @@ impl Journal {
         self.errors.iter().filter(|e| !e.line.is_some_and(|l| self.cut_short.contains(&l)))
     }
 
+    /// The [`Journal::bad_lines`] as one error message (the first five, `FILE:LINE: problem`
+    /// each on its own line, and how many more), or `None` when there are none: what `build`,
+    /// `eval --annotations` and `tvs --journal` refuse with, the same words in each.
+    pub fn bad_lines_message(&self) -> Option<String> {
+        let bad: Vec<String> = self.bad_lines().map(|e| e.to_string()).collect();
+        let first = bad.first()?;
+        if bad.len() == 1 {
+            return Some(format!("{first} (not a crash fragment)"));
+        }
+        let more = if bad.len() > 5 { format!("\n  … and {} more", bad.len() - 5) } else { String::new() };
+        Some(format!(
+            "{} unreadable journal lines (not crash fragments):\n  {}{more}",
+            bad.len(),
+            bad[..bad.len().min(5)].join("\n  ")
+        ))
+    }
+
     /// The unreadable lines that are crash fragments ([`Journal::cut_short`]).
     pub fn fragments(&self) -> impl Iterator<Item = &Located> {
         self.errors.iter().filter(|e| e.line.is_some_and(|l| self.cut_short.contains(&l)))
@@ -525,6 +542,26 @@ mod tests {
         assert!(msgs[2].contains("j.jsonl:3: `vp` given without `median`"), "{}", msgs[2]);
         assert!(msgs[3].starts_with("j.jsonl:4: malformed JSON"), "{}", msgs[3]);
         assert!(!j.torn_tail);
+    }
+
+    /// The refusal names the first five bad lines by number and counts the rest; a crash
+    /// fragment is not among them, and a journal with only fragments has no refusal.
+    #[test]
+    fn the_bad_lines_message_names_five_counts_the_rest_and_skips_fragments() {
+        let good = line(r#","status":"unreliable""#);
+        let fragment = &good[..good.len() / 2];
+        let text = format!("{good}\n{fragment}\n{}\n", ["oops"; 7].join("\n"));
+        let msg = parse_journal(Path::new("j.jsonl"), text.as_bytes()).bad_lines_message().unwrap();
+        assert!(
+            msg.starts_with("7 unreadable journal lines (not crash fragments):\n  j.jsonl:3: malformed JSON"),
+            "{msg}"
+        );
+        assert!(msg.contains("j.jsonl:7:") && !msg.contains("j.jsonl:8:") && !msg.contains("j.jsonl:2:"), "{msg}");
+        assert!(msg.ends_with("… and 2 more"), "{msg}");
+        let one = parse_journal(Path::new("j.jsonl"), format!("{good}\noops\n").as_bytes());
+        assert!(one.bad_lines_message().unwrap().ends_with("(not a crash fragment)"));
+        let torn = parse_journal(Path::new("j.jsonl"), format!("{good}\n{fragment}\n{good}\n").as_bytes());
+        assert_eq!(torn.bad_lines_message(), None);
     }
 
     #[test]

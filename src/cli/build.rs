@@ -17,7 +17,10 @@ imagefolder) and dataset.json (counts and the sha256 of every file).\n\n\
 Splits are by source image (a noisy copy always sits with its clean source) and stratified by ω; \
 the default is the paper's 90/10 then 10 % of train for validation. Test images get all four \
 noises, train/val images one seeded noise; unreliable images go to split `unreliable` with no ω. \
-Unreadable images are named in the summary and skipped; the rest is built.\n\n\
+Unreadable images are named in the summary and skipped; the rest is built. A journal line that \
+is no record (malformed JSON, a newer schema, a failed check) stops the build before anything is \
+written, naming FILE:LINE, unless --skip-bad-lines; a crash fragment (a torn write the annotator \
+sealed) is skipped with a warning.\n\n\
 --split paper reproduces the paper's protocol (§II-B) instead, to measure what it is worth: every \
 source still gets its clean image and its one seeded noise (the paper's clean + noisy pool), and \
 each of those image files is drawn into test / val / train on its own, by a hash of (seed, file \
@@ -66,6 +69,10 @@ pub struct Args {
     /// them into train/val/test like the others instead of split `unreliable` (issue 14.4)
     #[arg(long)]
     pub synthetic_unreliable_labels: bool,
+    /// Build without the journal lines that are no record (each still named in the summary)
+    /// instead of refusing to build
+    #[arg(long)]
+    pub skip_bad_lines: bool,
 }
 
 /// The split protocol on the command line (maps onto [`SplitProtocol`]).
@@ -106,6 +113,7 @@ pub fn run(a: Args) -> Result<ExitCode> {
             Default::default()
         },
         all_noises: false,
+        skip_bad_lines: a.skip_bad_lines,
     };
     let t = Instant::now();
     super::args::stop_builds_on_ctrl_c();

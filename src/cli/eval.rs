@@ -84,18 +84,23 @@ pub fn run(a: Args) -> Result<ExitCode> {
 /// and a wrong or corrupt file used to fall back silently to the deep-feature ground truth with
 /// exit 0, the report measuring x_v against something other than what was asked for.
 ///
-/// Every unreadable line is named (FILE:LINE) as a warning, not an error: the annotator seals a
-/// torn write with a newline and carries on, so a journal that lived through a crash keeps such
-/// a fragment mid-file for good, and its other records are sound. A journal with no annotated
-/// record that yields a vanishing point (empty, not a journal, only unreliable images) is an
-/// error.
+/// A crash fragment (a torn write the annotator sealed with a newline and carried on from) is
+/// named (FILE:LINE) as a warning: a journal that lived through a crash keeps one mid-file for
+/// good, and its other records are sound. Any other unreadable line (a hand edit, a newer
+/// schema) is an error, as in `label` and `build`: the ground truth would silently lack it. A
+/// journal with no annotated record that yields a vanishing point (empty, not a journal, only
+/// unreliable images) is an error.
 fn check_annotations(path: &Path) -> Result<()> {
     let journal = corridor_schema::read_journal(path)?;
-    for e in journal.errors.iter().take(5) {
+    let fragments: Vec<_> = journal.fragments().collect();
+    for e in fragments.iter().take(5) {
         eprintln!("warning: --annotations: {e} (line skipped)");
     }
-    if journal.errors.len() > 5 {
-        eprintln!("warning: --annotations: {} more unreadable lines skipped", journal.errors.len() - 5);
+    if fragments.len() > 5 {
+        eprintln!("warning: --annotations: {} more crash fragments skipped", fragments.len() - 5);
+    }
+    if let Some(bad) = journal.bad_lines_message() {
+        bail!("--annotations: {bad}\nfix or delete those lines");
     }
     if corridor_eval::ground_truth::annotated_vp_fraction(path)?.is_empty() {
         bail!(

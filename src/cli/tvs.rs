@@ -87,8 +87,8 @@ fn journal_intrinsics(path: &Path) -> Result<HashMap<PathBuf, Intrinsics>> {
     // A line cut short is what a crash during an append leaves (the annotator seals it with a
     // newline on its next start, so it stays mid-file): said, and skipped. Any other bad line
     // is an error.
-    if let Some(e) = j.bad_lines().next() {
-        bail!("{e}");
+    if let Some(bad) = j.bad_lines_message() {
+        bail!("{bad}");
     }
     for e in j.fragments() {
         eprintln!("warning: {e}");
