@@ -97,6 +97,11 @@ pub struct TrainFlags {
     /// Train-time augmentation: probability of a JPEG round trip at quality U(8, 25), the build's JPEG noise
     #[arg(long, default_value_t = 0.0, value_name = "P")]
     pub jpeg: f32,
+    /// Equalize every image's lightness tile by tile before resizing it (CLAHE: OpenCV's clip 2
+    /// on 8 × 8 tiles, as models/synth answers), in training and then in predict, eval and drive
+    /// (config.json's predict_clahe). Images under 192 px on a side are left as they are
+    #[arg(long)]
+    pub clahe: bool,
 }
 
 impl TrainFlags {
@@ -123,6 +128,7 @@ impl TrainFlags {
                 blur: self.blur,
                 jpeg: self.jpeg,
             },
+            clahe: self.clahe.then_some(corridor_trainer::contrast::Clahe::USUAL),
             ..TrainConfig::default()
         }
     }

@@ -29,6 +29,10 @@ pub struct Clahe {
 pub const MIN_TILE_PX: u32 = 24;
 
 impl Clahe {
+    /// OpenCV's usual settings, what models/synth answers with and `train --clahe` trains on:
+    /// clip 2 on 8 × 8 tiles (its README: clip 2 changes the answers least of 2–4).
+    pub const USUAL: Clahe = Clahe { clip_limit: 2.0, tiles: 8 };
+
     /// Why a config.json's values cannot be used, if they cannot.
     pub fn check(&self) -> Result<(), String> {
         if !(self.clip_limit.is_finite() && self.clip_limit >= 1.0 && self.clip_limit <= 100.0) {
@@ -43,15 +47,21 @@ impl Clahe {
         Ok(())
     }
 
+    /// Whether [`Clahe::apply`] changes an image of this size: its tiles are at least
+    /// [`MIN_TILE_PX`] on a side.
+    pub fn equalizes(&self, img: &RgbImage) -> bool {
+        img.width().min(img.height()) >= MIN_TILE_PX * self.tiles
+    }
+
     /// `img` with its luma equalized and its chroma kept: each pixel's three channels move by
     /// the change of its luma Y (BT.601, JPEG's), which is what equalizing Y of YCbCr and
     /// converting back does (OpenCV's YCrCb round trip, up to rounding). Unchanged where a tile
     /// would be under [`MIN_TILE_PX`] on a side.
     pub fn apply(&self, img: &RgbImage) -> RgbImage {
-        let (w, h) = img.dimensions();
-        if w.min(h) < MIN_TILE_PX * self.tiles {
+        if !self.equalizes(img) {
             return img.clone();
         }
+        let (w, h) = img.dimensions();
         let y = GrayImage::from_fn(w, h, |x, v| {
             let p = img.get_pixel(x, v);
             image::Luma([crate::data::luma(f32::from(p[0]), f32::from(p[1]), f32::from(p[2])).round() as u8])

@@ -36,26 +36,39 @@ pub fn resize_rgb(img: &RgbImage, size: u32) -> Vec<u8> {
     }
 }
 
-/// Load the rows of one split, decoded and resized, in metadata order. Errors name the file.
+/// Load the rows of one split, decoded, equalized (`clahe`, as `predict` does) and resized, in
+/// metadata order, and how many were too small for `clahe` (left as they are). Errors name the
+/// file.
 pub fn load_split(
     dataset_dir: &Path,
     rows: &[MetadataRow],
     split: Split,
     size: u32,
+    clahe: Option<crate::contrast::Clahe>,
     progress: &indicatif::ProgressBar,
-) -> Result<Vec<Sample>, TrainerError> {
+) -> Result<(Vec<Sample>, usize), TrainerError> {
     let metadata = dataset_dir.join("metadata.csv");
-    rows.par_iter()
+    let small = std::sync::atomic::AtomicUsize::new(0);
+    let samples = rows
+        .par_iter()
         .filter(|r| r.split == split)
         .map(|r| {
             let omega = r.omega.ok_or_else(|| {
                 TrainerError::file(&metadata, format!("`{}` ({} split) has no omega", r.file_name, r.split))
             })?;
-            let img = corridor_schema::image_io::load_rgb(&dataset_dir.join(&r.file_name))?;
+            let mut img = corridor_schema::image_io::load_rgb(&dataset_dir.join(&r.file_name))?;
+            if let Some(c) = clahe {
+                if c.equalizes(&img) {
+                    img = c.apply(&img);
+                } else {
+                    small.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                }
+            }
             progress.inc(1);
             Ok(Sample { file_name: r.file_name.clone(), pixels: resize_rgb(&img, size), omega: omega as f32 })
         })
-        .collect()
+        .collect::<Result<Vec<_>, TrainerError>>()?;
+    Ok((samples, small.into_inner()))
 }
 
 /// Train-time augmentation the paper lacks (all off by default). None of it moves the vanishing

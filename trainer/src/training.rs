@@ -108,6 +108,12 @@ pub struct TrainConfig {
     /// size unless the model is the (fully convolutional) heatmap CNN.
     pub init: Option<PathBuf>,
     pub augment: Augment,
+    /// CLAHE of every image's lightness before it is resized, in training and (as config.json's
+    /// `predict_clahe`) in `predict`, `eval` and `drive` (`--clahe`): the network learns on what
+    /// it will be shown. Images whose tiles would be under [`crate::contrast::MIN_TILE_PX`] are
+    /// left as they are (`train` says how many).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub clahe: Option<crate::contrast::Clahe>,
 }
 
 impl Default for TrainConfig {
@@ -125,6 +131,7 @@ impl Default for TrainConfig {
             weights: None,
             init: None,
             augment: Augment::NONE,
+            clahe: None,
         }
     }
 }
@@ -184,6 +191,9 @@ impl TrainConfig {
         }
         if self.weights.is_some() && self.init.is_some() {
             return bad("--weights and --init both choose the starting weights: pass one".into());
+        }
+        if let Some(c) = &self.clahe {
+            c.check().map_err(|m| TrainerError::Config(format!("--clahe: {m}")))?;
         }
         self.augment.validate().map_err(TrainerError::Config)
     }
@@ -255,11 +265,12 @@ fn input_size_fits(model: ModelKind, size: u32) -> Result<(), String> {
     Ok(())
 }
 
-/// The leaves of a JSON object by dotted path (`augment.hflip`), in key order.
+/// The leaves of a JSON object by dotted path (`augment.hflip`), in key order; `clahe` is one
+/// leaf (one flag, `--clahe`, sets all of it).
 fn leaves(v: &serde_json::Value) -> std::collections::BTreeMap<String, serde_json::Value> {
     fn walk(prefix: &str, v: &serde_json::Value, out: &mut std::collections::BTreeMap<String, serde_json::Value>) {
         match v {
-            serde_json::Value::Object(m) => {
+            serde_json::Value::Object(m) if prefix != "clahe" => {
                 for (k, v) in m {
                     let key = if prefix.is_empty() { k.clone() } else { format!("{prefix}.{k}") };
                     walk(&key, v, out);
@@ -575,7 +586,8 @@ pub fn train_with(
             .transpose()?,
         // A resumed run keeps the answer settings it was given (check_run has read this file).
         predict_input_size: kept.as_ref().and_then(|c| c.predict_input_size.clone()),
-        predict_clahe: kept.as_ref().and_then(|c| c.predict_clahe),
+        // A run trained on equalized images is answered on equalized images.
+        predict_clahe: cfg.clahe.or(kept.as_ref().and_then(|c| c.predict_clahe)),
         train: RunSettings { hyper: cfg.clone(), control: ctl.clone() },
     };
     // From here on the run folder is written to: a failure before an epoch is saved removes
@@ -639,7 +651,7 @@ impl Epochs<'_> {
         finished: &mut usize,
     ) -> Result<(Learner, usize, f64), TrainerError> {
         let (cfg, ctl, run, data) = (self.cfg, self.ctl, self.run, self.data);
-        let (train_set, val_set) = data.decode(cfg.input_size, ctl.progress)?;
+        let (train_set, val_set) = data.decode(cfg.input_size, cfg.clahe, ctl.progress)?;
         let mut learner = Learner::start(cfg, run, resumed, train_device)?;
 
         let steps_per_epoch = data.n_train.div_ceil(cfg.batch);
@@ -710,13 +722,30 @@ impl DatasetInfo {
         Ok(DatasetInfo { dir: dir.to_path_buf(), metadata_path, manifest_path, rows, sha256, n_train, n_val })
     }
 
-    /// Decode and resize the train and val images (in parallel, in metadata order).
-    fn decode(&self, size: u32, progress: bool) -> Result<(Vec<Sample>, Vec<Sample>), TrainerError> {
+    /// Decode, equalize (`clahe`) and resize the train and val images (in parallel, in metadata
+    /// order).
+    fn decode(
+        &self,
+        size: u32,
+        clahe: Option<crate::contrast::Clahe>,
+        progress: bool,
+    ) -> Result<(Vec<Sample>, Vec<Sample>), TrainerError> {
         let loading =
             progress_bar(progress, (self.n_train + self.n_val) as u64, "decoding {pos}/{len} images [{bar:30}] {eta}");
-        let train_set = load_split(&self.dir, &self.rows, Split::Train, size, &loading)?;
-        let val_set = load_split(&self.dir, &self.rows, Split::Val, size, &loading)?;
+        let (train_set, small_train) = load_split(&self.dir, &self.rows, Split::Train, size, clahe, &loading)?;
+        let (val_set, small_val) = load_split(&self.dir, &self.rows, Split::Val, size, clahe, &loading)?;
         loading.finish_and_clear();
+        if let Some(c) = clahe.filter(|_| small_train + small_val > 0) {
+            eprintln!(
+                "warning: --clahe left {} of {} images as they are: under {} px on a side, {} × {} tiles would be under {} px",
+                small_train + small_val,
+                train_set.len() + val_set.len(),
+                c.tiles * crate::contrast::MIN_TILE_PX,
+                c.tiles,
+                c.tiles,
+                crate::contrast::MIN_TILE_PX
+            );
+        }
         Ok((train_set, val_set))
     }
 }
@@ -1156,6 +1185,11 @@ mod tests {
         assert_eq!(
             TrainConfig::first_difference(&run, &asked).unwrap(),
             "--hflip differs: the run has false, this call asks true"
+        );
+        let asked = TrainConfig { clahe: Some(crate::contrast::Clahe::USUAL), ..run.clone() };
+        assert_eq!(
+            TrainConfig::first_difference(&asked, &run).unwrap(),
+            r#"--clahe differs: the run has {"clip_limit":2.0,"tiles":8}, this call asks none"#
         );
         let asked = TrainConfig { init: Some("runs/a".into()), ..run.clone() };
         assert_eq!(

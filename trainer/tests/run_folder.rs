@@ -284,3 +284,55 @@ fn predict_clahe_equalizes_each_image_before_it_is_resized() {
         assert!(err.contains("config.json") && err.contains(names), "{bad}: {err}");
     }
 }
+
+/// `clahe` in the hyperparameters (`train --clahe`) trains on each image equalized before it is
+/// resized, and the run answers on equalized images: the same seed on a copy of the dataset
+/// whose images were equalized beforehand (and no `clahe`) gives the same weights byte for
+/// byte, and that run's answers on the equalized images are the `clahe` run's on the originals.
+#[test]
+fn a_run_trained_with_clahe_learns_and_answers_on_equalized_images() {
+    use corridor_trainer::contrast::Clahe;
+    let dir = tempfile::tempdir().unwrap();
+    let (data, imgs) = dataset_and_images(dir.path());
+    let c = Clahe { clip_limit: 3.0, tiles: 1 };
+    let pre = dir.path().join("pre");
+    copy_dir(&data, &pre);
+    let rows = corridor_schema::dataset::read_metadata(&data.join("metadata.csv")).unwrap();
+    for (r, img) in rows.iter().zip(&imgs) {
+        c.apply(img).save(pre.join(&r.file_name)).unwrap();
+    }
+    let (with, without) = (dir.path().join("with"), dir.path().join("without"));
+    train(&data, &with, &TrainConfig { clahe: Some(c), ..small(1) }, &quiet()).unwrap();
+    train(&pre, &without, &small(1), &quiet()).unwrap();
+    let bytes = |run: &std::path::Path| std::fs::read(run.join("best.bpk")).unwrap();
+    assert_eq!(bytes(&with), bytes(&without), "the same pixels, the same seed: the same weights");
+    assert_ne!(bytes(&with), {
+        let plain = dir.path().join("plain");
+        train(&data, &plain, &small(1), &quiet()).unwrap();
+        bytes(&plain)
+    });
+    let (a, b) = (Predictor::load(&with).unwrap(), Predictor::load(&without).unwrap());
+    assert_eq!((a.clahe, b.clahe), (Some(c), None), "config.json's predict_clahe");
+    let equalized: Vec<image::RgbImage> = imgs.iter().map(|i| c.apply(i)).collect();
+    assert_eq!(a.predict(&imgs).unwrap(), b.predict(&equalized).unwrap());
+    // Out of range: refused before anything is written.
+    let bad = dir.path().join("bad");
+    let err =
+        train(&data, &bad, &TrainConfig { clahe: Some(Clahe { clip_limit: 0.5, tiles: 1 }), ..small(1) }, &quiet())
+            .unwrap_err()
+            .to_string();
+    assert!(err.contains("--clahe") && err.contains("clip_limit"), "{err}");
+    assert!(!bad.exists());
+}
+
+fn copy_dir(from: &std::path::Path, to: &std::path::Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for e in std::fs::read_dir(from).unwrap().flatten() {
+        let target = to.join(e.file_name());
+        if e.path().is_dir() {
+            copy_dir(&e.path(), &target);
+        } else {
+            std::fs::copy(e.path(), target).unwrap();
+        }
+    }
+}
