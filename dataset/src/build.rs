@@ -352,7 +352,9 @@ fn label_sources(source: &Path, opts: &BuildOptions, summary: &mut BuildSummary)
     // A hand edit or a newer tool's record is a line the user meant as data: building without
     // it would drop that image silently into a smaller dataset (with --force, over a good one).
     if let Some(bad) = journal.bad_lines_message().filter(|_| !opts.skip_bad_lines) {
-        bail!("{bad}\nnothing written: fix or delete those lines, or pass --skip-bad-lines to build without them");
+        bail!(
+            "{bad}\nnothing written: fix or delete those lines, or leave them out with `corridor build --skip-bad-lines`"
+        );
     }
     let label_bar = bar(opts.progress, 1, "label");
     let outcome = label_journal(&journal_path, &opts.profile, opts.intrinsics)?;
