@@ -113,6 +113,23 @@ fn train_then_predict_and_refuse_bad_input() {
         String::from_utf8_lossy(&out.stderr)
     );
     assert!(!fresh.exists(), "nothing written for a refused configuration");
+    // A small CNN has no heatmap to draw: --overlay is refused before anything is written.
+    let looked = dir.path().join("looked");
+    let out = corridor()
+        .arg("predict")
+        .arg(&run)
+        .arg(data.join("images/i0.png"))
+        .arg("--overlay")
+        .arg(&looked)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("is a small run"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(!looked.exists());
 }
 
 /// Two processes, same data and seed: the same best.bpk and checkpoint files, byte for byte.
@@ -328,6 +345,68 @@ fn the_bundled_model_steers_mirrors_and_fine_tunes() {
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(1), "a small CNN cannot start from the heatmap one");
+}
+
+/// Where models/synth looked (`predict --json`'s "attention", `--overlay`): on sample_data's
+/// reliable renders the point its answer was read from lies near the true vanishing point
+/// (truth.csv's vp_u, vp_v, projected from the scene), though it was trained on ω alone —
+/// nearer than the image centre on every one; each overlay is the photo's size, marked at
+/// that point; a mirrored photo's point is mirrored.
+#[test]
+fn the_bundled_model_looks_at_the_vanishing_point() {
+    let root = &common::checkout();
+    let rows = corridor_schema::truth::read_truth(&root.join("sample_data/truth.csv")).unwrap();
+    let reliable: Vec<_> = rows.iter().filter(|r| r.reliable).take(12).collect();
+    let dir = tempfile::tempdir().unwrap();
+    let looked = dir.path().join("looked");
+    let first = root.join("sample_data").join(&reliable[0].image);
+    let mirror = dir.path().join("mirror.png");
+    image::imageops::flip_horizontal(&image::open(&first).unwrap().to_rgb8()).save(&mirror).unwrap();
+    let images: Vec<_> = reliable.iter().map(|r| root.join("sample_data").join(&r.image)).collect();
+    let out = corridor()
+        .arg("predict")
+        .arg(root.join("models/synth"))
+        .args(&images)
+        .arg(&mirror)
+        .arg("--json")
+        .arg("--overlay")
+        .arg(&looked)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let vp = |i: usize| [v[i]["attention"][0].as_f64().unwrap(), v[i]["attention"][1].as_f64().unwrap()];
+    let mut off = Vec::new();
+    for (i, r) in reliable.iter().enumerate() {
+        let [u, w] = vp(i);
+        let (att, centre) = (
+            (u - r.vp_u).hypot(w - r.vp_v),
+            (f64::from(r.width) / 2.0 - r.vp_u).hypot(f64::from(r.height) / 2.0 - r.vp_v),
+        );
+        assert!(att < centre, "{}: {att:.1} px from the VP, the centre {centre:.1}", r.image);
+        off.push(att / f64::from(r.width));
+    }
+    off.sort_by(f64::total_cmp);
+    // Measured: median 0.078 of the width on these 12 (0.063 on all 216 reliable frames, the
+    // image centre 0.227; models/synth/README.md).
+    assert!(off[off.len() / 2] < 0.12, "distances / width: {off:?}");
+    // The mirror: u → W − u, v kept, to the resize's rounding.
+    let (a, m) = (vp(0), vp(reliable.len()));
+    let width = f64::from(reliable[0].width);
+    assert!((a[0] - (width - m[0])).abs() < 0.5 && (a[1] - m[1]).abs() < 0.5, "{a:?} vs mirrored {m:?}");
+    for (i, r) in reliable.iter().enumerate() {
+        let stem = std::path::Path::new(&r.image).file_stem().unwrap().to_string_lossy().into_owned();
+        let png = image::open(looked.join(format!("{stem}.predict.png"))).unwrap().to_rgb8();
+        assert_eq!(png.dimensions(), (r.width, r.height), "{stem}");
+        let [u, w] = vp(i);
+        let (u, w) = (u.clamp(0.0, f64::from(r.width) - 1.0) as u32, w.clamp(0.0, f64::from(r.height) - 1.0) as u32);
+        assert_eq!(
+            *png.get_pixel(u, w),
+            corridor_eval::report::attention::MARK_RGB,
+            "{stem}: the cyan mark at the reported point"
+        );
+    }
+    assert!(looked.join("mirror.predict.png").is_file());
 }
 
 /// The GPU path without a GPU: a build with `--features wgpu` trains on `--device wgpu` (CI runs

@@ -85,7 +85,8 @@ pub fn infer(
             .par_iter()
             .map(|r| load_rgb(&dataset.join(&r.file_name)).map_err(anyhow::Error::from))
             .collect::<Result<_>>()?;
-        let cnn = predictor.predict(&images).with_context(|| format!("predicting {} images", images.len()))?;
+        let (cnn, seen) =
+            predictor.predict_seeing(&images).with_context(|| format!("predicting {} images", images.len()))?;
         let tvs_out: Vec<TvsOutcome> = images
             .par_iter()
             .map(|img| match tvs(img, &tvs_cfg) {
@@ -96,10 +97,15 @@ pub fn infer(
                 Err(nil) => TvsOutcome::Nil { reason: nil.reason.to_string() },
             })
             .collect();
-        for ((row, img), (w, t)) in chunk.iter().zip(images).zip(cnn.into_iter().zip(tvs_out)) {
+        for (k, ((row, img), (w, t))) in chunk.iter().zip(images).zip(cnn.into_iter().zip(tvs_out)).enumerate() {
             let (width, height) = img.dimensions();
             if strip_names.contains(&row.file_name) {
-                strip.push((img, results.len()));
+                // A heatmap run's strip shows where it looked under the arrows.
+                let shown = match seen.get(k) {
+                    Some(a) => crate::report::attention::draw_heat(&img, a),
+                    None => img,
+                };
+                strip.push((shown, results.len()));
             }
             results.push(ImageResult {
                 file_name: row.file_name.clone(),

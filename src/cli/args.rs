@@ -219,6 +219,39 @@ impl ProfileArgs {
     }
 }
 
+/// A file name in `dir` for the overlay of `image` (`STEM.SUFFIX.png`), unique among those
+/// already `taken` and never one of the `inputs` (canonical paths): `corridor tvs dir/* --overlay dir` run twice
+/// lists last run's `a.tvs.png` as an input, which `a.jpg`'s overlay must not replace.
+pub fn overlay_path(
+    dir: &std::path::Path,
+    image: &std::path::Path,
+    suffix: &str,
+    taken: &mut std::collections::HashSet<std::path::PathBuf>,
+    inputs: &std::collections::HashSet<std::path::PathBuf>,
+) -> std::path::PathBuf {
+    let stem = image.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "image".into());
+    let mut k = 0;
+    loop {
+        let name = if k == 0 { format!("{stem}.{suffix}.png") } else { format!("{stem}-{k}.{suffix}.png") };
+        let p = dir.join(name);
+        let is_input = p.canonicalize().is_ok_and(|c| inputs.contains(&c));
+        if !is_input && taken.insert(p.clone()) {
+            return p;
+        }
+        k += 1;
+    }
+}
+
+/// The overlay of `image` as PNG bytes.
+pub fn png_bytes(image: &std::path::Path, overlay: &image::RgbImage) -> anyhow::Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    use anyhow::Context;
+    overlay
+        .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
+        .with_context(|| format!("encoding the overlay of {}", image.display()))?;
+    Ok(bytes)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

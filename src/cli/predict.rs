@@ -1,14 +1,17 @@
 //! `corridor predict`: ω for images from a trained run.
 
 use anyhow::{Context, Result};
+use corridor_eval::report::attention::draw_attention;
 use corridor_trainer::Predictor;
+use std::collections::HashSet;
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 #[derive(Debug, clap::Args)]
 #[command(after_help = "ω is clockwise-positive (turn right > 0), rad/s. Uses RUN/best.bpk with BatchNorm \
 folded into the convolutions.\n\nExamples:\n  corridor predict runs/paper img1.jpg img2.png\n  \
-corridor predict runs/paper images/*.png --batch 16 --json\n  corridor predict models/synth photos/   # every image under a folder")]
+corridor predict runs/paper images/*.png --batch 16 --json\n  corridor predict models/synth photos/   # every image under a folder\n  \
+corridor predict models/synth photos/ --overlay looked/   # where it looked, drawn on each photo")]
 pub struct Args {
     /// The run folder `corridor train` wrote
     pub run: PathBuf,
@@ -17,9 +20,16 @@ pub struct Args {
     /// Images per forward pass
     #[arg(long, default_value_t = 8)]
     pub batch: usize,
-    /// Print a JSON array of {image, omega}
+    /// Print a JSON array of {image, omega}, and for a heatmap run (as models/synth)
+    /// "attention": the [u, v] pixel its answer was read from (the heat's centroid)
     #[arg(long)]
     pub json: bool,
+    /// Write each image into this folder with where the network looked drawn over it
+    /// (NAME.predict.png): its heat, the point its answer was read from (cyan ring) and its
+    /// steering arrow, leaning by atan(ω) to the side it turns. Heatmap runs only (as
+    /// models/synth)
+    #[arg(long, value_name = "DIR")]
+    pub overlay: Option<PathBuf>,
     /// The raw network output only. By default a run trained with --hflip answers
     /// (ω(image) − ω(mirrored image)) / 2: exactly mirror-symmetric, and more accurate
     #[arg(long)]
@@ -64,6 +74,19 @@ fn predict(mut a: Args) -> Result<ExitCode> {
     if a.no_clahe {
         p.clahe = None;
     }
+    if let Some(dir) = &a.overlay {
+        if !p.kind().is_heatmap() {
+            anyhow::bail!(
+                "--overlay draws where a heatmap network looked, and {} is a {} run (train with --model heatmap or \
+                 heatmap-context, as models/synth)",
+                a.run.display(),
+                p.kind().as_str()
+            );
+        }
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    }
+    let inputs: HashSet<PathBuf> = a.images.iter().filter_map(|p| p.canonicalize().ok()).collect();
+    let mut taken = HashSet::new();
     let mut results = Vec::with_capacity(a.images.len());
     let mut failed = 0usize;
     // On stderr, and only on a terminal (indicatif hides it otherwise): stdout stays the answer.
@@ -89,17 +112,36 @@ fn predict(mut a: Args) -> Result<ExitCode> {
                 }
             }
         }
-        let omegas = p.predict(&imgs)?;
-        results.extend(good.into_iter().zip(omegas));
+        let (omegas, seen) = p.predict_seeing(&imgs)?;
+        // Each answer's point in its image's pixels (heatmap runs; none for the others).
+        let mut points = vec![None; omegas.len()];
+        for (k, at) in seen.iter().enumerate() {
+            points[k] = Some(at.peak_px(imgs[k].width(), imgs[k].height()));
+            if let Some(dir) = &a.overlay {
+                let png = super::args::png_bytes(&good[k], &draw_attention(&imgs[k], at, omegas[k]))?;
+                let out = super::args::overlay_path(dir, &good[k], "predict", &mut taken, &inputs);
+                corridor_schema::io::write_atomic(&out, &png)?;
+            }
+        }
+        results.extend(good.into_iter().zip(omegas).zip(points).map(|((p, w), at)| (p, w, at)));
         bar.inc(paths.len() as u64);
     }
     bar.finish_and_clear();
     if a.json {
-        let v: Vec<_> =
-            results.iter().map(|(p, w)| serde_json::json!({"image": p.display().to_string(), "omega": w})).collect();
+        let v: Vec<_> = results
+            .iter()
+            .map(|(p, w, at)| {
+                let mut rec = serde_json::json!({"image": p.display().to_string(), "omega": w});
+                if let Some([u, v]) = at {
+                    // To a hundredth of a pixel: the peak is a weighted mean of 8-px cells.
+                    rec["attention"] = serde_json::json!([(u * 100.0).round() / 100.0, (v * 100.0).round() / 100.0]);
+                }
+                rec
+            })
+            .collect();
         println!("{}", serde_json::Value::Array(v));
     } else {
-        for (p, w) in &results {
+        for (p, w, _) in &results {
             println!("{}\t{w:.6}", p.display());
         }
     }

@@ -168,32 +168,6 @@ pub fn text_record(image: &str, a: &Analysis) -> String {
     }
 }
 
-/// A file name in `dir` for the overlay of `image`, unique among those already `taken` and
-/// never one of the `inputs` (canonical paths): `corridor tvs dir/* --overlay dir` run twice
-/// lists last run's `a.tvs.png` as an input, which `a.jpg`'s overlay must not replace.
-fn overlay_path(dir: &Path, image: &Path, taken: &mut HashSet<PathBuf>, inputs: &HashSet<PathBuf>) -> PathBuf {
-    let stem = image.file_stem().map(|s| s.to_string_lossy().into_owned()).unwrap_or_else(|| "image".into());
-    let mut k = 0;
-    loop {
-        let name = if k == 0 { format!("{stem}.tvs.png") } else { format!("{stem}-{k}.tvs.png") };
-        let p = dir.join(name);
-        let is_input = p.canonicalize().is_ok_and(|c| inputs.contains(&c));
-        if !is_input && taken.insert(p.clone()) {
-            return p;
-        }
-        k += 1;
-    }
-}
-
-/// The overlay of `image` as PNG bytes.
-fn png_bytes(image: &Path, overlay: &image::RgbImage) -> Result<Vec<u8>> {
-    let mut bytes = Vec::new();
-    overlay
-        .write_to(&mut std::io::Cursor::new(&mut bytes), image::ImageFormat::Png)
-        .with_context(|| format!("encoding the overlay of {}", image.display()))?;
-    Ok(bytes)
-}
-
 /// One image's answer, whose intrinsics it used, and its overlay (PNG bytes) when asked for.
 struct Done {
     an: Analysis,
@@ -236,7 +210,7 @@ pub fn run(mut a: Args) -> Result<ExitCode> {
         }
         let an = analyse(&img, &TvsConfig { intrinsics, ..cfg.clone() });
         let png = match &a.overlay {
-            Some(_) => Some(png_bytes(path, &draw_overlay(&img, &an)).map_err(|e| format!("{e:#}"))?),
+            Some(_) => Some(super::args::png_bytes(path, &draw_overlay(&img, &an)).map_err(|e| format!("{e:#}"))?),
             None => None,
         };
         Ok(Done { an, from, png })
@@ -269,7 +243,7 @@ pub fn run(mut a: Args) -> Result<ExitCode> {
                 }
             })?;
             if let (Some(dir), Some(png)) = (&a.overlay, png) {
-                let p = overlay_path(dir, path, &mut taken, &inputs);
+                let p = super::args::overlay_path(dir, path, "tvs", &mut taken, &inputs);
                 corridor_schema::io::write_atomic(&p, &png)?;
             }
         }

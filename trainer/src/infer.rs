@@ -2,6 +2,7 @@
 //! (w' = w·γ/√(σ²+ε), b' = β − μ·γ/√(σ²+ε)), so a forward is convolutions, ReLUs and pools
 //! only; tensors live on the plain (non-autodiff) device, so no graph is recorded.
 
+pub use crate::attention::Attention;
 use crate::data::{IMAGENET_MEAN, IMAGENET_STD, resize_rgb};
 use crate::engine::{self, Act};
 use crate::error::TrainerError;
@@ -300,8 +301,14 @@ impl CpuNet {
     }
 
     fn forward(&self, x: Act, col: &mut Vec<f32>) -> Vec<f32> {
+        self.forward_seeing(x, col).0
+    }
+
+    /// ω, and for the heatmap networks where each image's answer was read from
+    /// ([`Attention`]; empty for the others).
+    fn forward_seeing(&self, x: Act, col: &mut Vec<f32>) -> (Vec<f32>, Vec<Attention>) {
         let n = x.n;
-        match self {
+        let omega = match self {
             CpuNet::Resnet18 { stem, blocks, fc_w, fc_b } => {
                 let mut x = engine::max_pool_3x3_s2(&stem.forward(&x, None, true, col));
                 for b in blocks {
@@ -342,6 +349,7 @@ impl CpuNet {
                 let centres = cell_centres(gh, gw);
                 let pooled = engine::adaptive_avg_pool_flat(&x, 1);
                 let mut feats = Vec::with_capacity(n * (3 + x.c));
+                let mut seen = Vec::with_capacity(n);
                 for (b, l) in logits.chunks_exact(gh * gw).enumerate() {
                     let max = l.iter().copied().fold(f32::NEG_INFINITY, f32::max);
                     let e: Vec<f64> = l.iter().map(|v| f64::from(v - max).exp()).collect();
@@ -353,10 +361,13 @@ impl CpuNet {
                     }
                     feats.extend([xh as f32, yh as f32, (xh * xh * xh) as f32]);
                     feats.extend_from_slice(&pooled[b * x.c..(b + 1) * x.c]);
+                    let weights = e.iter().map(|p| (p / z) as f32).collect();
+                    seen.push(Attention { grid_w: gw, grid_h: gh, weights, peak: [xh, yh] });
                 }
-                engine::linear(&feats, n, fc_w, fc_b)
+                return (engine::linear(&feats, n, fc_w, fc_b), seen);
             }
-        }
+        };
+        (omega, Vec::new())
     }
 }
 
@@ -470,10 +481,18 @@ impl Predictor {
 
     /// ω (clockwise-positive, rad/s) for each image, in order; any sizes, any count.
     pub fn predict(&self, images: &[image::RgbImage]) -> Result<Vec<f64>, TrainerError> {
+        self.predict_seeing(images).map(|(omega, _)| omega)
+    }
+
+    /// [`Self::predict`]'s ω, and for a heatmap run where each answer was read from (empty for
+    /// the other models): the grid at the first of `input_sizes()`, the peak averaged over all
+    /// of them, both mirror-averaged when ω is ([`Attention`]).
+    pub fn predict_seeing(&self, images: &[image::RgbImage]) -> Result<(Vec<f64>, Vec<Attention>), TrainerError> {
         if images.iter().any(|img| img.width() == 0 || img.height() == 0) {
             return Err(TrainerError::Config("cannot predict on an empty (0-pixel) image".into()));
         }
         let mut out = Vec::with_capacity(images.len());
+        let mut seen = Vec::new();
         for chunk in images.chunks(self.batch.max(1)) {
             // The mean over the sizes, summed in their order (the same bits whatever the threads).
             // From −0.0, the identity of IEEE addition, and ÷ 1 is exact: one size gives its
@@ -482,30 +501,43 @@ impl Predictor {
             let equalized: Option<Vec<image::RgbImage>> =
                 self.clahe.map(|c| chunk.par_iter().map(|img| c.apply(img)).collect());
             let chunk = equalized.as_deref().unwrap_or(chunk);
+            let mut first: Vec<Attention> = Vec::new();
+            let mut peaks = vec![[-0.0f64; 2]; chunk.len()];
             for &size in &self.sizes {
                 let resized: Vec<Vec<u8>> = chunk.par_iter().map(|img| resize_rgb(img, size)).collect();
                 let refs: Vec<&[u8]> = resized.iter().map(|v| v.as_slice()).collect();
-                for (s, w) in sum.iter_mut().zip(self.predict_at(size, &refs)) {
+                let (omega, attention) = self.predict_at(size, &refs);
+                for (s, w) in sum.iter_mut().zip(omega) {
                     *s += w;
+                }
+                for (p, a) in peaks.iter_mut().zip(&attention) {
+                    p[0] += a.peak[0];
+                    p[1] += a.peak[1];
+                }
+                if first.is_empty() {
+                    first = attention;
                 }
             }
             let n = self.sizes.len() as f64;
             out.extend(sum.into_iter().map(|s| s / n));
+            seen.extend(first.into_iter().zip(peaks).map(|(a, p)| Attention { peak: [p[0] / n, p[1] / n], ..a }));
         }
-        Ok(out)
+        Ok((out, seen))
     }
 
     /// ω for images already resized to the first of `input_sizes()`, squared, RGB8 (the
     /// trainer's cached samples; a predictor with several sizes answers these at its first).
     pub fn predict_resized(&self, pixels: &[&[u8]]) -> Vec<f64> {
-        self.predict_at(self.sizes[0], pixels)
+        self.predict_at(self.sizes[0], pixels).0
     }
 
-    /// ω for images already resized to `size²` RGB8.
-    fn predict_at(&self, size: u32, pixels: &[&[u8]]) -> Vec<f64> {
+    /// ω and attention (heatmap runs) for images already resized to `size²` RGB8.
+    fn predict_at(&self, size: u32, pixels: &[&[u8]]) -> (Vec<f64>, Vec<Attention>) {
         let size = size as usize;
         let per = 3 * size * size;
         let mut out = Vec::with_capacity(pixels.len());
+        let mut seen = Vec::new();
+        let mut col = self.col.lock().unwrap_or_else(|e| e.into_inner());
         for chunk in pixels.chunks(self.batch.max(1)) {
             let mut data = vec![0f32; chunk.len() * per];
             data.par_chunks_mut(per).zip(chunk.par_iter()).for_each(|(dst, px)| normalise_nhwc(px, dst));
@@ -515,16 +547,21 @@ impl Predictor {
                 crate::data::mirror_rows(&mut m, size, 3);
                 m
             });
-            let omega = self.forward_nhwc(Act { data, n, h: size, w: size, c: 3 });
+            let (omega, attention) = self.net.forward_seeing(Act { data, n, h: size, w: size, c: 3 }, &mut col);
             match mirrored {
                 Some(m) => {
-                    let back = self.forward_nhwc(Act { data: m, n, h: size, w: size, c: 3 });
+                    let (back, back_seen) =
+                        self.net.forward_seeing(Act { data: m, n, h: size, w: size, c: 3 }, &mut col);
                     out.extend(omega.iter().zip(&back).map(|(a, b)| (f64::from(*a) - f64::from(*b)) / 2.0));
+                    seen.extend(attention.iter().zip(&back_seen).map(|(a, b)| a.mean_with_mirror_of(b)));
                 }
-                None => out.extend(omega.into_iter().map(f64::from)),
+                None => {
+                    out.extend(omega.into_iter().map(f64::from));
+                    seen.extend(attention);
+                }
             }
         }
-        out
+        (out, seen)
     }
 
     /// ω for already-normalised NHWC data (benchmarks; skips resizing).
@@ -629,6 +666,85 @@ mod tests {
         }
         let before = silent.forward_nhwc(nhwc());
         assert!(before.iter().zip(&ours).all(|(a, b)| (a - b).abs() > 1e-4), "{before:?} vs {ours:?}");
+    }
+
+    /// The attention the engine reports is burn's: the softmax of the unfolded model's cell
+    /// logits, and their soft-argmax, for both heatmap networks (context branch live).
+    #[test]
+    fn attention_is_the_softmax_and_soft_argmax_of_burns_logits() {
+        for kind in [ModelKind::Heatmap, ModelKind::HeatmapContext] {
+            let Regressor::Heatmap(mut m) = trained_like(kind, 96) else { unreachable!() };
+            let d = Device::flex();
+            // Cell scores far from their small start, so the heat has peaks to get right.
+            for sc in m.score.iter_mut() {
+                let dims = sc.weight.dims();
+                sc.weight = burn::module::Param::from_tensor(Tensor::random(
+                    dims,
+                    burn::tensor::Distribution::Normal(0.0, 1.0),
+                    &d,
+                ));
+            }
+            if let Some(c) = m.context.as_mut() {
+                c.score.weight = burn::module::Param::from_tensor(Tensor::random(
+                    [1, crate::model::CONTEXT_WIDTH, 3, 3],
+                    burn::tensor::Distribution::Normal(0.0, 1.0),
+                    &d,
+                ));
+            }
+            let x = Tensor::<4>::random([2, 3, 96, 96], burn::tensor::Distribution::Normal(0.0, 1.0), &d);
+            let (logits, _) = m.logits(x.clone());
+            let probs = host(&burn::tensor::activation::softmax(logits.clone().reshape([2, 144]), 1));
+            let xy = host(&crate::model::soft_argmax(logits));
+            let nhwc = Act { data: host(&x.permute([0, 2, 3, 1])), n: 2, h: 96, w: 96, c: 3 };
+            let p = Predictor::from_model(&Regressor::Heatmap(m), 96);
+            let (_, seen) = p.net.forward_seeing(nhwc, &mut Vec::new());
+            assert_eq!(seen.len(), 2);
+            for (b, a) in seen.iter().enumerate() {
+                assert_eq!((a.grid_w, a.grid_h), (12, 12));
+                for (got, want) in a.weights.iter().zip(&probs[b * 144..(b + 1) * 144]) {
+                    assert!((got - want).abs() < 1e-5, "{kind:?}: {got} vs {want}");
+                }
+                for k in 0..2 {
+                    assert!((a.peak[k] - f64::from(xy[2 * b + k])).abs() < 1e-4, "{kind:?}: {:?} vs {xy:?}", a.peak);
+                }
+            }
+            let spread = seen[0].weights.iter().copied().fold(0f32, f32::max);
+            assert!(spread > 3.0 / 144.0, "{kind:?}: the heat is not flat ({spread})");
+        }
+    }
+
+    /// With mirror averaging, a mirrored image gets exactly the mirrored attention (and ω);
+    /// over several sizes the grid is the first size's and the peak the mean of each size's.
+    #[test]
+    fn seeing_changes_no_answer_and_mirrors_exactly() {
+        let m = trained_like(ModelKind::Heatmap, 64);
+        let plain = Predictor::from_model(&m, 64);
+        let img =
+            image::RgbImage::from_fn(80, 60, |x, y| image::Rgb([(x * 3) as u8, (y * 4) as u8, ((x * y) % 251) as u8]));
+        let flipped = image::imageops::flip_horizontal(&img);
+        let both = [img.clone(), flipped];
+        let (_, seen) = plain.predict_seeing(&both).unwrap();
+        assert_eq!((seen.len(), seen[0].grid_w, seen[0].grid_h), (2, 8, 8));
+        assert_ne!(seen[0].peak[0], -seen[1].peak[0], "without the mirror average, no exact symmetry");
+        let tta = Predictor { mirror_average: true, ..plain.clone() };
+        let (omega, seen) = tta.predict_seeing(&both).unwrap();
+        assert_eq!(omega[0], -omega[1]);
+        assert_eq!(seen[0].peak[0], -seen[1].peak[0]);
+        assert_eq!(seen[0].peak[1], seen[1].peak[1]);
+        assert_eq!(seen[1].weights, seen[1].mean_with_mirror_of(&seen[0]).weights);
+        // Two sizes: the grid is the first size's, the peak the mean of each size's own.
+        let at =
+            |s: u32| plain.clone().at_input_sizes(&[s]).unwrap().predict_seeing(std::slice::from_ref(&img)).unwrap().1;
+        let (a, b) = (at(64), at(96));
+        let two =
+            plain.clone().at_input_sizes(&[64, 96]).unwrap().predict_seeing(std::slice::from_ref(&img)).unwrap().1;
+        assert_eq!(two[0].weights, a[0].weights);
+        for k in 0..2 {
+            assert!((two[0].peak[k] - (a[0].peak[k] + b[0].peak[k]) / 2.0).abs() < 1e-12);
+        }
+        // The small CNN has no heatmap: nothing to report.
+        let small = Predictor::from_model(&trained_like(ModelKind::Small, 24), 24);
+        assert!(small.predict_seeing(std::slice::from_ref(&img)).unwrap().1.is_empty());
     }
 
     #[test]

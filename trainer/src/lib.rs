@@ -6,6 +6,7 @@
 //! The only crate that links burn. Must never depend on: plotters (pictures are corridor-eval's),
 //! clap, or the other stages.
 
+pub mod attention;
 pub mod bench;
 pub mod contrast;
 pub mod data;

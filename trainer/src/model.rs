@@ -410,7 +410,7 @@ impl HeatmapCnn {
     }
 
     /// `[B, 3, S, S]` → the heatmap's logits `[B, 1, S/8, S/8]` and stage 5's output.
-    fn logits(&self, mut x: Tensor<4>) -> (Tensor<4>, Tensor<4>) {
+    pub(crate) fn logits(&self, mut x: Tensor<4>) -> (Tensor<4>, Tensor<4>) {
         let first = self.stages.len() - HEATMAP_SCORED;
         let mut logits: Option<Tensor<4>> = None;
         for (i, s) in self.stages.iter().enumerate() {

@@ -268,7 +268,8 @@ agreement between judges on their majority answers, Fleiss' κ: {}.</p>",
         h.push_str(
             "<h2>Test images with steering arrows</h2><p><span class=\"sw\" style=\"background:#000\"></span> ground \
 truth · <span class=\"sw\" style=\"background:#00c846\"></span> CNN · <span class=\"sw\" style=\"background:#ffd700\">\
-</span> TVS (a yellow cross where it returned NIL). Each arrow leans by atan(ω · 1 s), right for a right turn.</p>",
+</span> TVS (a yellow cross where it returned NIL). Each arrow leans by atan(ω · 1 s), right for a right turn. \
+A heatmap CNN's images show where it looked: its heat, and a cyan ring at the point its answer was read from.</p>",
         );
         let _ = write!(
             h,

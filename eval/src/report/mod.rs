@@ -1,7 +1,9 @@
 //! The evaluation report: PNG plots (plotters), a strip of test images with steering arrows
-//! (imageproc), and a self-contained report.html, all written next to metrics.json.
+//! (imageproc), and a self-contained report.html, all written next to metrics.json; and the
+//! picture of where a heatmap network looked (`corridor predict --overlay`).
 
 pub mod arrows;
+pub mod attention;
 pub mod folds;
 pub mod html;
 pub mod loss_curve;
