@@ -350,13 +350,15 @@ fn the_bundled_model_steers_mirrors_and_fine_tunes() {
 /// Where models/synth looked (`predict --json`'s "attention", `--overlay`): on sample_data's
 /// reliable renders the point its answer was read from lies near the true vanishing point
 /// (truth.csv's vp_u, vp_v, projected from the scene), though it was trained on ω alone —
-/// nearer than the image centre on every one; each overlay is the photo's size, marked at
-/// that point; a mirrored photo's point is mirrored.
+/// nearer than the image centre on every one; on renders whose VP is out of view its heat is
+/// spread wider ("attention_spread"); each overlay is the photo's size, marked at that point;
+/// a mirrored photo's point is mirrored.
 #[test]
 fn the_bundled_model_looks_at_the_vanishing_point() {
     let root = &common::checkout();
     let rows = corridor_schema::truth::read_truth(&root.join("sample_data/truth.csv")).unwrap();
     let reliable: Vec<_> = rows.iter().filter(|r| r.reliable).take(12).collect();
+    let unreliable: Vec<_> = rows.iter().filter(|r| !r.reliable).take(12).collect();
     let dir = tempfile::tempdir().unwrap();
     let looked = dir.path().join("looked");
     let first = root.join("sample_data").join(&reliable[0].image);
@@ -368,6 +370,7 @@ fn the_bundled_model_looks_at_the_vanishing_point() {
         .arg(root.join("models/synth"))
         .args(&images)
         .arg(&mirror)
+        .args(unreliable.iter().map(|r| root.join("sample_data").join(&r.image)))
         .arg("--json")
         .arg("--overlay")
         .arg(&looked)
@@ -390,6 +393,16 @@ fn the_bundled_model_looks_at_the_vanishing_point() {
     // Measured: median 0.078 of the width on these 12 (0.063 on all 216 reliable frames, the
     // image centre 0.227; models/synth/README.md).
     assert!(off[off.len() / 2] < 0.12, "distances / width: {off:?}");
+    // Measured medians: 0.387 on the 12 reliable frames, 0.758 on the 12 unreliable ones
+    // (all 240: 0.388 and 0.681, AUC 0.997).
+    let median_spread = |range: std::ops::Range<usize>| {
+        let mut s: Vec<f64> = range.map(|i| v[i]["attention_spread"].as_f64().unwrap()).collect();
+        s.sort_by(f64::total_cmp);
+        s[s.len() / 2]
+    };
+    let n = reliable.len();
+    let (sure, unsure) = (median_spread(0..n), median_spread(n + 1..n + 1 + unreliable.len()));
+    assert!(unsure > sure + 0.2, "median spread: reliable {sure}, unreliable {unsure}");
     // The mirror: u → W − u, v kept, to the resize's rounding.
     let (a, m) = (vp(0), vp(reliable.len()));
     let width = f64::from(reliable[0].width);

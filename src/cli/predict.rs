@@ -21,7 +21,9 @@ pub struct Args {
     #[arg(long, default_value_t = 8)]
     pub batch: usize,
     /// Print a JSON array of {image, omega}, and for a heatmap run (as models/synth)
-    /// "attention": the [u, v] pixel its answer was read from (the heat's centroid)
+    /// "attention": the [u, v] pixel its answer was read from (the heat's centroid), and
+    /// "attention_spread": how far the heat lies from it (1 = half the frame; a wide spread is
+    /// a reason to distrust the answer, see models/synth/README.md)
     #[arg(long)]
     pub json: bool,
     /// Write each image into this folder with where the network looked drawn over it
@@ -113,10 +115,10 @@ fn predict(mut a: Args) -> Result<ExitCode> {
             }
         }
         let (omegas, seen) = p.predict_seeing(&imgs)?;
-        // Each answer's point in its image's pixels (heatmap runs; none for the others).
+        // Each answer's point in its image's pixels and its spread (heatmap runs; none for the others).
         let mut points = vec![None; omegas.len()];
         for (k, at) in seen.iter().enumerate() {
-            points[k] = Some(at.peak_px(imgs[k].width(), imgs[k].height()));
+            points[k] = Some((at.peak_px(imgs[k].width(), imgs[k].height()), at.spread()));
             if let Some(dir) = &a.overlay {
                 let png = super::args::png_bytes(&good[k], &draw_attention(&imgs[k], at, omegas[k]))?;
                 let out = super::args::overlay_path(dir, &good[k], "predict", &mut taken, &inputs);
@@ -132,9 +134,10 @@ fn predict(mut a: Args) -> Result<ExitCode> {
             .iter()
             .map(|(p, w, at)| {
                 let mut rec = serde_json::json!({"image": p.display().to_string(), "omega": w});
-                if let Some([u, v]) = at {
+                if let Some(([u, v], spread)) = at {
                     // To a hundredth of a pixel: the peak is a weighted mean of 8-px cells.
                     rec["attention"] = serde_json::json!([(u * 100.0).round() / 100.0, (v * 100.0).round() / 100.0]);
+                    rec["attention_spread"] = serde_json::json!((spread * 1e4).round() / 1e4);
                 }
                 rec
             })

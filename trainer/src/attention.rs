@@ -53,6 +53,22 @@ impl Attention {
         Attention { grid_w, grid_h, weights, peak }
     }
 
+    /// How far the heat lies from its centroid: √(Σ p·|c − peak|²) over the cell centres c, in
+    /// the grid's [−1, 1] units (1 = half the frame). Why: a network that cannot place the
+    /// vanishing point spreads its heat. On 800 held-out 640×480 renders models/synth's spread
+    /// told the 160 whose VP is out of view from the rest with AUC 0.86, and the reliable
+    /// quarter with the widest spread had 2.5× the mean |ω error| of the narrower half
+    /// (models/synth/README.md): a reason to distrust an answer, on photos with no labels.
+    pub fn spread(&self) -> f64 {
+        let centres = crate::model::cell_centres(self.grid_h, self.grid_w);
+        let mut sum = 0.0;
+        for (p, c) in self.weights.iter().zip(centres.chunks_exact(2)) {
+            let (dx, dy) = (f64::from(c[0]) - self.peak[0], f64::from(c[1]) - self.peak[1]);
+            sum += f64::from(*p) * (dx * dx + dy * dy);
+        }
+        sum.sqrt()
+    }
+
     /// [`Self::peak`] in the pixels of a `width × height` image (u right, v down; the network's
     /// input is the whole image squashed to a square, so each axis scales on its own).
     pub fn peak_px(&self, width: u32, height: u32) -> [f64; 2] {
@@ -105,6 +121,16 @@ mod tests {
         }
         assert_eq!(m.peak[0], 0.0);
         assert_eq!(m.peak[1], a.peak[1]);
+    }
+
+    /// Half the weight on each cell of a 2 × 1 grid (centres x̂ = ∓½): the centroid is the
+    /// middle and each cell ½ from it, so the spread is ½; all of it on one cell, 0.
+    #[test]
+    fn the_spread_is_the_heats_rms_distance_from_its_centroid() {
+        let even = grid(2, 1, |_, _| 1.0);
+        assert_eq!(even.peak, [0.0, 0.0]);
+        assert!((even.spread() - 0.5).abs() < 1e-12, "{}", even.spread());
+        assert_eq!(grid(2, 1, |q, _| q as f32).spread(), 0.0);
     }
 
     /// On a 2 × 2 grid of weights 1, 2 / 3, 4 (over 10): a cell centre gives its weight, the
