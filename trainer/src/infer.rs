@@ -716,7 +716,7 @@ mod tests {
     /// With mirror averaging, a mirrored image gets exactly the mirrored attention (and ω);
     /// over several sizes the grid is the first size's and the peak the mean of each size's.
     #[test]
-    fn seeing_changes_no_answer_and_mirrors_exactly() {
+    fn seeing_mirrors_exactly_and_keeps_the_first_sizes_grid() {
         let m = trained_like(ModelKind::Heatmap, 64);
         let plain = Predictor::from_model(&m, 64);
         let img =
