@@ -40,16 +40,17 @@ impl Attention {
     }
 
     /// An attention from a grid's raw, non-negative weights (row-major, `grid_h × grid_w`, not
-    /// all zero): normalized to sum 1, the peak their weighted mean of the cell centres (to
-    /// draw one by hand; the networks' come from [`crate::Predictor::predict_seeing`]).
-    pub fn from_weights(grid_w: usize, grid_h: usize, raw: &[f32]) -> Attention {
-        let z: f64 = raw.iter().map(|&v| f64::from(v)).sum();
-        let weights: Vec<f32> = raw.iter().map(|&v| (f64::from(v) / z) as f32).collect();
-        let mut peak = [0.0; 2];
-        for (p, c) in weights.iter().zip(crate::model::cell_centres(grid_h, grid_w).chunks_exact(2)) {
-            peak[0] += f64::from(*p) * f64::from(c[0]);
-            peak[1] += f64::from(*p) * f64::from(c[1]);
+    /// all zero; the engine passes the exponentials of the cell logits): normalized to sum 1,
+    /// the peak their weighted mean of the cell centres — the soft-argmax the heatmap head
+    /// reads ω from, summed in f64 in cell order.
+    pub fn from_weights(grid_w: usize, grid_h: usize, raw: &[f64]) -> Attention {
+        let z: f64 = raw.iter().sum();
+        let mut peak = [0.0f64; 2];
+        for (p, c) in raw.iter().zip(crate::model::cell_centres(grid_h, grid_w).chunks_exact(2)) {
+            peak[0] += p / z * f64::from(c[0]);
+            peak[1] += p / z * f64::from(c[1]);
         }
+        let weights = raw.iter().map(|p| (p / z) as f32).collect();
         Attention { grid_w, grid_h, weights, peak }
     }
 
@@ -96,7 +97,7 @@ mod tests {
     use super::*;
 
     fn grid(w: usize, h: usize, f: impl Fn(usize, usize) -> f32) -> Attention {
-        let raw: Vec<f32> = (0..w * h).map(|j| f(j % w, j / w)).collect();
+        let raw: Vec<f64> = (0..w * h).map(|j| f64::from(f(j % w, j / w))).collect();
         Attention::from_weights(w, h, &raw)
     }
 

@@ -6,7 +6,7 @@ pub use crate::attention::Attention;
 use crate::data::{IMAGENET_MEAN, IMAGENET_STD, resize_rgb};
 use crate::engine::{self, Act};
 use crate::error::TrainerError;
-use crate::model::{BnHost, HEATMAP_SCORED, ModelKind, Regressor, Resnet18, SmallCnn, bn_host, cell_centres, host};
+use crate::model::{BnHost, HEATMAP_SCORED, ModelKind, Regressor, Resnet18, SmallCnn, bn_host, host};
 use crate::training::{BEST_FILE, CONFIG_FILE, RunConfig, load_model};
 use burn::nn::BatchNorm;
 use burn::nn::conv::Conv2d;
@@ -346,23 +346,18 @@ impl CpuNet {
                     let c = sc.forward(&conv.forward(&x, None, true, col), None, false, col);
                     add_repeated(&mut logits, gh, gw, &c, 1 << (HEATMAP_SCORED - 1));
                 }
-                let centres = cell_centres(gh, gw);
                 let pooled = engine::adaptive_avg_pool_flat(&x, 1);
                 let mut feats = Vec::with_capacity(n * (3 + x.c));
                 let mut seen = Vec::with_capacity(n);
                 for (b, l) in logits.chunks_exact(gh * gw).enumerate() {
+                    // The softmax (shifted by the largest logit) and its soft-argmax.
                     let max = l.iter().copied().fold(f32::NEG_INFINITY, f32::max);
                     let e: Vec<f64> = l.iter().map(|v| f64::from(v - max).exp()).collect();
-                    let z: f64 = e.iter().sum();
-                    let (mut xh, mut yh) = (0f64, 0f64);
-                    for (p, c) in e.iter().zip(centres.chunks_exact(2)) {
-                        xh += p / z * f64::from(c[0]);
-                        yh += p / z * f64::from(c[1]);
-                    }
+                    let a = Attention::from_weights(gw, gh, &e);
+                    let [xh, yh] = a.peak;
                     feats.extend([xh as f32, yh as f32, (xh * xh * xh) as f32]);
                     feats.extend_from_slice(&pooled[b * x.c..(b + 1) * x.c]);
-                    let weights = e.iter().map(|p| (p / z) as f32).collect();
-                    seen.push(Attention { grid_w: gw, grid_h: gh, weights, peak: [xh, yh] });
+                    seen.push(a);
                 }
                 return (engine::linear(&feats, n, fc_w, fc_b), seen);
             }

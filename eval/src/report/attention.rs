@@ -71,7 +71,7 @@ mod tests {
     #[test]
     fn the_overlay_heats_the_peak_cell_and_the_arrow_leans_with_omega() {
         let img = RgbImage::from_pixel(160, 120, Rgb([40, 40, 40]));
-        let mut raw = vec![0.0; 12];
+        let mut raw = vec![0.0f64; 12];
         raw[0] = 1.0;
         let a = Attention::from_weights(4, 3, &raw);
         let right = draw_attention(&img, &a, 1.0);
