@@ -3,6 +3,7 @@
 use anyhow::{Context, Result};
 use corridor_eval::report::attention::draw_attention;
 use corridor_trainer::Predictor;
+use rayon::prelude::*;
 use std::collections::HashSet;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -94,12 +95,15 @@ fn predict(mut a: Args) -> Result<ExitCode> {
     // On stderr, and only on a terminal (indicatif hides it otherwise): stdout stays the answer.
     let bar = super::args::image_bar(a.images.len())?;
     // Decode a batch at a time so memory stays bounded for long image lists. A file that does
-    // not decode is named (once) and skipped; the others still get their ω (as `tvs` does).
+    // not decode is named (once, in the list's order) and skipped; the others still get their ω
+    // (as `tvs` does). Decoding and drawing run on every core; what is written does not depend
+    // on how many.
     for paths in a.images.chunks(a.batch) {
+        let decoded: Vec<_> = paths.par_iter().map(|path| corridor_schema::image_io::load_rgb(path)).collect();
         let mut good = Vec::with_capacity(paths.len());
         let mut imgs = Vec::with_capacity(paths.len());
-        for path in paths {
-            match corridor_schema::image_io::load_rgb(path) {
+        for (path, img) in paths.iter().zip(decoded) {
+            match img {
                 Ok(img) if img.width() == 0 || img.height() == 0 => {
                     bar.suspend(|| eprintln!("error: {}: an empty (0-pixel) image", path.display()));
                     failed += 1;
@@ -119,11 +123,16 @@ fn predict(mut a: Args) -> Result<ExitCode> {
         let mut points = vec![None; omegas.len()];
         for (k, at) in seen.iter().enumerate() {
             points[k] = Some((at.peak_px(imgs[k].width(), imgs[k].height()), at.spread()));
-            if let Some(dir) = &a.overlay {
+        }
+        if let Some(dir) = &a.overlay {
+            // Names first, in order (a clash gets the same suffix whatever the thread count).
+            let outs: Vec<PathBuf> =
+                good.iter().map(|g| super::args::overlay_path(dir, g, "predict", &mut taken, &inputs)).collect();
+            seen.par_iter().enumerate().try_for_each(|(k, at)| -> Result<()> {
                 let png = super::args::png_bytes(&good[k], &draw_attention(&imgs[k], at, omegas[k]))?;
-                let out = super::args::overlay_path(dir, &good[k], "predict", &mut taken, &inputs);
-                corridor_schema::io::write_atomic(&out, &png)?;
-            }
+                corridor_schema::io::write_atomic(&outs[k], &png)?;
+                Ok(())
+            })?;
         }
         results.extend(good.into_iter().zip(omegas).zip(points).map(|((p, w), at)| (p, w, at)));
         bar.inc(paths.len() as u64);
