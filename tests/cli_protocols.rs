@@ -328,13 +328,15 @@ fn paper_cv_deals_images_so_held_out_images_have_twins_in_training() {
     assert!(twins >= 20, "{twins} of 48");
 }
 
-/// TVS's partial answers in predictions.csv: sample_data's test split (built as the pipeline
-/// builds it), scored with the bundled model — no training. Its clean set holds partial answers
-/// (the README's pipeline summary: "2 of them partial"); each has its ω and VP in the `_partial`
-/// columns and blanks in the main ones, and pandas recomputes every `*_with_partial` figure of
-/// metrics.json from them.
+/// TVS's partial answers and the bundled model's attention in predictions.csv: sample_data's
+/// test split (built as the pipeline builds it), scored with models/synth — no training. Its
+/// clean set holds partial answers (the README's pipeline summary: "2 of them partial"); each has
+/// its ω and VP in the `_partial` columns and blanks in the main ones. Every row has the heat's
+/// centroid and spread, the centroid inside the image. pandas and scikit-learn recompute every
+/// `*_with_partial` figure, the attention's x_v errors and the spread's ROC AUC of metrics.json
+/// from them.
 #[test]
-fn predictions_csv_carries_the_partial_answers_that_metrics_json_scores() {
+fn predictions_csv_carries_the_partial_answers_and_attention_that_metrics_json_scores() {
     let root = &common::checkout();
     let tmp = tempfile::tempdir().unwrap();
     let dataset = tmp.path().join("dataset");
@@ -364,5 +366,18 @@ fn predictions_csv_carries_the_partial_answers_that_metrics_json_scores() {
     let n_partial: usize = m.test_sets.iter().map(|t| t.tvs.n_partial).sum();
     let test_partial = partial.iter().filter(|r| r.split == Split::Test).count();
     assert_eq!(test_partial, n_partial);
+    // sample_data is 320×240.
+    for r in &rows {
+        let (u, v) = (r.attention_u_px.unwrap(), r.attention_v_px.unwrap());
+        assert!((0.0..320.0).contains(&u) && (0.0..240.0).contains(&v), "{r:?}");
+    }
+    // The heat spreads on the frames whose VP is out of view (measured AUC 1.0 here, 0.86 on
+    // 800 held-out renders: models/synth/README.md); its centroid lies near the x_v behind each
+    // label (measured median 24 px of 320).
+    let a = m.attention.expect("a heatmap run's metrics carry its attention");
+    assert_eq!((a.n_reliable, a.n_unreliable), (m.test_sets[0].n_images, m.unreliable.map_or(0, |u| u.n_images)));
+    assert!(a.spread_auc.unwrap() > 0.9, "{a:?}");
+    assert!(a.spread_median_unreliable.unwrap() > a.spread_median_reliable.unwrap() + 0.15, "{a:?}");
+    assert!(m.test_sets[0].x_v.attention_median_px.unwrap() < 0.15 * 320.0, "{:?}", m.test_sets[0].x_v);
     pandas_check(&report);
 }

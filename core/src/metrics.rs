@@ -175,9 +175,45 @@ pub fn false_positive_score(pred: &[f64], human_sign: &[f64]) -> Option<f64> {
     mean(&wrong)
 }
 
+/// The area under the ROC curve of a score meant to be higher on `positives` than on
+/// `negatives`, as `sklearn.metrics.roc_auc_score`: the chance that a random positive scores
+/// above a random negative, a tie counting half (the Mann–Whitney U over n₊·n₋, from the
+/// positives' mid-ranks). 0.5 is a coin, 1 a perfect separation. `None` when either side is empty.
+pub fn roc_auc(positives: &[f64], negatives: &[f64]) -> Option<f64> {
+    if positives.is_empty() || negatives.is_empty() {
+        return None;
+    }
+    let mut all: Vec<(f64, bool)> =
+        positives.iter().map(|&s| (s, true)).chain(negatives.iter().map(|&s| (s, false))).collect();
+    all.sort_by(|a, b| a.0.total_cmp(&b.0));
+    // Mid-ranks (1-based) of tied runs, summed over the positives.
+    let mut rank_sum = 0.0;
+    let mut i = 0;
+    while i < all.len() {
+        let j = i + all[i..].iter().take_while(|(s, _)| *s == all[i].0).count();
+        let mid = (i + 1 + j) as f64 / 2.0;
+        rank_sum += mid * all[i..j].iter().filter(|(_, pos)| *pos).count() as f64;
+        i = j;
+    }
+    let (np, nn) = (positives.len() as f64, negatives.len() as f64);
+    Some((rank_sum - np * (np + 1.0) / 2.0) / (np * nn))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Positives {0.8, 0.4, 0.6}, negatives {0.1, 0.4, 0.7}: of the nine pairs a positive wins
+    /// 0.8 > all three, 0.6 > 0.1 and 0.4, 0.4 > 0.1 and ties 0.4 (½): (3 + 2 + 1.5)/9 = 13/18.
+    #[test]
+    fn roc_auc_counts_pairs_with_ties_as_half() {
+        let auc = roc_auc(&[0.8, 0.4, 0.6], &[0.1, 0.4, 0.7]).unwrap();
+        assert!((auc - 13.0 / 18.0).abs() < 1e-12, "{auc}");
+        assert_eq!(roc_auc(&[2.0, 3.0], &[0.0, 1.0]), Some(1.0));
+        assert_eq!(roc_auc(&[0.0], &[1.0]), Some(0.0));
+        assert_eq!(roc_auc(&[1.0, 1.0], &[1.0]), Some(0.5));
+        assert_eq!(roc_auc(&[], &[1.0]), None);
+    }
 
     /// [2, 4, 4, 4, 5, 5, 7, 9]: mean 5, squared deviations sum to 32 → √(32/7) with n − 1.
     #[test]

@@ -4,7 +4,7 @@
 //! bounded on a large dataset; the CNN predicts each chunk as batches, TVS runs per image in
 //! parallel. Results keep metadata.csv's row order, so the output never depends on threads.
 
-use super::score::{ImageResult, TvsOutcome};
+use super::score::{CnnAttention, ImageResult, TvsOutcome};
 use anyhow::{Context, Result};
 use corridor_core::camera::ImageSize;
 use corridor_schema::image_io::load_rgb;
@@ -116,6 +116,10 @@ pub fn infer(
                 cnn: w,
                 tvs: t,
                 gt_vp_u: gt_vp.get(&row.source_id).map(|f| f * f64::from(width)),
+                attention: seen.get(k).map(|a| {
+                    let [u_px, v_px] = a.peak_px(width, height);
+                    CnnAttention { u_px, v_px, spread: a.spread() }
+                }),
             });
         }
         bar.inc(chunk.len() as u64);

@@ -102,7 +102,8 @@ fn fmt(v: Option<f64>, digits: usize) -> String {
 }
 
 /// Three lines a person reads after a run: the clean test set, the noisy ones, the unreliable
-/// images — each beside TVS and the paper.
+/// images — each beside TVS and the paper (and, for a heatmap run, how its heat's spread tells
+/// the unreliable images from the clean test images).
 pub fn summary_lines(m: &MetricsFile) -> [String; 3] {
     use corridor_schema::Noise;
     let clean = m.test_sets.iter().find(|t| t.noise == Noise::Clean);
@@ -134,7 +135,7 @@ pub fn summary_lines(m: &MetricsFile) -> [String; 3] {
     } else {
         format!("noisy test sets, CNN R²: {}", noisy.join(", "))
     };
-    let third = match &m.unreliable {
+    let mut third = match &m.unreliable {
         Some(u) => format!(
             "unreliable images (n = {}): CNN accuracy {} %, FP score {} · TVS answers {:.0} % ({} %, {}) · paper 78.75 %, \
              0.180 · Fleiss' κ {}",
@@ -148,5 +149,14 @@ pub fn summary_lines(m: &MetricsFile) -> [String; 3] {
         ),
         None => "unreliable images: no judgments to score against".into(),
     };
+    // A heatmap run says where it is unsure: the spread of its heat.
+    if let Some(a) = &m.attention {
+        third.push_str(&format!(
+            " · CNN attention spread {} on them vs {} on clean test images (AUC {})",
+            fmt(a.spread_median_unreliable, 3),
+            fmt(a.spread_median_reliable, 3),
+            fmt(a.spread_auc, 3)
+        ));
+    }
     [first, second, third]
 }

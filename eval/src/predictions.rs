@@ -66,6 +66,9 @@ pub fn rows(results: &[ImageResult], metadata: &[MetadataRow], lambda: Option<f6
                 x_v_tvs_px: x_tvs,
                 omega_tvs_partial: omega_partial,
                 x_v_tvs_partial_px: u_partial,
+                attention_u_px: r.attention.map(|a| a.u_px),
+                attention_v_px: r.attention.map(|a| a.v_px),
+                attention_spread: r.attention.map(|a| a.spread),
             }
         })
         .collect()
@@ -111,6 +114,7 @@ mod tests {
             cnn: w,
             tvs,
             gt_vp_u: gt,
+            attention: None,
         };
         let results = vec![
             r("a", Noise::Clean, Some(w), TvsOutcome::Answered { omega: 0.5, vp_u: 130.0 }, Some(121.0)),

@@ -4,9 +4,10 @@ use super::unreliable::{Judged, consistency, score_predictions};
 use corridor_core::camera::{Camera, FeaturePoint, ImageSize};
 use corridor_core::control::{OmegaCw, deep_feature_x_v};
 use corridor_core::judges::inter_judge_kappa;
-use corridor_core::metrics::{Bootstrap, Interval, bootstrap_intervals, mae, mean, quantile, r2_score, rmse};
+use corridor_core::metrics::{Bootstrap, Interval, bootstrap_intervals, mae, mean, quantile, r2_score, rmse, roc_auc};
 use corridor_schema::metrics::{
-    BootstrapSettings, MetricsFile, PaperNumbers, Regression, TestSetMetrics, TvsMetrics, UnreliableMetrics, XvErrors,
+    AttentionMetrics, BootstrapSettings, MetricsFile, PaperNumbers, Regression, TestSetMetrics, TvsMetrics,
+    UnreliableMetrics, XvErrors,
 };
 use corridor_schema::{Noise, Split};
 use std::collections::{BTreeMap, HashMap};
@@ -57,6 +58,15 @@ impl TvsOutcome {
     }
 }
 
+/// Where a heatmap run looked in one image: its heat's centroid in the image's pixels (the point
+/// its ω was read from, eq. 9) and the heat's spread about it ([`corridor_trainer::attention`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CnnAttention {
+    pub u_px: f64,
+    pub v_px: f64,
+    pub spread: f64,
+}
+
 /// One evaluated image of the test or unreliable split.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ImageResult {
@@ -71,6 +81,8 @@ pub struct ImageResult {
     pub tvs: TvsOutcome,
     /// The ground-truth vanishing point's u in pixels, when the dataset carries it.
     pub gt_vp_u: Option<f64>,
+    /// A heatmap run's attention; `None` for other runs.
+    pub attention: Option<CnnAttention>,
 }
 
 /// What the scores are about and how to compute them.
@@ -165,6 +177,7 @@ fn test_set(noise: Noise, rs: &[&ImageResult], ctx: &ScoreContext) -> TestSetMet
     let mut tvs_err = Vec::new();
     let mut cnn_err_same = Vec::new();
     let tvs_err_p: Vec<f64> = rs.iter().filter_map(|r| Some((r.tvs.vp_u(true)? - gt(r)?).abs())).collect();
+    let attention_err: Vec<f64> = rs.iter().filter_map(|r| Some((r.attention?.u_px - gt(r)?).abs())).collect();
     for r in rs {
         if let (TvsOutcome::Answered { vp_u, .. }, Some(g)) = (&r.tvs, gt(r)) {
             tvs_err.push((vp_u - g).abs());
@@ -187,6 +200,8 @@ fn test_set(noise: Noise, rs: &[&ImageResult], ctx: &ScoreContext) -> TestSetMet
         cnn_mae_px_on_tvs_answered: mean(&cnn_err_same),
         tvs_median_px: quantile(&tvs_err, 0.5),
         cnn_median_px: quantile(&cnn_err, 0.5),
+        attention_mae_px: mean(&attention_err),
+        attention_median_px: quantile(&attention_err, 0.5),
     };
     TestSetMetrics { noise, n_images: rs.len(), cnn: regression(&truth, &cnn, b, &format!("{noise}/cnn")), tvs, x_v }
 }
@@ -198,6 +213,27 @@ pub struct Judgments {
     /// Rows read, and how many named no image of the unreliable split.
     pub n_rows: usize,
     pub n_unmatched: usize,
+}
+
+/// A heatmap run's spread on the clean test images (VP in view) against the clean unreliable
+/// ones; `None` for a run without attention.
+fn attention(results: &[ImageResult]) -> Option<AttentionMetrics> {
+    let spreads = |split: Split| -> Vec<f64> {
+        results
+            .iter()
+            .filter(|r| r.split == split && r.noise == Noise::Clean)
+            .filter(|r| split == Split::Unreliable || r.truth.is_some())
+            .filter_map(|r| Some(r.attention?.spread))
+            .collect()
+    };
+    let (reliable, unreliable) = (spreads(Split::Test), spreads(Split::Unreliable));
+    results.iter().any(|r| r.attention.is_some()).then(|| AttentionMetrics {
+        n_reliable: reliable.len(),
+        n_unreliable: unreliable.len(),
+        spread_median_reliable: quantile(&reliable, 0.5),
+        spread_median_unreliable: quantile(&unreliable, 0.5),
+        spread_auc: roc_auc(&unreliable, &reliable),
+    })
 }
 
 /// Every number of metrics.json from the per-image results.
@@ -260,6 +296,7 @@ pub fn score(results: &[ImageResult], judgments: &Judgments, ctx: &ScoreContext)
         },
         test_sets,
         unreliable,
+        attention: attention(results),
         paper: PaperNumbers::PAPER,
     }
 }
@@ -279,6 +316,7 @@ mod tests {
             cnn,
             tvs,
             gt_vp_u: None,
+            attention: None,
         }
     }
 
@@ -401,5 +439,52 @@ mod tests {
         // Partial VPs count in the x_v error of the second way only (vp_u 0 is far off).
         assert!(m.test_sets[0].x_v.tvs_mae_px.unwrap() < 0.01);
         assert!(m.test_sets[0].x_v.tvs_mae_px_with_partial.unwrap() > 10.0);
+    }
+
+    /// A heatmap run's figures by hand. Clean test images with the annotated VP at u = 100 and
+    /// the heat's centroid at 100, 104, 110, 130 (errors 0, 4, 10, 30: mean 11, median 7) and
+    /// spreads 0.2, 0.3, 0.4, 0.6; a motion copy (errors not mixed into the clean set's, spread
+    /// not counted as reliable); unreliable spreads 0.5, 0.7 (the clean ones) and 0.1 on a motion
+    /// copy, left out. Pairs where an unreliable spread is higher: 0.5 beats 3 of 4, 0.7 all 4 →
+    /// AUC 7/8. A run without attention has no such block and no such errors.
+    #[test]
+    fn attention_is_scored_against_the_vp_and_the_unreliable_split() {
+        let looked = |u_px: f64, spread: f64| Some(CnnAttention { u_px, v_px: 50.0, spread });
+        let mut rs = Vec::new();
+        for (i, (u, sp)) in [(100.0, 0.2), (104.0, 0.3), (110.0, 0.4), (130.0, 0.6)].into_iter().enumerate() {
+            for noise in [Noise::Clean, Noise::Motion] {
+                let mut r = res(
+                    &format!("c{i}{noise}"),
+                    noise,
+                    Split::Test,
+                    Some(0.1 * i as f64),
+                    0.0,
+                    TvsOutcome::Nil { reason: "x".into() },
+                );
+                r.gt_vp_u = Some(100.0);
+                r.attention = if noise == Noise::Clean { looked(u, sp) } else { looked(100.0, 0.99) };
+                rs.push(r);
+            }
+        }
+        for (name, noise, sp) in [("u0", Noise::Clean, 0.5), ("u1", Noise::Clean, 0.7), ("u2", Noise::Motion, 0.1)] {
+            let mut r = res(name, noise, Split::Unreliable, None, 0.0, TvsOutcome::Nil { reason: "x".into() });
+            r.attention = looked(0.0, sp);
+            rs.push(r);
+        }
+        let none = Judgments { judged: vec![], n_rows: 0, n_unmatched: 0 };
+        let m = score(&rs, &none, &ctx());
+        let x = &m.test_sets[0].x_v;
+        assert_eq!(x.ground_truth, "labels");
+        assert_eq!((x.attention_mae_px, x.attention_median_px), (Some(11.0), Some(7.0)));
+        assert_eq!(m.test_sets[1].x_v.attention_mae_px, Some(0.0));
+        let a = m.attention.unwrap();
+        assert_eq!((a.n_reliable, a.n_unreliable), (4, 2));
+        assert_eq!((a.spread_median_reliable, a.spread_median_unreliable), (Some(0.35), Some(0.6)));
+        assert_eq!(a.spread_auc, Some(7.0 / 8.0));
+        for r in &mut rs {
+            r.attention = None;
+        }
+        let m = score(&rs, &none, &ctx());
+        assert_eq!((m.attention, m.test_sets[0].x_v.attention_mae_px), (None, None));
     }
 }

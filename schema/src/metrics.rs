@@ -22,6 +22,10 @@ pub struct MetricsFile {
     /// Scores on the unreliable split against human LEFT/RIGHT judgments; `null` when the dataset
     /// has no unreliable images or no judgments.
     pub unreliable: Option<UnreliableMetrics>,
+    /// A heatmap run's attention spread, reliable against unreliable images; `null` for other
+    /// runs (and in files written before it existed).
+    #[serde(default)]
+    pub attention: Option<AttentionMetrics>,
     /// The paper's reported numbers, for the side-by-side table.
     pub paper: PaperNumbers,
 }
@@ -118,6 +122,28 @@ pub struct XvErrors {
     /// Median |u_tvs − u_gt| in pixels (TVS fails big when it fails).
     pub tvs_median_px: Option<f64>,
     pub cnn_median_px: Option<f64>,
+    /// A heatmap run's own VP: the u of its heat's centroid (what its ω was read from, eq. 9;
+    /// `corridor predict --overlay` rings it), mean and median |u − u_gt| over every image;
+    /// `null` for other runs. (Absent from files written before it existed: read as `null`.)
+    #[serde(default)]
+    pub attention_mae_px: Option<f64>,
+    #[serde(default)]
+    pub attention_median_px: Option<f64>,
+}
+
+/// How wide a heatmap run's heat lies about its centroid (`predict --json`'s
+/// `attention_spread`, 1 = half the frame) on the clean test images against the unreliable ones:
+/// a network that spreads its heat when the VP is out of view says when not to trust it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AttentionMetrics {
+    /// Clean test images (VP in view) and clean unreliable images (VP out of view).
+    pub n_reliable: usize,
+    pub n_unreliable: usize,
+    pub spread_median_reliable: Option<f64>,
+    pub spread_median_unreliable: Option<f64>,
+    /// ROC AUC of the spread as a score for "unreliable" (0.5 a coin, 1 a perfect flag); `null`
+    /// without images on either side.
+    pub spread_auc: Option<f64>,
 }
 
 /// Accuracy (eq. 11) and false-positive score (eq. 12) of one judge's pass.
@@ -233,9 +259,18 @@ mod tests {
                     cnn_mae_px_on_tvs_answered: None,
                     tvs_median_px: None,
                     cnn_median_px: Some(3.0),
+                    attention_mae_px: Some(3.5),
+                    attention_median_px: None,
                 },
             }],
             unreliable: None,
+            attention: Some(AttentionMetrics {
+                n_reliable: 3,
+                n_unreliable: 2,
+                spread_median_reliable: Some(0.4),
+                spread_median_unreliable: Some(0.7),
+                spread_auc: Some(0.9),
+            }),
             paper: PaperNumbers::PAPER,
         }
     }

@@ -39,6 +39,15 @@ pub struct PredictionRow {
     pub omega_tvs_partial: Option<f64>,
     #[serde(default)]
     pub x_v_tvs_partial_px: Option<f64>,
+    /// A heatmap run's heat centroid in the image's pixels (what its ω was read from; `predict
+    /// --json`'s `attention`) and the heat's spread about it (1 = half the frame); empty for
+    /// other runs (and in files written before they existed).
+    #[serde(default)]
+    pub attention_u_px: Option<f64>,
+    #[serde(default)]
+    pub attention_v_px: Option<f64>,
+    #[serde(default)]
+    pub attention_spread: Option<f64>,
 }
 
 pub const PREDICTION_COLUMNS: &[&str] = &[
@@ -57,16 +66,22 @@ pub const PREDICTION_COLUMNS: &[&str] = &[
     "x_v_tvs_px",
     "omega_tvs_partial",
     "x_v_tvs_partial_px",
+    "attention_u_px",
+    "attention_v_px",
+    "attention_spread",
 ];
 
-/// The columns before the partial answers' two: what a `corridor cv` fold evaluated by an
-/// earlier release holds, read back when that cv is resumed.
+/// The columns of earlier releases (before the partial answers' two; before the attention's
+/// three): what a `corridor cv` fold evaluated by one of them holds, read back when that cv is
+/// resumed.
 const PREDICTION_COLUMNS_V1: &[&str] = PREDICTION_COLUMNS.split_at(13).0;
+const PREDICTION_COLUMNS_V2: &[&str] = PREDICTION_COLUMNS.split_at(15).0;
 
-/// Read predictions.csv (this release's columns, or the earlier ones), rejecting any other
+/// Read predictions.csv (this release's columns, or an earlier release's), rejecting any other
 /// column set.
 pub fn read_predictions(path: &Path) -> Result<Vec<PredictionRow>, SchemaError> {
     crate::io::read_csv(path, PREDICTION_COLUMNS)
+        .or_else(|e| crate::io::read_csv(path, PREDICTION_COLUMNS_V2).map_err(|_| e))
         .or_else(|e| crate::io::read_csv(path, PREDICTION_COLUMNS_V1).map_err(|_| e))
 }
 
@@ -93,6 +108,9 @@ mod tests {
                 x_v_tvs_px: None,
                 omega_tvs_partial: None,
                 x_v_tvs_partial_px: None,
+                attention_u_px: Some(101.25),
+                attention_v_px: Some(60.5),
+                attention_spread: Some(0.4375),
             },
             PredictionRow {
                 file_name: "images/b__jpeg.png".into(),
@@ -110,6 +128,9 @@ mod tests {
                 x_v_tvs_px: None,
                 omega_tvs_partial: Some(-0.75),
                 x_v_tvs_partial_px: Some(88.25),
+                attention_u_px: None,
+                attention_v_px: None,
+                attention_spread: None,
             },
             PredictionRow {
                 file_name: "images/u__clean.png".into(),
@@ -127,6 +148,9 @@ mod tests {
                 x_v_tvs_px: Some(300.0),
                 omega_tvs_partial: None,
                 x_v_tvs_partial_px: None,
+                attention_u_px: None,
+                attention_v_px: None,
+                attention_spread: None,
             },
         ];
         let dir = tempfile::tempdir().unwrap();
@@ -136,23 +160,30 @@ mod tests {
         assert!(text.starts_with(&(PREDICTION_COLUMNS.join(",") + "\n")), "{text}");
         // Floats print as the shortest string that reads back to the same f64.
         assert!(text.contains(",0.30000000000000004,-0.3333333333333333,,nil,"), "{text}");
-        assert!(text.contains(",partial,no floor–wall edge pair,90.0,deep_feature,95.0,,-0.75,88.25\n"), "{text}");
+        assert!(text.contains(",partial,no floor–wall edge pair,90.0,deep_feature,95.0,,-0.75,88.25,,,\n"), "{text}");
+        assert!(text.contains(",100.0,,,,101.25,60.5,0.4375\n"), "{text}");
         assert_eq!(read_predictions(&p).unwrap(), rows);
 
-        // A file of the earlier 13 columns reads with the two new ones empty; any other column
-        // set is refused, naming the file's line 1.
-        let old: String = text
-            .lines()
-            .map(|l| {
-                let f: Vec<&str> = l.split(',').collect();
-                f[..13].join(",") + "\n"
-            })
-            .collect();
+        // Files of the earlier 15 and 13 columns read with the newer ones empty; any other
+        // column set is refused, naming the file's line 1.
+        let first = |n: usize| -> String {
+            text.lines()
+                .map(|l| {
+                    let f: Vec<&str> = l.split(',').collect();
+                    f[..n].join(",") + "\n"
+                })
+                .collect()
+        };
+        std::fs::write(&p, first(15)).unwrap();
+        let back = read_predictions(&p).unwrap();
+        assert_eq!((back[0].attention_u_px, back[0].attention_spread), (None, None));
+        assert_eq!(back[1], rows[1]);
+        let old = first(13);
         std::fs::write(&p, &old).unwrap();
         let back = read_predictions(&p).unwrap();
         assert_eq!(back[1].omega_tvs_partial, None);
         assert_eq!(back[1].tvs_status, "partial");
-        assert_eq!(back[0], rows[0]);
+        assert_eq!(back[2], rows[2]);
         std::fs::write(&p, old.replacen("x_v_tvs_px", "x_v_tvs", 1)).unwrap();
         let err = read_predictions(&p).unwrap_err().to_string();
         assert!(err.contains("predictions.csv") && err.contains("unexpected columns"), "{err}");

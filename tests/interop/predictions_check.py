@@ -15,7 +15,7 @@ import sys
 
 import numpy as np
 import pandas as pd
-from sklearn.metrics import mean_absolute_error, mean_squared_error, r2_score
+from sklearn.metrics import mean_absolute_error, mean_squared_error, r2_score, roc_auc_score
 
 
 def close(a, b, what):
@@ -112,6 +112,11 @@ def main(report):
         close(mean_or_none((u_p[tp.index] - tp["x_v_true_px"]).abs()), x["tvs_mae_px_with_partial"], "x_v.with_partial")
         same = tv[tv["x_v_cnn_px"].notna()]
         close(mean_or_none((same["x_v_cnn_px"] - same["x_v_true_px"]).abs()), x["cnn_mae_px_on_tvs_answered"], "x_v.same")
+        # A heatmap run's own VP, the u of its heat's centroid (empty columns for other runs).
+        at = d[d["attention_u_px"].notna() & d["x_v_true_px"].notna()]
+        at_err = (at["attention_u_px"] - at["x_v_true_px"]).abs()
+        close(mean_or_none(at_err), x["attention_mae_px"], "x_v.attention_mae_px")
+        close(None if len(at_err) == 0 else float(np.median(at_err)), x["attention_median_px"], "x_v.attention_median")
         froms = set(d["x_v_true_from"].dropna())
         if froms:
             assert froms == {x["ground_truth"]}, (froms, x["ground_truth"])
@@ -123,6 +128,22 @@ def main(report):
         assert len(d) == u["n_images"], (len(d), u["n_images"])
         close(float(d["omega_tvs"].isna().mean()), u["tvs_nil_rate"], "unreliable.tvs_nil_rate")
         close(float((d["tvs_status"] == "partial").mean()), u["tvs_partial_rate"], "unreliable.tvs_partial_rate")
+    # The attention spread as a flag for "VP out of view": clean test images against clean
+    # unreliable ones, by scikit-learn's ROC AUC.
+    a = m["attention"]
+    spread = p[p["attention_spread"].notna() & (p["noise"] == "clean")]
+    if a is None:
+        assert p["attention_spread"].isna().all()
+    else:
+        rel = spread[(spread["split"] == "test") & spread["omega_true"].notna()]["attention_spread"]
+        unr = spread[spread["split"] == "unreliable"]["attention_spread"]
+        assert (len(rel), len(unr)) == (a["n_reliable"], a["n_unreliable"]), (len(rel), len(unr), a)
+        close(None if len(rel) == 0 else float(np.median(rel)), a["spread_median_reliable"], "spread_median_reliable")
+        close(None if len(unr) == 0 else float(np.median(unr)), a["spread_median_unreliable"], "spread_median_unrel")
+        auc = None
+        if len(rel) and len(unr):
+            auc = float(roc_auc_score([0] * len(rel) + [1] * len(unr), list(rel) + list(unr)))
+        close(auc, a["spread_auc"], "attention.spread_auc")
     print(json.dumps({"rows": len(p), "test_sets": checked}))
 
 

@@ -189,18 +189,33 @@ CNN on exactly those images beside it, and over all images with a NIL taken as �
     }
     h.push_str("</table>");
 
+    // A heatmap run also has a VP of its own: the centroid of its heat (what ω was read from).
+    let looked = m.attention.is_some();
     h.push_str(
         "<h2>Vanishing point from ω (deep feature, eq. 9)</h2><p>The CNN's x_v is recovered from its predicted ω by \
 inverting ω = λ(x_v + x_v³) with Cardano's formula, then mapped to the image's pixels; TVS's is the u of its \
-vanishing point. Errors are |u − u_true| in pixels.</p><table><tr><th>test set</th><th>ground truth</th>\
-<th>n</th><th>CNN mean</th><th>CNN median</th><th>TVS mean (answered)</th><th>TVS median</th>\
-<th>CNN mean on TVS-answered</th></tr>",
+vanishing point. Errors are |u − u_true| in pixels.",
     );
+    if looked {
+        h.push_str(
+            " This run is a heatmap network: its attention columns are the u of its heat's centroid, the point its ω \
+was read from (<code>corridor predict --overlay</code> rings it).",
+        );
+    }
+    h.push_str(
+        "</p><table><tr><th>test set</th><th>ground truth</th>\
+<th>n</th><th>CNN mean</th><th>CNN median</th><th>TVS mean (answered)</th><th>TVS median</th>\
+<th>CNN mean on TVS-answered</th>",
+    );
+    if looked {
+        h.push_str("<th>attention mean</th><th>attention median</th>");
+    }
+    h.push_str("</tr>");
     for t in &m.test_sets {
         let x = &t.x_v;
         let _ = write!(
             h,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td>",
             escape(&test_set_name(t)),
             escape(&x.ground_truth),
             x.n,
@@ -210,9 +225,12 @@ vanishing point. Errors are |u − u_true| in pixels.</p><table><tr><th>test set
             num(x.tvs_median_px, 1),
             num(x.cnn_mae_px_on_tvs_answered, 1)
         );
+        if looked {
+            let _ = write!(h, "<td>{}</td><td>{}</td>", num(x.attention_mae_px, 1), num(x.attention_median_px, 1));
+        }
+        h.push_str("</tr>");
     }
     h.push_str("</table>");
-
     h.push_str("<h2>Unreliable images (vanishing point outside the frame)</h2>");
     match &m.unreliable {
         None => h.push_str("<p>No unreliable images with judgments in this dataset.</p>"),
@@ -256,6 +274,19 @@ agreement between judges on their majority answers, Fleiss' κ: {}.</p>",
             }
             h.push_str("</table>");
         }
+    }
+    if let Some(a) = &m.attention {
+        let _ = write!(
+            h,
+            "<p>Where the CNN is unsure: how wide its heat lies about its centroid (<code>predict --json</code>'s <code>attention_spread</code>, \
+1 = half the frame): median {} on the {} clean test images, {} on the {} unreliable ones (VP out of view). As a \
+flag for “do not trust this answer”, the spread's ROC AUC is <b>{}</b> (0.5 is a coin, 1 a perfect flag).</p>",
+            num(a.spread_median_reliable, 3),
+            a.n_reliable,
+            num(a.spread_median_unreliable, 3),
+            a.n_unreliable,
+            num(a.spread_auc, 3)
+        );
     }
 
     h.push_str("<h2>Plots</h2><div class=\"figs\">");

@@ -164,7 +164,7 @@ pub fn write(out: &Path, m: &MetricsFile, results: &[ImageResult], strip: &[Stri
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::score::{ImageResult, Judgments, ScoreContext, TvsOutcome, score};
+    use crate::score::{CnnAttention, ImageResult, Judgments, ScoreContext, TvsOutcome, score};
     use crate::unreliable::Judged;
     use corridor_core::camera::ImageSize;
     use corridor_core::metrics::Bootstrap;
@@ -193,6 +193,7 @@ mod tests {
                         TvsOutcome::Answered { omega: t * 0.8, vp_u: 80.0 + t * 20.0 }
                     },
                     gt_vp_u: None,
+                    attention: Some(CnnAttention { u_px: 80.0, v_px: 60.0, spread: 0.3 + f64::from(i) / 100.0 }),
                 });
             }
         }
@@ -208,6 +209,7 @@ mod tests {
                 cnn: if i == 3 { -0.3 } else { 0.5 },
                 tvs: TvsOutcome::Nil { reason: "VP outside the frame".into() },
                 gt_vp_u: None,
+                attention: Some(CnnAttention { u_px: 150.0, v_px: 60.0, spread: [0.5, 0.6, 0.2, 0.7][i] }),
             });
             for (a, pass) in [("ann", 1), ("ann", 2), ("bob", 1)] {
                 judged.push(Judged { image: name.clone(), annotator: a.into(), pass, choice: Choice::Right });
@@ -251,5 +253,9 @@ mod tests {
         assert!(html.contains("TVS baseline R²"));
         // 3 of 4 unreliable images turned right as every judge said: 75 %.
         assert!(html.contains("accuracy <b>75.00 %</b>"), "{html}");
+        // The spread's flag: clean test spreads 0.30…0.41, unreliable 0.5, 0.6, 0.2, 0.7 — three
+        // of them above all twelve, 0.2 below all: AUC (3·12 + 0)/(4·12) = 0.75.
+        assert!(html.contains("ROC AUC is <b>0.750</b>"), "{html}");
+        assert!(html.contains("<th>attention mean</th>"));
     }
 }
