@@ -352,7 +352,7 @@ fn the_bundled_model_steers_mirrors_and_fine_tunes() {
 /// (truth.csv's vp_u, vp_v, projected from the scene), though it was trained on ω alone —
 /// nearer than the image centre on every one; on renders whose VP is out of view its heat is
 /// spread wider ("attention_spread"); each overlay is the photo's size, marked at that point;
-/// a mirrored photo's point is mirrored.
+/// a mirrored photo's point is mirrored; one thread writes the same bytes as two.
 #[test]
 fn the_bundled_model_looks_at_the_vanishing_point() {
     let root = &common::checkout();
@@ -364,18 +364,48 @@ fn the_bundled_model_looks_at_the_vanishing_point() {
     let first = root.join("sample_data").join(&reliable[0].image);
     let mirror = dir.path().join("mirror.png");
     image::imageops::flip_horizontal(&image::open(&first).unwrap().to_rgb8()).save(&mirror).unwrap();
+    // The first image again under its own name in another folder: its overlay takes the next
+    // free name, whatever the thread count.
+    let twin = dir.path().join("twin").join(first.file_name().unwrap());
+    std::fs::create_dir_all(twin.parent().unwrap()).unwrap();
+    std::fs::copy(&first, &twin).unwrap();
     let images: Vec<_> = reliable.iter().map(|r| root.join("sample_data").join(&r.image)).collect();
-    let out = corridor()
-        .arg("predict")
-        .arg(root.join("models/synth"))
-        .args(&images)
-        .arg(&mirror)
-        .args(unreliable.iter().map(|r| root.join("sample_data").join(&r.image)))
-        .arg("--json")
-        .arg("--overlay")
-        .arg(&looked)
-        .output()
-        .unwrap();
+    let predict = |looked: &std::path::Path, threads: &str| {
+        corridor()
+            .arg("predict")
+            .arg(root.join("models/synth"))
+            .args(&images)
+            .arg(&mirror)
+            .args(unreliable.iter().map(|r| root.join("sample_data").join(&r.image)))
+            .arg(&twin)
+            .arg("--json")
+            .arg("--overlay")
+            .arg(looked)
+            .args(["--threads", threads])
+            .output()
+            .unwrap()
+    };
+    let out = predict(&looked, "2");
+    // Decoding and drawing run in parallel: one thread writes the same answers and files.
+    let alone = dir.path().join("alone");
+    let one = predict(&alone, "1");
+    assert_eq!(out.stdout, one.stdout, "--threads 1 changed the answers");
+    let files = |d: &std::path::Path| {
+        let mut f: Vec<_> = std::fs::read_dir(d).unwrap().map(|e| e.unwrap().file_name()).collect();
+        f.sort();
+        f
+    };
+    assert_eq!(files(&looked), files(&alone));
+    assert_eq!(files(&looked).len(), images.len() + unreliable.len() + 2);
+    for f in files(&looked) {
+        assert!(std::fs::read(looked.join(&f)).unwrap() == std::fs::read(alone.join(&f)).unwrap(), "{f:?}");
+    }
+    let stem = first.file_stem().unwrap().to_string_lossy().into_owned();
+    assert_eq!(
+        std::fs::read(looked.join(format!("{stem}.predict.png"))).unwrap(),
+        std::fs::read(looked.join(format!("{stem}-1.predict.png"))).unwrap(),
+        "the twin's overlay is the first image's"
+    );
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     let vp = |i: usize| [v[i]["attention"][0].as_f64().unwrap(), v[i]["attention"][1].as_f64().unwrap()];
