@@ -333,8 +333,8 @@ fn paper_cv_deals_images_so_held_out_images_have_twins_in_training() {
 /// clean set holds partial answers (the README's pipeline summary: "2 of them partial"); each has
 /// its ω and VP in the `_partial` columns and blanks in the main ones. Every row has the heat's
 /// centroid and spread, the centroid inside the image. pandas and scikit-learn recompute every
-/// `*_with_partial` figure, the attention's x_v errors and the spread's ROC AUC of metrics.json
-/// from them.
+/// `*_with_partial` figure, the attention's x_v errors, the spread's ROC AUC and its
+/// risk–coverage table of metrics.json from them.
 #[test]
 fn predictions_csv_carries_the_partial_answers_and_attention_that_metrics_json_scores() {
     let root = &common::checkout();
@@ -378,6 +378,11 @@ fn predictions_csv_carries_the_partial_answers_and_attention_that_metrics_json_s
     assert_eq!((a.n_reliable, a.n_unreliable), (m.test_sets[0].n_images, m.unreliable.map_or(0, |u| u.n_images)));
     assert!(a.spread_auc.unwrap() > 0.9, "{a:?}");
     assert!(a.spread_median_unreliable.unwrap() > a.spread_median_reliable.unwrap() + 0.15, "{a:?}");
+    // Risk against coverage: ⌈1, 0.9, 0.75, 0.5 × 22⌉ clean test images, the threshold falling.
+    let n = m.test_sets[0].n_images;
+    let kept: Vec<usize> = a.coverage.iter().map(|c| c.n).collect();
+    assert_eq!((n, kept), (22, vec![22, 20, 17, 11]));
+    assert!(a.coverage.windows(2).all(|w| w[1].max_spread <= w[0].max_spread), "{:?}", a.coverage);
     assert!(m.test_sets[0].x_v.attention_median_px.unwrap() < 0.15 * 320.0, "{:?}", m.test_sets[0].x_v);
     pandas_check(&report);
 }

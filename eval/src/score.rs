@@ -6,8 +6,8 @@ use corridor_core::control::{OmegaCw, deep_feature_x_v};
 use corridor_core::judges::inter_judge_kappa;
 use corridor_core::metrics::{Bootstrap, Interval, bootstrap_intervals, mae, mean, quantile, r2_score, rmse, roc_auc};
 use corridor_schema::metrics::{
-    AttentionMetrics, BootstrapSettings, MetricsFile, PaperNumbers, Regression, TestSetMetrics, TvsMetrics,
-    UnreliableMetrics, XvErrors,
+    AttentionMetrics, BootstrapSettings, MetricsFile, PaperNumbers, Regression, SpreadCoverage, TestSetMetrics,
+    TvsMetrics, UnreliableMetrics, XvErrors,
 };
 use corridor_schema::{Noise, Split};
 use std::collections::{BTreeMap, HashMap};
@@ -233,7 +233,41 @@ fn attention(results: &[ImageResult]) -> Option<AttentionMetrics> {
         spread_median_reliable: quantile(&reliable, 0.5),
         spread_median_unreliable: quantile(&unreliable, 0.5),
         spread_auc: roc_auc(&unreliable, &reliable),
+        coverage: coverage(results),
     })
+}
+
+/// The shares of the clean test images [`coverage`] keeps.
+pub const COVERAGE_KEEP: [f64; 4] = [1.0, 0.9, 0.75, 0.5];
+
+/// What answering only where the heat is narrow buys (a risk–coverage table): for each share
+/// of [`COVERAGE_KEEP`], the ⌈share · n⌉ clean test images of narrowest spread (ties by file
+/// name), the widest spread kept (the threshold a user would set on `predict --json`'s
+/// `attention_spread`) and the CNN's R² and MAE on them.
+fn coverage(results: &[ImageResult]) -> Vec<SpreadCoverage> {
+    let mut clean: Vec<(&ImageResult, f64, f64)> = results
+        .iter()
+        .filter(|r| r.split == Split::Test && r.noise == Noise::Clean)
+        .filter_map(|r| Some((r, r.truth?, r.attention?.spread)))
+        .collect();
+    if clean.is_empty() {
+        return Vec::new();
+    }
+    clean.sort_by(|a, b| a.2.total_cmp(&b.2).then_with(|| a.0.file_name.cmp(&b.0.file_name)));
+    COVERAGE_KEEP
+        .iter()
+        .map(|&keep| {
+            let n = ((keep * clean.len() as f64).ceil() as usize).clamp(1, clean.len());
+            let (truth, cnn): (Vec<f64>, Vec<f64>) = clean[..n].iter().map(|(r, t, _)| (*t, r.cnn)).unzip();
+            SpreadCoverage {
+                keep,
+                n,
+                max_spread: clean[n - 1].2,
+                cnn_r2: r2_score(&truth, &cnn),
+                cnn_mae: mae(&truth, &cnn),
+            }
+        })
+        .collect()
 }
 
 /// Every number of metrics.json from the per-image results.
@@ -481,6 +515,14 @@ mod tests {
         assert_eq!((a.n_reliable, a.n_unreliable), (4, 2));
         assert_eq!((a.spread_median_reliable, a.spread_median_unreliable), (Some(0.35), Some(0.6)));
         assert_eq!(a.spread_auc, Some(7.0 / 8.0));
+        // Coverage: ω truths 0, 0.1, 0.2, 0.3 in spread order, the CNN says 0 everywhere. All
+        // four: MAE 0.15, R² 1 − 0.14/0.05 = −1.8; ⌈0.9·4⌉ = 4 again; ⌈0.75·4⌉ = 3 (spread ≤ 0.4):
+        // MAE 0.1, R² 1 − 0.05/0.02 = −1.5; half: 2 (≤ 0.3), MAE 0.05, R² 1 − 0.01/0.005 = −1.
+        let got: Vec<(usize, f64)> = a.coverage.iter().map(|c| (c.n, c.max_spread)).collect();
+        assert_eq!(got, [(4, 0.6), (4, 0.6), (3, 0.4), (2, 0.3)]);
+        for (c, (mae, r2)) in a.coverage.iter().zip([(0.15, -1.8), (0.15, -1.8), (0.1, -1.5), (0.05, -1.0)]) {
+            assert!((c.cnn_mae - mae).abs() < 1e-12 && (c.cnn_r2.unwrap() - r2).abs() < 1e-9, "{c:?}");
+        }
         for r in &mut rs {
             r.attention = None;
         }

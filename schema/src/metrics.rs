@@ -144,6 +144,21 @@ pub struct AttentionMetrics {
     /// ROC AUC of the spread as a score for "unreliable" (0.5 a coin, 1 a perfect flag); `null`
     /// without images on either side.
     pub spread_auc: Option<f64>,
+    /// Risk against coverage: the CNN on the clean test images of narrowest spread, for each
+    /// share kept (1, 0.9, 0.75, 0.5). Empty without clean test images.
+    #[serde(default)]
+    pub coverage: Vec<SpreadCoverage>,
+}
+
+/// The CNN on the ⌈keep · n⌉ clean test images of narrowest spread (ties by file name).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SpreadCoverage {
+    pub keep: f64,
+    pub n: usize,
+    /// The widest spread kept: answering only at or under it keeps this share.
+    pub max_spread: f64,
+    pub cnn_r2: Option<f64>,
+    pub cnn_mae: f64,
 }
 
 /// Accuracy (eq. 11) and false-positive score (eq. 12) of one judge's pass.
@@ -270,6 +285,7 @@ mod tests {
                 spread_median_reliable: Some(0.4),
                 spread_median_unreliable: Some(0.7),
                 spread_auc: Some(0.9),
+                coverage: vec![SpreadCoverage { keep: 0.5, n: 2, max_spread: 0.41, cnn_r2: Some(0.8), cnn_mae: 0.1 }],
             }),
             paper: PaperNumbers::PAPER,
         }
@@ -304,11 +320,16 @@ mod tests {
             ("test_set", &written["test_sets"][0]),
             ("tvs", &written["test_sets"][0]["tvs"]),
             ("x_v", &written["test_sets"][0]["x_v"]),
+            ("attention", &written["attention"]),
         ] {
             let p = defs[def]["properties"].as_object().unwrap();
             for k in value.as_object().unwrap().keys() {
                 assert!(p.contains_key(k), "metrics.schema.json $defs.{def} lacks `{k}`");
             }
+        }
+        let band = defs["attention"]["properties"]["coverage"]["items"]["properties"].as_object().unwrap();
+        for k in written["attention"]["coverage"][0].as_object().unwrap().keys() {
+            assert!(band.contains_key(k), "metrics.schema.json $defs.attention.coverage lacks `{k}`");
         }
         let u = serde_json::to_value(UnreliableMetrics {
             n_images: 0,

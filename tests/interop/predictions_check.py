@@ -144,6 +144,16 @@ def main(report):
         if len(rel) and len(unr):
             auc = float(roc_auc_score([0] * len(rel) + [1] * len(unr), list(rel) + list(unr)))
         close(auc, a["spread_auc"], "attention.spread_auc")
+        # Risk against coverage: the narrowest-spread share of the clean test images.
+        ranked = spread.loc[rel.index].sort_values(["attention_spread", "file_name"])
+        assert len(a["coverage"]) == (4 if len(ranked) else 0), a["coverage"]
+        for c in a["coverage"]:
+            kept = ranked.head(min(max(math.ceil(c["keep"] * len(ranked)), 1), len(ranked)))
+            assert len(kept) == c["n"], (len(kept), c)
+            close(float(kept["attention_spread"].max()), c["max_spread"], "coverage.max_spread")
+            got = regression(kept["omega_true"], kept["omega_cnn"])
+            close(got["r2"], c["cnn_r2"], "coverage.cnn_r2")
+            close(got["mae"], c["cnn_mae"], "coverage.cnn_mae")
     print(json.dumps({"rows": len(p), "test_sets": checked}))
 
 

@@ -287,6 +287,26 @@ flag for “do not trust this answer”, the spread's ROC AUC is <b>{}</b> (0.5 
             a.n_unreliable,
             num(a.spread_auc, 3)
         );
+        if !a.coverage.is_empty() {
+            h.push_str(
+                "<p>Answering only where the heat is narrow: the CNN on the clean test images of narrowest \
+spread, for each share kept (a risk–coverage table; the threshold is what to set on \
+<code>attention_spread</code>).</p><table><tr><th>share kept</th><th>n</th><th>spread ≤</th><th>CNN R²</th>\
+<th>CNN MAE</th></tr>",
+            );
+            for c in &a.coverage {
+                let _ = write!(
+                    h,
+                    "<tr><td>{:.0} %</td><td>{}</td><td>{:.3}</td><td>{}</td><td>{:.3}</td></tr>",
+                    c.keep * 100.0,
+                    c.n,
+                    c.max_spread,
+                    num(c.cnn_r2, 3),
+                    c.cnn_mae
+                );
+            }
+            h.push_str("</table>");
+        }
     }
 
     h.push_str("<h2>Plots</h2><div class=\"figs\">");

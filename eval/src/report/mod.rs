@@ -257,5 +257,7 @@ mod tests {
         // of them above all twelve, 0.2 below all: AUC (3·12 + 0)/(4·12) = 0.75.
         assert!(html.contains("ROC AUC is <b>0.750</b>"), "{html}");
         assert!(html.contains("<th>attention mean</th>"));
+        // Keeping half of the 12 clean images, the narrowest six: spreads up to 0.35.
+        assert!(html.contains("<tr><td>50 %</td><td>6</td><td>0.350</td>"), "{html}");
     }
 }
