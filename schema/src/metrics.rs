@@ -122,9 +122,9 @@ pub struct XvErrors {
     /// Median |u_tvs − u_gt| in pixels (TVS fails big when it fails).
     pub tvs_median_px: Option<f64>,
     pub cnn_median_px: Option<f64>,
-    /// A heatmap run's own VP: the u of its heat's centroid (what its ω was read from, eq. 9;
-    /// `corridor predict --overlay` rings it), mean and median |u − u_gt| over every image;
-    /// `null` for other runs. (Absent from files written before it existed: read as `null`.)
+    /// The u of a heatmap run's heat centroid (the point its ω was read from, eq. 9; `corridor
+    /// predict --overlay` rings it; no VP estimate), mean and median |u − u_gt| over every
+    /// image; `null` for other runs. (Absent from files written before it existed: `null`.)
     #[serde(default)]
     pub attention_mae_px: Option<f64>,
     #[serde(default)]

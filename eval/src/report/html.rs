@@ -189,7 +189,7 @@ CNN on exactly those images beside it, and over all images with a NIL taken as �
     }
     h.push_str("</table>");
 
-    // A heatmap run also has a VP of its own: the centroid of its heat (what ω was read from).
+    // A heatmap run also has a point of its own: the centroid of its heat (what ω was read from).
     let looked = m.attention.is_some();
     h.push_str(
         "<h2>Vanishing point from ω (deep feature, eq. 9)</h2><p>The CNN's x_v is recovered from its predicted ω by \
