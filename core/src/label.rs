@@ -75,7 +75,18 @@ pub fn label_journal(
     profile: &LabelProfile,
     intrinsics: Option<Intrinsics>,
 ) -> Result<LabelOutcome, corridor_schema::SchemaError> {
-    let journal = corridor_schema::read_journal(path)?;
+    Ok(label_read_journal(&corridor_schema::read_journal(path)?, path, profile, intrinsics))
+}
+
+/// [`label_journal`] of a journal already read from `path` (which the errors name): a caller
+/// that checked the journal labels the very lines it checked, not a second read that an
+/// annotator still at work may have appended to.
+pub fn label_read_journal(
+    journal: &corridor_schema::annotation::Journal,
+    path: &Path,
+    profile: &LabelProfile,
+    intrinsics: Option<Intrinsics>,
+) -> LabelOutcome {
     let mut out = LabelOutcome {
         errors: journal.bad_lines().cloned().collect(),
         fragments: journal.fragments().cloned().collect(),
@@ -104,7 +115,7 @@ pub fn label_journal(
         }
         out.rows.push(mean_row(rows));
     }
-    Ok(out)
+    out
 }
 
 fn mean_row(rows: Vec<LabelRow>) -> LabelRow {

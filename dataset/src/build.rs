@@ -24,7 +24,7 @@ use corridor_augment::pipeline::{augment_noises, file_stem_of, output_name, sour
 use corridor_augment::seed::choose_noise;
 use corridor_augment::{NoiseConfig, NoiseParams, encode_png_fast};
 use corridor_core::control::LabelProfile;
-use corridor_core::label::label_journal;
+use corridor_core::label::label_read_journal;
 use corridor_schema::annotation::{OUTSIDE_FOLDER, image_inside_folder};
 use corridor_schema::image_io::{decode_rgb, read_capped, sha256_hex};
 use corridor_schema::{DatasetManifest, Intrinsics, MetadataRow, Noise, SCHEMA_VERSION, Split, SplitProtocol, Status};
@@ -337,9 +337,9 @@ impl Drop for Staging {
     }
 }
 
-/// Stage 1: the journal through the control law ([`label_journal`]); reliable images get ω,
-/// `unreliable` ones none. Paths that leave the source folder and duplicate source ids are
-/// named and skipped.
+/// Stage 1: the journal, read once, through the control law ([`label_read_journal`]); reliable
+/// images get ω, `unreliable` ones none. Paths that leave the source folder and duplicate source
+/// ids are named and skipped.
 fn label_sources(source: &Path, opts: &BuildOptions, summary: &mut BuildSummary) -> Result<Vec<Source>> {
     let journal_path = source.join("annotations.jsonl");
     if !journal_path.is_file() {
@@ -357,7 +357,7 @@ fn label_sources(source: &Path, opts: &BuildOptions, summary: &mut BuildSummary)
         );
     }
     let label_bar = bar(opts.progress, 1, "label");
-    let outcome = label_journal(&journal_path, &opts.profile, opts.intrinsics)?;
+    let outcome = label_read_journal(&journal, &journal_path, &opts.profile, opts.intrinsics);
     label_bar.finish_and_clear();
     let mut unread: Vec<_> = outcome.errors.iter().chain(&outcome.fragments).collect();
     unread.sort_by_key(|e| e.line);
