@@ -6,7 +6,8 @@ REPORT_DIR is what `corridor eval --out` (or a `corridor cv` fold's report/) wro
 set of metrics.json: n, the CNN's R² / MAE / RMSE, TVS's NIL rate and reasons, TVS and the CNN on
 the images TVS answered, TVS with NIL = straight, and the x_v pixel errors, each also with
 TVS's partial answers taken as given (the `*_with_partial` fields, from the `_partial` columns);
-on the unreliable split, the image count and TVS's NIL and partial rates. Prints one JSON line; exits non-zero on any mismatch.
+on the unreliable split, the image count and TVS's NIL and partial rates; for a heatmap run, the
+heat centroid's x_v errors, the spread's medians and ROC AUC and its risk-coverage table. Prints one JSON line; exits non-zero on any mismatch.
 """
 import json
 import math
@@ -48,6 +49,10 @@ def mean_or_none(s):
 
 def main(report):
     p = pd.read_csv(os.path.join(report, "predictions.csv"), keep_default_na=False, na_values=[""])
+    # A report written before the attention's columns existed: they are empty (as Rust reads it).
+    for col in ("attention_u_px", "attention_v_px", "attention_spread"):
+        if col not in p:
+            p[col] = np.nan
     with open(os.path.join(report, "metrics.json")) as f:
         m = json.load(f)
     checked = []
@@ -112,11 +117,11 @@ def main(report):
         close(mean_or_none((u_p[tp.index] - tp["x_v_true_px"]).abs()), x["tvs_mae_px_with_partial"], "x_v.with_partial")
         same = tv[tv["x_v_cnn_px"].notna()]
         close(mean_or_none((same["x_v_cnn_px"] - same["x_v_true_px"]).abs()), x["cnn_mae_px_on_tvs_answered"], "x_v.same")
-        # A heatmap run's own VP, the u of its heat's centroid (empty columns for other runs).
+        # A heatmap run's heat centroid u, the point its ω was read from (empty for other runs).
         at = d[d["attention_u_px"].notna() & d["x_v_true_px"].notna()]
         at_err = (at["attention_u_px"] - at["x_v_true_px"]).abs()
-        close(mean_or_none(at_err), x["attention_mae_px"], "x_v.attention_mae_px")
-        close(None if len(at_err) == 0 else float(np.median(at_err)), x["attention_median_px"], "x_v.attention_median")
+        close(mean_or_none(at_err), x.get("attention_mae_px"), "x_v.attention_mae_px")
+        close(None if len(at_err) == 0 else float(np.median(at_err)), x.get("attention_median_px"), "x_v.attention_median")
         froms = set(d["x_v_true_from"].dropna())
         if froms:
             assert froms == {x["ground_truth"]}, (froms, x["ground_truth"])
@@ -130,7 +135,7 @@ def main(report):
         close(float((d["tvs_status"] == "partial").mean()), u["tvs_partial_rate"], "unreliable.tvs_partial_rate")
     # The attention spread as a flag for "VP out of view": clean test images against clean
     # unreliable ones, by scikit-learn's ROC AUC.
-    a = m["attention"]
+    a = m.get("attention")
     spread = p[p["attention_spread"].notna() & (p["noise"] == "clean")]
     if a is None:
         assert p["attention_spread"].isna().all()
