@@ -116,10 +116,7 @@ pub fn infer(
                 cnn: w,
                 tvs: t,
                 gt_vp_u: gt_vp.get(&row.source_id).map(|f| f * f64::from(width)),
-                attention: seen.get(k).map(|a| {
-                    let [u_px, v_px] = a.peak_px(width, height);
-                    CnnAttention { u_px, v_px, spread: a.spread() }
-                }),
+                attention: seen.get(k).map(|a| CnnAttention::of(a, width, height)),
             });
         }
         bar.inc(chunk.len() as u64);

@@ -67,6 +67,15 @@ pub struct CnnAttention {
     pub spread: f64,
 }
 
+impl CnnAttention {
+    /// `a` in the pixels of a `width × height` image: what eval scores and `predict --json`
+    /// reports.
+    pub fn of(a: &corridor_trainer::attention::Attention, width: u32, height: u32) -> CnnAttention {
+        let [u_px, v_px] = a.peak_px(width, height);
+        CnnAttention { u_px, v_px, spread: a.spread() }
+    }
+}
+
 /// One evaluated image of the test or unreliable split.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ImageResult {

@@ -2,6 +2,7 @@
 
 use anyhow::{Context, Result};
 use corridor_eval::report::attention::draw_attention;
+use corridor_eval::score::CnnAttention;
 use corridor_trainer::Predictor;
 use rayon::prelude::*;
 use std::collections::HashSet;
@@ -120,10 +121,9 @@ fn predict(mut a: Args) -> Result<ExitCode> {
         }
         let (omegas, seen) = p.predict_seeing(&imgs)?;
         // Each answer's point in its image's pixels and its spread (heatmap runs; none for the others).
-        let mut points = vec![None; omegas.len()];
-        for (k, at) in seen.iter().enumerate() {
-            points[k] = Some((at.peak_px(imgs[k].width(), imgs[k].height()), at.spread()));
-        }
+        let points: Vec<Option<CnnAttention>> = (0..omegas.len())
+            .map(|k| seen.get(k).map(|at| CnnAttention::of(at, imgs[k].width(), imgs[k].height())))
+            .collect();
         if let Some(dir) = &a.overlay {
             // Names first, in order (a clash gets the same suffix whatever the thread count).
             let outs: Vec<PathBuf> =
@@ -143,10 +143,11 @@ fn predict(mut a: Args) -> Result<ExitCode> {
             .iter()
             .map(|(p, w, at)| {
                 let mut rec = serde_json::json!({"image": p.display().to_string(), "omega": w});
-                if let Some(([u, v], spread)) = at {
+                if let Some(at) = at {
                     // To a hundredth of a pixel: the peak is a weighted mean of 8-px cells.
-                    rec["attention"] = serde_json::json!([(u * 100.0).round() / 100.0, (v * 100.0).round() / 100.0]);
-                    rec["attention_spread"] = serde_json::json!((spread * 1e4).round() / 1e4);
+                    let round = |x: f64| (x * 100.0).round() / 100.0;
+                    rec["attention"] = serde_json::json!([round(at.u_px), round(at.v_px)]);
+                    rec["attention_spread"] = serde_json::json!((at.spread * 1e4).round() / 1e4);
                 }
                 rec
             })
